@@ -1,0 +1,39 @@
+//! One RK4 step plus its exact Jacobians (A, B) for the BlueROV2 — the linearisation of one
+//! shooting interval. For scale: acados spends about 3.7 µs per interval on this (CasADi C code).
+//!
+//! `cargo bench --bench model`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::SVector;
+use oc_runtime::integrator::{rk4_linearise, rk4_param_jacobian, rk4_step, Linearisation};
+use oc_runtime::model::Dynamics;
+use std::hint::black_box;
+
+fn bluerov2(c: &mut Criterion) {
+    use generated::bluerov2::{Model, NP, NU, NX};
+    let p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    let x = SVector::<f64, NX>::from_column_slice(&[
+        0.5, -0.3, 1.0, 0.05, -0.04, 0.3, 0.6, -0.2, 0.1, 0.05, -0.03, 0.2,
+    ]);
+    let u = SVector::<f64, NU>::new(20.0, -10.0, 5.0, 2.0);
+    let mut lin = Linearisation::<NX, NU>::default();
+    let mut g = c.benchmark_group("bluerov2");
+    g.bench_function("rk4_step", |b| {
+        b.iter(|| rk4_step::<Model, NX, NU, NP>(black_box(&x), black_box(&u), &p, 0.05, 1))
+    });
+    g.bench_function("rk4_step_and_jacobians", |b| {
+        b.iter(|| {
+            rk4_linearise::<Model, NX, NU, NP>(black_box(&x), black_box(&u), &p, 0.05, 1, &mut lin);
+            black_box(&lin);
+        })
+    });
+    g.bench_function("rk4_param_jacobian", |b| {
+        b.iter(|| {
+            rk4_param_jacobian::<Model, NX, NU, NP>(black_box(&x), black_box(&u), &p, 0.05, 1)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bluerov2);
+criterion_main!(benches);

@@ -1,0 +1,245 @@
+//! The attribute grammar of a model: the macro's arguments, the struct markers and the field
+//! attributes `#[bounds(lower, upper)]` and `#[default(value)]`.
+
+use proc_macro2::Span;
+use syn::punctuated::Punctuated;
+use syn::{Attribute, Expr, Lit, Token, UnOp};
+
+use crate::ctxt::Ctxt;
+
+/// What a marked struct of the model declares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Role {
+    States,
+    Controls,
+    Params,
+    Output,
+    TerminalOutput,
+}
+
+impl Role {
+    pub(crate) const ALL: [Role; 5] = [
+        Role::States,
+        Role::Controls,
+        Role::Params,
+        Role::Output,
+        Role::TerminalOutput,
+    ];
+
+    pub(crate) fn marker(self) -> &'static str {
+        match self {
+            Role::States => "states",
+            Role::Controls => "controls",
+            Role::Params => "params",
+            Role::Output => "output",
+            Role::TerminalOutput => "terminal_output",
+        }
+    }
+
+    /// What one field of such a struct is called in messages.
+    pub(crate) fn noun(self) -> &'static str {
+        match self {
+            Role::States => "state",
+            Role::Controls => "control",
+            Role::Params => "parameter slot",
+            Role::Output => "output",
+            Role::TerminalOutput => "terminal output",
+        }
+    }
+
+    /// The struct marker `attr` names, if it is one.
+    pub(crate) fn of_marker(attr: &Attribute) -> Option<Role> {
+        Role::ALL
+            .into_iter()
+            .find(|r| attr.path().is_ident(r.marker()))
+    }
+}
+
+/// Arguments of `#[oc::model(...)]`.
+pub(crate) struct ModelArgs {
+    /// RK4 substeps per shooting interval.
+    pub(crate) substeps: usize,
+}
+
+pub(crate) fn parse_model_args(cx: &Ctxt, args: proc_macro2::TokenStream) -> ModelArgs {
+    let mut out = ModelArgs { substeps: 1 };
+    if args.is_empty() {
+        return out;
+    }
+    let parser = syn::meta::parser(|meta| {
+        if meta.path.is_ident("substeps") {
+            let lit: syn::LitInt = meta.value()?.parse()?;
+            let n: usize = lit.base10_parse()?;
+            if n == 0 {
+                return Err(syn::Error::new_spanned(
+                    lit,
+                    "`substeps` must be at least 1",
+                ));
+            }
+            out.substeps = n;
+            Ok(())
+        } else {
+            Err(meta.error("unknown model argument; expected `substeps = <integer>`"))
+        }
+    });
+    if let Err(e) = syn::parse::Parser::parse2(parser, args) {
+        cx.syn_error(e);
+    }
+    out
+}
+
+/// `#[bounds(lower, upper)]` of a control.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bounds {
+    pub(crate) lower: f64,
+    pub(crate) upper: f64,
+    pub(crate) span: Span,
+}
+
+/// The attributes of one field, as far as the model grammar is concerned.
+#[derive(Default)]
+pub(crate) struct FieldAttrs {
+    pub(crate) docs: Vec<String>,
+    pub(crate) bounds: Option<Bounds>,
+    pub(crate) default: Option<f64>,
+    /// Whether a `#[default]` attribute was written (even one that failed to parse).
+    pub(crate) default_written: bool,
+    /// Attributes that are kept on the field as written (`allow`, `cfg_attr`, …).
+    pub(crate) passthrough: Vec<Attribute>,
+}
+
+/// Attributes rustc understands on a field and the macro passes through unchanged.
+const PASSTHROUGH: [&str; 4] = ["allow", "expect", "warn", "deny"];
+
+pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> FieldAttrs {
+    let mut out = FieldAttrs::default();
+    for attr in attrs {
+        let path = attr.path();
+        if path.is_ident("doc") {
+            if let syn::Meta::NameValue(nv) = &attr.meta {
+                if let Expr::Lit(syn::ExprLit {
+                    lit: Lit::Str(s), ..
+                }) = &nv.value
+                {
+                    out.docs.push(s.value().trim().to_string());
+                }
+            }
+            out.passthrough.push(attr.clone());
+        } else if path.is_ident("bounds") {
+            if role != Role::Controls {
+                cx.error_spanned_by(
+                    attr,
+                    format!(
+                        "`#[bounds]` belongs on a control; a {} has no bounds here",
+                        role.noun()
+                    ),
+                );
+                continue;
+            }
+            if out.bounds.is_some() {
+                cx.error_spanned_by(attr, "duplicate `#[bounds]` attribute");
+                continue;
+            }
+            out.bounds = parse_bounds(cx, attr);
+        } else if path.is_ident("default") {
+            if role != Role::Params {
+                cx.error_spanned_by(
+                    attr,
+                    format!(
+                        "`#[default]` belongs on a parameter slot; a {} has no default here",
+                        role.noun()
+                    ),
+                );
+                continue;
+            }
+            if out.default_written {
+                cx.error_spanned_by(attr, "duplicate `#[default]` attribute");
+                continue;
+            }
+            out.default_written = true;
+            out.default = parse_numbers::<1>(cx, attr, "default(value)").map(|[v]| v);
+        } else if PASSTHROUGH.iter().any(|p| path.is_ident(p)) {
+            out.passthrough.push(attr.clone());
+        } else {
+            let expected = match role {
+                Role::Controls => "`#[bounds(lower, upper)]` or a doc comment",
+                Role::Params => "`#[default(value)]` or a doc comment",
+                _ => "a doc comment",
+            };
+            cx.error_spanned_by(
+                path,
+                format!(
+                    "unknown attribute `{}` on a {}; expected {expected}",
+                    quote::ToTokens::to_token_stream(path)
+                        .to_string()
+                        .replace(' ', ""),
+                    role.noun()
+                ),
+            );
+        }
+    }
+    out
+}
+
+fn parse_bounds(cx: &Ctxt, attr: &Attribute) -> Option<Bounds> {
+    let [lower, upper] = parse_numbers::<2>(cx, attr, "bounds(lower, upper)")?;
+    Some(Bounds {
+        lower,
+        upper,
+        span: match &attr.meta {
+            syn::Meta::List(list) => syn::spanned::Spanned::span(&list.tokens),
+            _ => syn::spanned::Spanned::span(attr),
+        },
+    })
+}
+
+/// Exactly `K` numeric literals (optionally negated) as the attribute's arguments.
+fn parse_numbers<const K: usize>(cx: &Ctxt, attr: &Attribute, form: &str) -> Option<[f64; K]> {
+    let args = match attr.parse_args_with(Punctuated::<Expr, Token![,]>::parse_terminated) {
+        Ok(args) => args,
+        Err(e) => {
+            cx.syn_error(syn::Error::new(
+                e.span(),
+                format!("expected `#[{form}]`: {e}"),
+            ));
+            return None;
+        }
+    };
+    if args.len() != K {
+        cx.error_spanned_by(
+            attr,
+            format!(
+                "expected `#[{form}]` with {K} number(s), found {}",
+                args.len()
+            ),
+        );
+        return None;
+    }
+    let mut out = [0.0; K];
+    let mut ok = true;
+    for (slot, expr) in out.iter_mut().zip(args.iter()) {
+        match number(expr) {
+            Some(v) => *slot = v,
+            None => {
+                cx.error_spanned_by(expr, format!("expected a number in `#[{form}]`"));
+                ok = false;
+            }
+        }
+    }
+    ok.then_some(out)
+}
+
+/// The value of `1.5`, `-40`, `-(2.0)`; `None` for anything that is not a numeric literal.
+fn number(expr: &Expr) -> Option<f64> {
+    match expr {
+        Expr::Lit(lit) => match &lit.lit {
+            Lit::Float(f) => f.base10_parse().ok(),
+            Lit::Int(i) => i.base10_parse::<i64>().ok().map(|v| v as f64),
+            _ => None,
+        },
+        Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => number(&u.expr).map(|v| -v),
+        Expr::Paren(p) => number(&p.expr),
+        Expr::Group(g) => number(&g.expr),
+        _ => None,
+    }
+}

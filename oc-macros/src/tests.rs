@@ -1,0 +1,79 @@
+//! Snapshot tests of the expansion of every model in `models/`: a change to the generated code
+//! shows up as a reviewed diff (`cargo insta review`), and a new model gets its snapshot.
+
+use quote::ToTokens;
+use syn::{Item, Meta};
+
+/// Expands the `#[oc::model]` module of a model file and pretty-prints the result.
+fn expand_file(src: &str) -> String {
+    let file: syn::File = syn::parse_str(src).expect("model file parses");
+    let mut module = file
+        .items
+        .into_iter()
+        .find_map(|item| match item {
+            Item::Mod(m) => Some(m),
+            _ => None,
+        })
+        .expect("model file holds a module");
+    let at = module
+        .attrs
+        .iter()
+        .position(|a| a.path().segments.last().is_some_and(|s| s.ident == "model"))
+        .expect("module carries #[oc::model]");
+    let attr = module.attrs.remove(at);
+    let args = match attr.meta {
+        Meta::List(list) => list.tokens,
+        _ => proc_macro2::TokenStream::new(),
+    };
+    let out = crate::expand(args, module.to_token_stream());
+    let file: syn::File = syn::parse2(out).expect("expansion parses as a file");
+    prettyplease::unparse(&file)
+}
+
+#[test]
+fn every_model_expansion_is_pinned() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .expect("models/ exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "rs"))
+        .collect();
+    files.sort();
+    assert!(
+        files.len() >= 2,
+        "models/ holds at least the BlueROV2 and a second model"
+    );
+    for path in files {
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let src = std::fs::read_to_string(&path).unwrap();
+        let expanded = expand_file(&src);
+        assert!(
+            !expanded.contains("compile_error"),
+            "{name} expands with errors:\n{expanded}"
+        );
+        insta::assert_snapshot!(name, expanded);
+    }
+}
+
+/// Errors of `check` are reported at once and each at its token.
+#[test]
+fn errors_are_collected_not_first_only() {
+    let src = r#"
+        mod bad {
+            #[states] pub struct State<S> { pub a: S }
+            #[controls] pub struct Control<S> { #[bounds(1.0, -1.0)] pub a: S }
+            #[params] pub struct Params<S> { #[default(x)] pub k: S }
+        }
+    "#;
+    let module: syn::ItemMod = syn::parse_str(src).unwrap();
+    let out = crate::expand(proc_macro2::TokenStream::new(), module.to_token_stream()).to_string();
+    let count = out.matches("compile_error").count();
+    assert_eq!(
+        count, 4,
+        "bounds, default, duplicate name, missing dynamics: {out}"
+    );
+    assert!(out.contains("greater than its upper bound"));
+    assert!(out.contains("expected a number"));
+    assert!(out.contains("duplicated name `a`"));
+    assert!(out.contains("no `dynamics` function"));
+}

@@ -1,0 +1,307 @@
+//! The discrete model: explicit RK4 over a shooting interval and its exact Jacobians.
+//!
+//! For a model [`Dynamics`] `x_dot = f(x, u, p)` and an interval `dt` split into `m` substeps of
+//! `h = dt/m`, one RK4 substep is
+//!
+//! ```text
+//! k1 = f(x, u, p),  k2 = f(x + h/2 k1, u, p),  k3 = f(x + h/2 k2, u, p),  k4 = f(x + h k3, u, p)
+//! x+ = x + h/6 (k1 + 2 k2 + 2 k3 + k4)
+//! ```
+//!
+//! with `u` and `p` held constant (zero-order hold). The Jacobians of the map `F(x, u, p)` are
+//! computed exactly, by differentiating the RK4 evaluation itself with forward-mode dual numbers:
+//! one sweep with a scalar [`Dual64`] per seeded direction (`NX + NU` sweeps for `∂F/∂[x, u]`,
+//! `NP` for `∂F/∂p`). Scalar sweeps were measured faster than one wide dual (see
+//! `../shared/STYLE.md`: ≈2.3 µs against ≈11 µs for the BlueROV2) and need no heap.
+
+use nalgebra::{SMatrix, SVector};
+use num_dual::Dual64;
+
+use crate::model::{lift, Dynamics, LeastSquares, Scalar};
+
+/// One RK4 map over `dt` with `substeps` equal substeps, in any scalar.
+#[inline(always)]
+pub fn rk4<M, S, const NX: usize, const NU: usize, const NP: usize>(
+    x: &[S; NX],
+    u: &[S; NU],
+    p: &[S; NP],
+    dt: f64,
+    substeps: usize,
+) -> [S; NX]
+where
+    M: Dynamics<NX, NU, NP>,
+    S: Scalar,
+{
+    let m = substeps.max(1);
+    let h = dt / m as f64;
+    let mut x = *x;
+    for _ in 0..m {
+        let k1 = M::rhs(&x, u, p);
+        let k2 = M::rhs(&axpy(&x, 0.5 * h, &k1), u, p);
+        let k3 = M::rhs(&axpy(&x, 0.5 * h, &k2), u, p);
+        let k4 = M::rhs(&axpy(&x, h, &k3), u, p);
+        for i in 0..NX {
+            x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
+        }
+    }
+    x
+}
+
+#[inline(always)]
+fn axpy<S: Scalar, const N: usize>(x: &[S; N], a: f64, y: &[S; N]) -> [S; N] {
+    core::array::from_fn(|i| x[i] + y[i] * a)
+}
+
+/// Converts a fixed-size vector to an array.
+#[inline(always)]
+pub fn to_array<const N: usize>(v: &SVector<f64, N>) -> [f64; N] {
+    core::array::from_fn(|i| v[i])
+}
+
+/// Converts an array to a fixed-size vector.
+#[inline(always)]
+pub fn to_vector<const N: usize>(a: &[f64; N]) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| a[i])
+}
+
+/// `a` as dual numbers whose derivative part is 1 in component `seed` and 0 elsewhere.
+#[inline(always)]
+fn seeded<const N: usize>(a: &[f64; N], seed: usize) -> [Dual64; N] {
+    core::array::from_fn(|i| Dual64::new(a[i], if i == seed { 1.0 } else { 0.0 }))
+}
+
+/// The RK4 map linearised at a point: `F(x̄ + dx, ū + du) ≈ x_next + A dx + B du`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearisation<const NX: usize, const NU: usize> {
+    /// `F(x̄, ū, p)`.
+    pub x_next: SVector<f64, NX>,
+    /// `∂F/∂x`.
+    pub a: SMatrix<f64, NX, NX>,
+    /// `∂F/∂u`.
+    pub b: SMatrix<f64, NX, NU>,
+}
+
+impl<const NX: usize, const NU: usize> Default for Linearisation<NX, NU> {
+    fn default() -> Self {
+        Self {
+            x_next: SVector::zeros(),
+            a: SMatrix::zeros(),
+            b: SMatrix::zeros(),
+        }
+    }
+}
+
+/// RK4 in `f64`.
+pub fn rk4_step<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+) -> SVector<f64, NX>
+where
+    M: Dynamics<NX, NU, NP>,
+{
+    to_vector(&rk4::<M, f64, NX, NU, NP>(
+        &to_array(x),
+        &to_array(u),
+        &to_array(p),
+        dt,
+        substeps,
+    ))
+}
+
+/// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u` (`NX + NU` dual sweeps),
+/// written into `out`. Allocation free.
+pub fn rk4_linearise<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+    out: &mut Linearisation<NX, NU>,
+) where
+    M: Dynamics<NX, NU, NP>,
+{
+    let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
+    let ud: [Dual64; NU] = lift(&ua);
+    let pd: [Dual64; NP] = lift(&pa);
+    for j in 0..NX {
+        let r = rk4::<M, Dual64, NX, NU, NP>(&seeded(&xa, j), &ud, &pd, dt, substeps);
+        for i in 0..NX {
+            out.a[(i, j)] = r[i].eps;
+        }
+        if j == 0 {
+            for i in 0..NX {
+                out.x_next[i] = r[i].re;
+            }
+        }
+    }
+    let xd: [Dual64; NX] = lift(&xa);
+    for j in 0..NU {
+        let r = rk4::<M, Dual64, NX, NU, NP>(&xd, &seeded(&ua, j), &pd, dt, substeps);
+        for i in 0..NX {
+            out.b[(i, j)] = r[i].eps;
+        }
+    }
+}
+
+/// The exact sensitivity `∂F/∂p` of the RK4 map to the parameter slots (`NP` dual sweeps).
+pub fn rk4_param_jacobian<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+) -> SMatrix<f64, NX, NP>
+where
+    M: Dynamics<NX, NU, NP>,
+{
+    let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
+    let xd: [Dual64; NX] = lift(&xa);
+    let ud: [Dual64; NU] = lift(&ua);
+    let mut jac = SMatrix::<f64, NX, NP>::zeros();
+    for j in 0..NP {
+        let r = rk4::<M, Dual64, NX, NU, NP>(&xd, &ud, &seeded(&pa, j), dt, substeps);
+        for i in 0..NX {
+            jac[(i, j)] = r[i].eps;
+        }
+    }
+    jac
+}
+
+/// The continuous right-hand side linearised at a point (for the observer's `F = ∂f/∂[x; w]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RhsLinearisation<const NX: usize, const NU: usize, const NP: usize> {
+    /// `f(x̄, ū, p̄)`.
+    pub f: SVector<f64, NX>,
+    /// `∂f/∂x`.
+    pub dfdx: SMatrix<f64, NX, NX>,
+    /// `∂f/∂u`.
+    pub dfdu: SMatrix<f64, NX, NU>,
+    /// `∂f/∂p`.
+    pub dfdp: SMatrix<f64, NX, NP>,
+}
+
+/// `f` and its exact Jacobians with respect to `x`, `u` and `p` (`NX + NU + NP` dual sweeps).
+pub fn rhs_linearise<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+) -> RhsLinearisation<NX, NU, NP>
+where
+    M: Dynamics<NX, NU, NP>,
+{
+    let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
+    let (xd, ud, pd): ([Dual64; NX], [Dual64; NU], [Dual64; NP]) =
+        (lift(&xa), lift(&ua), lift(&pa));
+    let mut out = RhsLinearisation {
+        f: to_vector(&M::rhs(&xa, &ua, &pa)),
+        dfdx: SMatrix::zeros(),
+        dfdu: SMatrix::zeros(),
+        dfdp: SMatrix::zeros(),
+    };
+    for j in 0..NX {
+        let r = M::rhs(&seeded(&xa, j), &ud, &pd);
+        for i in 0..NX {
+            out.dfdx[(i, j)] = r[i].eps;
+        }
+    }
+    for j in 0..NU {
+        let r = M::rhs(&xd, &seeded(&ua, j), &pd);
+        for i in 0..NX {
+            out.dfdu[(i, j)] = r[i].eps;
+        }
+    }
+    for j in 0..NP {
+        let r = M::rhs(&xd, &ud, &seeded(&pa, j));
+        for i in 0..NX {
+            out.dfdp[(i, j)] = r[i].eps;
+        }
+    }
+    out
+}
+
+/// The least-squares stage output linearised at a point: `y ≈ y + Cx dx + Cu du`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputLinearisation<const NX: usize, const NU: usize, const NY: usize> {
+    /// `y(x̄, ū, p)`.
+    pub y: SVector<f64, NY>,
+    /// `∂y/∂x`.
+    pub dydx: SMatrix<f64, NY, NX>,
+    /// `∂y/∂u`.
+    pub dydu: SMatrix<f64, NY, NU>,
+}
+
+impl<const NX: usize, const NU: usize, const NY: usize> Default
+    for OutputLinearisation<NX, NU, NY>
+{
+    fn default() -> Self {
+        Self {
+            y: SVector::zeros(),
+            dydx: SMatrix::zeros(),
+            dydu: SMatrix::zeros(),
+        }
+    }
+}
+
+/// The stage output `y(x, u, p)` and its exact Jacobians, written into `out`. Allocation free.
+pub fn output_linearise<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    out: &mut OutputLinearisation<NX, NU, NY>,
+) where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
+    let (xd, ud, pd): ([Dual64; NX], [Dual64; NU], [Dual64; NP]) =
+        (lift(&xa), lift(&ua), lift(&pa));
+    out.y = to_vector(&M::output(&xa, &ua, &pa));
+    for j in 0..NX {
+        let r = M::output(&seeded(&xa, j), &ud, &pd);
+        for i in 0..NY {
+            out.dydx[(i, j)] = r[i].eps;
+        }
+    }
+    for j in 0..NU {
+        let r = M::output(&xd, &seeded(&ua, j), &pd);
+        for i in 0..NY {
+            out.dydu[(i, j)] = r[i].eps;
+        }
+    }
+}
+
+/// The terminal output `y_N(x, p)` and its exact Jacobian `∂y_N/∂x`. Allocation free.
+pub fn terminal_output_linearise<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    x: &SVector<f64, NX>,
+    p: &SVector<f64, NP>,
+    y: &mut SVector<f64, NYN>,
+    dydx: &mut SMatrix<f64, NYN, NX>,
+) where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    let (xa, pa) = (to_array(x), to_array(p));
+    let pd: [Dual64; NP] = lift(&pa);
+    *y = to_vector(&M::terminal_output(&xa, &pa));
+    for j in 0..NX {
+        let r = M::terminal_output(&seeded(&xa, j), &pd);
+        for i in 0..NYN {
+            dydx[(i, j)] = r[i].eps;
+        }
+    }
+}

@@ -1,0 +1,23 @@
+//! # oc-runtime
+//!
+//! Everything of oc that does not depend on a particular vehicle:
+//!
+//! - [`model`]: the contract between the code `#[oc::model]` generates and the runtime — the
+//!   [`Scalar`] trait the model is written against, and the [`model::Dynamics`] /
+//!   [`model::LeastSquares`] traits a generated model implements;
+//! - [`integrator`]: the RK4 map of a model and its exact Jacobians by forward-mode dual numbers;
+//! - [`qp`]: the optimal-control-structured QP and its back ends (`riccati`, `clarabel`).
+//!
+//! Conventions (frames, signs, units) are in `docs/conventions.md` of the repository.
+#![deny(missing_docs)]
+
+pub mod integrator;
+pub mod model;
+pub mod qp;
+
+pub use model::Scalar;
+/// The model attribute: `#[oc::model]` with `use oc_runtime as oc;`.
+pub use oc_macros::model;
+
+pub use nalgebra;
+pub use num_dual;

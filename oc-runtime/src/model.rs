@@ -1,0 +1,78 @@
+//! The contract between generated model code and the runtime.
+//!
+//! A model written with `#[oc::model]` is a zero-sized type that implements [`Dynamics`] (the
+//! continuous-time right-hand side `x_dot = f(x, u, p)`, names, bounds and parameter defaults) and
+//! [`LeastSquares`] (the output `y(x, u, p)` of the stage cost and `y_N(x, p)` of the terminal
+//! cost). Everything that is not model specific — RK4, the dual-number Jacobians, the solvers —
+//! is generic runtime code over these traits, so the generated code stays small.
+//!
+//! Dimensions are const generics (`NX` states, `NU` controls, `NP` parameter slots, `NY` stage
+//! outputs, `NYN` terminal outputs); the macro fills them in.
+
+use num_dual::DualNum;
+
+/// The scalar a model's functions are written against: `f64` in simulation and the solver's
+/// function evaluations, num-dual's dual numbers for exact derivatives.
+///
+/// It provides ordinary arithmetic (with `f64` on the right-hand side too: `x * 2.0`), and the
+/// intrinsics `sin`, `cos`, `tan`, `abs`, `sqrt`, `powi`, `exp`, … as methods (`x.sin()`).
+/// Constants enter with `S::from(2.0)`. Note two rules of dual arithmetic: `abs` differentiates by
+/// the sign of the argument (so `x.abs() * x` is smooth at 0), and `sqrt(0)` has an infinite
+/// derivative — write `sqrt(x² + ε)` where the argument can vanish.
+pub trait Scalar: DualNum<Primitive = f64> + Copy + nalgebra::Scalar {}
+
+impl<T: DualNum<Primitive = f64> + Copy + nalgebra::Scalar> Scalar for T {}
+
+/// Continuous-time dynamics `x_dot = f(x, u, p)` of a model, with its names, bounds and defaults.
+pub trait Dynamics<const NX: usize, const NU: usize, const NP: usize>:
+    Copy + Default + Send + Sync + 'static
+{
+    /// The model's name (the module name in `models/`).
+    const NAME: &'static str;
+    /// State names, in vector order.
+    const STATE_NAMES: [&'static str; NX];
+    /// Control names, in vector order.
+    const CONTROL_NAMES: [&'static str; NU];
+    /// Parameter-slot names, in vector order.
+    const PARAM_NAMES: [&'static str; NP];
+    /// The doc comment of each parameter slot (units, meaning).
+    const PARAM_DOCS: [&'static str; NP];
+    /// Default value of each parameter slot.
+    const PARAM_DEFAULTS: [f64; NP];
+    /// Lower bound of each control (the OCP's default box constraint; `-inf` for none).
+    const CONTROL_LOWER: [f64; NU];
+    /// Upper bound of each control (`+inf` for none).
+    const CONTROL_UPPER: [f64; NU];
+    /// Default number of RK4 substeps per shooting interval (`#[oc::model(substeps = n)]`).
+    const SUBSTEPS: usize;
+
+    /// The right-hand side `f(x, u, p)`, evaluated with any [`Scalar`].
+    fn rhs<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NX];
+}
+
+/// The nonlinear least-squares cost of a model: stage output `y(x, u, p)` and terminal output
+/// `y_N(x, p)`; the OCP penalises `½‖y − y_ref‖²_W` (see `docs/conventions.md` for the scaling).
+pub trait LeastSquares<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>: Dynamics<NX, NU, NP>
+{
+    /// Names of the stage outputs, in vector order.
+    const OUTPUT_NAMES: [&'static str; NY];
+    /// Names of the terminal outputs, in vector order.
+    const TERMINAL_OUTPUT_NAMES: [&'static str; NYN];
+
+    /// Stage output `y(x, u, p)`.
+    fn output<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NY];
+    /// Terminal output `y_N(x, p)`.
+    fn terminal_output<S: Scalar>(x: &[S; NX], p: &[S; NP]) -> [S; NYN];
+}
+
+/// Lifts an `f64` array into any scalar type (constant, zero derivative).
+#[inline(always)]
+pub fn lift<S: Scalar, const N: usize>(v: &[f64; N]) -> [S; N] {
+    core::array::from_fn(|i| S::from(v[i]))
+}

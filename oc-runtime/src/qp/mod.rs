@@ -1,0 +1,238 @@
+//! The optimal-control-structured QP and its two back ends.
+//!
+//! # The QP
+//!
+//! Stages `k = 0..N-1` with decision `(x_k, u_k)` and a terminal stage `N` with `x_N`:
+//!
+//! ```text
+//! minimise   Σ_k ½ [x;u]' [Q_k S_k'; S_k R_k] [x;u] + [q_k; r_k]' [x;u]  +  ½ x_N' Q_N x_N + q_N' x_N
+//! subject to x_{k+1} = A_k x_k + B_k u_k + c_k,   x_0 = x0 (fixed),
+//!            u_lb_k <= u_k <= u_ub_k                (k = 0..N-1),
+//!            x_lb_k <= x_k <= x_ub_k                (k = 1..N; the bounds of stage 0 are ignored),
+//! ```
+//!
+//! with `±INFINITY` meaning "no bound" for a component. The data are [`OcpQp`], [`QpStage`] and
+//! [`QpTerminal`]; the solution and the multipliers are a [`QpSolution`].
+//!
+//! # Sign convention of the multipliers
+//!
+//! With the Lagrangian
+//!
+//! ```text
+//! L = f + Σ_k pi_k'(A_k x_k + B_k u_k + c_k − x_{k+1}) + Σ lam_ub'(z − ub) + Σ lam_lb'(lb − z),
+//! ```
+//!
+//! where `z` runs over the bounded components and every `lam >= 0`, stationarity reads
+//!
+//! ```text
+//! x_k, k = 1..N-1:  Q_k x_k + S_k' u_k + q_k + A_k' pi_k − pi_{k−1} + lam_x_ub_k − lam_x_lb_k = 0
+//! u_k, k = 0..N-1:  R_k u_k + S_k x_k + r_k + B_k' pi_k + lam_u_ub_k − lam_u_lb_k = 0
+//! x_N:              Q_N x_N + q_N − pi_{N−1} + lam_x_ub_N − lam_x_lb_N = 0
+//! ```
+//!
+//! The multipliers of infinite bounds are zero, and so are those of stage 0's state bounds.
+//!
+//! # Back ends
+//!
+//! - [`RiccatiSolver`]: a primal–dual interior-point method (Mehrotra predictor–corrector) whose
+//!   Newton step is a backward Riccati recursion and a forward rollout, `O(N (nx+nu)^3)`, with
+//!   fixed-size matrices and no heap allocation in [`QpSolver::solve`].
+//! - [`ClarabelQpSolver`]: the same QP assembled as a sparse conic problem for clarabel; the
+//!   generic back end, the cross-check and the baseline.
+//!
+//! [`QpSolver`] is the trait the SQP driver is generic over; [`AnyQpSolver`] picks a back end at
+//! run time from a [`QpBackend`].
+
+mod clarabel;
+mod problem;
+pub mod riccati;
+
+pub use self::clarabel::{ClarabelQpSettings, ClarabelQpSolver};
+pub use problem::{OcpQp, QpSolution, QpStage, QpTerminal};
+pub use riccati::{RiccatiSettings, RiccatiSolver};
+
+use std::str::FromStr;
+
+/// How a QP solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum QpStatus {
+    /// All residuals are below the tolerances.
+    Solved,
+    /// The iteration limit was reached first; the solution holds the last iterate.
+    MaxIterations,
+    /// The constraints appear to be inconsistent (no feasible point).
+    PrimalInfeasible,
+    /// The objective appears to be unbounded below on the feasible set.
+    DualInfeasible,
+    /// The Newton system could not be solved (e.g. a reduced Hessian that is not positive
+    /// definite even after regularisation) or the iteration stalled.
+    NumericalFailure,
+}
+
+/// Statistics of one QP solve.
+#[derive(Debug, Clone, Copy)]
+pub struct QpInfo {
+    /// How the solve ended.
+    pub status: QpStatus,
+    /// Interior-point iterations taken.
+    pub iterations: usize,
+    /// Infinity norm of the stationarity residual (gradient of the Lagrangian).
+    pub res_stat: f64,
+    /// Infinity norm of the dynamics (and initial state) residual.
+    pub res_eq: f64,
+    /// Infinity norm of the bound violation.
+    pub res_ineq: f64,
+    /// Largest complementarity product `lam_i · slack_i`.
+    pub res_comp: f64,
+    /// Objective value at the returned solution.
+    pub objective: f64,
+}
+
+/// Errors of the QP back ends: bad input, detected before the solve touches anything.
+#[derive(Debug, thiserror::Error)]
+pub enum QpError {
+    /// A NaN or infinity in the data (bounds may be infinite, but not NaN).
+    #[error("non-finite value in {what} at stage {stage}")]
+    NonFinite {
+        /// Which field (e.g. `"a"`, `"q"`, `"x_lb"`, `"x0"`).
+        what: &'static str,
+        /// Stage index (`N` for the terminal stage, 0 for `x0`).
+        stage: usize,
+    },
+    /// The QP or the solution has a different horizon than the solver was built for.
+    #[error("horizon mismatch: expected {expected}, got {got}")]
+    HorizonMismatch {
+        /// The solver's horizon.
+        expected: usize,
+        /// The horizon of the argument.
+        got: usize,
+    },
+    /// A lower bound above its upper bound.
+    #[error("invalid bounds at stage {stage}, index {index}: lower {lower} > upper {upper}")]
+    InvalidBounds {
+        /// Stage index (`N` for the terminal stage).
+        stage: usize,
+        /// Component index; inputs are numbered after the states (`nx + j` for input `j`).
+        index: usize,
+        /// The lower bound.
+        lower: f64,
+        /// The upper bound.
+        upper: f64,
+    },
+    /// The back end refused the problem (clarabel setup failure).
+    #[error("QP back end error: {0}")]
+    Backend(String),
+}
+
+/// A QP back end for the optimal-control QP with `NX` states and `NU` inputs.
+pub trait QpSolver<const NX: usize, const NU: usize>: Send {
+    /// Solves `qp`; `sol` holds the warm start on entry (used if the solver's settings ask for a
+    /// warm start) and the solution on exit.
+    ///
+    /// On `Err` (bad input) `sol` and the solver's internal state are left untouched.
+    fn solve(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError>;
+    /// The horizon `N` the solver was built for.
+    fn horizon(&self) -> usize;
+}
+
+/// The choice of QP back end (a configuration option).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QpBackend {
+    /// [`RiccatiSolver`]: structure-exploiting interior point, allocation free.
+    #[default]
+    Riccati,
+    /// [`ClarabelQpSolver`]: generic sparse conic solver.
+    Clarabel,
+}
+
+impl FromStr for QpBackend {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "riccati" => Ok(Self::Riccati),
+            "clarabel" => Ok(Self::Clarabel),
+            other => Err(format!(
+                "unknown QP back end `{other}` (expected `riccati` or `clarabel`)"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for QpBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Riccati => "riccati",
+            Self::Clarabel => "clarabel",
+        })
+    }
+}
+
+/// Either back end, chosen at run time.
+#[allow(clippy::large_enum_variant)]
+pub enum AnyQpSolver<const NX: usize, const NU: usize> {
+    /// The Riccati interior-point back end.
+    Riccati(RiccatiSolver<NX, NU>),
+    /// The clarabel back end.
+    Clarabel(ClarabelQpSolver<NX, NU>),
+}
+
+impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
+    /// A solver of `backend` for horizon `n`, with all tolerances set to `tol` and at most
+    /// `max_iter` iterations (other settings at their defaults).
+    pub fn new(backend: QpBackend, n: usize, tol: f64, max_iter: usize) -> Self {
+        match backend {
+            QpBackend::Riccati => Self::Riccati(RiccatiSolver::new(
+                n,
+                RiccatiSettings {
+                    tol_stat: tol,
+                    tol_eq: tol,
+                    tol_ineq: tol,
+                    tol_comp: tol,
+                    max_iter,
+                    ..RiccatiSettings::default()
+                },
+            )),
+            QpBackend::Clarabel => Self::Clarabel(ClarabelQpSolver::new(
+                n,
+                ClarabelQpSettings {
+                    tol,
+                    max_iter: u32::try_from(max_iter).unwrap_or(u32::MAX),
+                    verbose: false,
+                },
+            )),
+        }
+    }
+
+    /// Which back end this is.
+    pub fn backend(&self) -> QpBackend {
+        match self {
+            Self::Riccati(_) => QpBackend::Riccati,
+            Self::Clarabel(_) => QpBackend::Clarabel,
+        }
+    }
+}
+
+impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> {
+    fn solve(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError> {
+        match self {
+            Self::Riccati(s) => s.solve(qp, sol),
+            Self::Clarabel(s) => s.solve(qp, sol),
+        }
+    }
+
+    fn horizon(&self) -> usize {
+        match self {
+            Self::Riccati(s) => QpSolver::horizon(s),
+            Self::Clarabel(s) => QpSolver::horizon(s),
+        }
+    }
+}

@@ -1,0 +1,417 @@
+//! The structure-exploiting back end: a primal–dual interior-point method (Mehrotra
+//! predictor–corrector) whose Newton step is a backward Riccati recursion and a forward rollout
+//! over the stages, `O(N (nx+nu)^3)` per iteration.
+//!
+//! Only finite bounds become inequalities, each with a slack `s >= 0` and a multiplier
+//! `lam >= 0` (`z − ub + s = 0`, `lb − z + s = 0`). Every iteration
+//!
+//! 1. computes the KKT residuals (`residuals.rs`) and `μ = lam's / m`, and stops if all are
+//!    below the tolerances;
+//! 2. condenses the bounds into the Hessian diagonal and gradient and factorises the Newton
+//!    system by the Riccati recursion (`factor.rs`);
+//! 3. solves for the affine (predictor) step, takes its step length and `μ_aff`, and sets the
+//!    centring `σ = (μ_aff/μ)^3`;
+//! 4. solves for the combined step with the Mehrotra correction, reusing the factorisation;
+//! 5. takes the largest step that keeps `s, lam > 0` (fraction to the boundary 0.995).
+//!
+//! All workspace is sized in [`RiccatiSolver::new`]; [`QpSolver::solve`] does not allocate.
+
+pub(crate) mod factor;
+pub(crate) mod residuals;
+pub(crate) mod variables;
+
+use self::factor::{NewtonStage, StageFactor};
+use self::residuals::{ResNorms, StageRes};
+use self::variables::{BoxData, StageVars};
+use super::{OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+
+/// Options of [`RiccatiSolver`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RiccatiSettings {
+    /// Tolerance on the infinity norm of stationarity.
+    pub tol_stat: f64,
+    /// Tolerance on the infinity norm of the dynamics residual.
+    pub tol_eq: f64,
+    /// Tolerance on the infinity norm of the bound residual.
+    pub tol_ineq: f64,
+    /// Tolerance on the largest complementarity product `lam_i s_i`.
+    pub tol_comp: f64,
+    /// Maximum number of interior-point iterations.
+    pub max_iter: usize,
+    /// Start from the primal–dual guess passed in the solution (pushed into the interior)
+    /// instead of a cold start.
+    pub warm_start: bool,
+    /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB`; it is
+    /// raised automatically (up to `1e-4` relative) if a Cholesky factorisation fails.
+    pub reg: f64,
+}
+
+impl Default for RiccatiSettings {
+    fn default() -> Self {
+        Self {
+            tol_stat: 1e-8,
+            tol_eq: 1e-8,
+            tol_ineq: 1e-8,
+            tol_comp: 1e-8,
+            max_iter: 50,
+            warm_start: false,
+            reg: 1e-12,
+        }
+    }
+}
+
+/// Fraction to the boundary.
+const TAU: f64 = 0.995;
+/// How far a warm start is pushed into the interior (slacks and multipliers at least this).
+const WARM_PUSH: f64 = 1e-2;
+/// Smallest centring target `σμ`, relative to `tol_comp`.
+const MU_FLOOR: f64 = 0.1;
+/// Step length below which an iteration counts as stalled.
+const STALL_STEP: f64 = 1e-8;
+/// Stalled iterations in a row before giving up.
+const STALL_ITERS: usize = 3;
+/// Multipliers above this while the primal residual is not converged: primal infeasible.
+const LAM_INFEASIBLE: f64 = 1e10;
+/// Primal iterates above this: unbounded (dual infeasible).
+const Z_UNBOUNDED: f64 = 1e12;
+
+/// The Riccati interior-point QP solver for horizon `N`, `NX` states and `NU` inputs.
+pub struct RiccatiSolver<const NX: usize, const NU: usize> {
+    n: usize,
+    settings: RiccatiSettings,
+    bx: Vec<BoxData<NX>>,
+    bu: Vec<BoxData<NU>>,
+    it: Vec<StageVars<NX, NU>>,
+    aff: Vec<StageVars<NX, NU>>,
+    step: Vec<StageVars<NX, NU>>,
+    res: Vec<StageRes<NX, NU>>,
+    rhs: Vec<NewtonStage<NX, NU>>,
+    fac: Vec<StageFactor<NX, NU>>,
+    last_reg: f64,
+}
+
+impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
+    /// A solver for horizon `n`; all memory is taken here.
+    pub fn new(n: usize, settings: RiccatiSettings) -> Self {
+        Self {
+            n,
+            settings,
+            bx: vec![BoxData::none(); n + 1],
+            bu: vec![BoxData::none(); n + 1],
+            it: vec![StageVars::zeros(); n + 1],
+            aff: vec![StageVars::zeros(); n + 1],
+            step: vec![StageVars::zeros(); n + 1],
+            res: vec![StageRes::zeros(); n + 1],
+            rhs: vec![NewtonStage::zeros(); n + 1],
+            fac: vec![StageFactor::new(); n + 1],
+            last_reg: 0.0,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &RiccatiSettings {
+        &self.settings
+    }
+
+    /// The settings, to change between solves.
+    pub fn settings_mut(&mut self) -> &mut RiccatiSettings {
+        &mut self.settings
+    }
+
+    /// The largest regularisation of a reduced Hessian in the last factorisation.
+    pub fn last_regularisation(&self) -> f64 {
+        self.last_reg
+    }
+
+    /// Copies the bounds into the masked form; returns the number of finite bounds.
+    fn setup_bounds(&mut self, qp: &OcpQp<NX, NU>) -> usize {
+        let n = self.n;
+        let mut m = 0;
+        for k in 0..=n {
+            if k == 0 {
+                self.bx[0] = BoxData::none();
+            } else if k < n {
+                m += self.bx[k].set(&qp.stages[k].x_lb, &qp.stages[k].x_ub);
+            } else {
+                m += self.bx[k].set(&qp.terminal.x_lb, &qp.terminal.x_ub);
+            }
+            if k < n {
+                m += self.bu[k].set(&qp.stages[k].u_lb, &qp.stages[k].u_ub);
+            } else {
+                self.bu[k] = BoxData::none();
+            }
+        }
+        m
+    }
+
+    /// The initial iterate: a cold start (zero primal and dual, unit slacks and multipliers) or
+    /// the guess in `sol`, pushed into the interior.
+    fn initialise(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) {
+        let n = self.n;
+        let warm = self.settings.warm_start;
+        let zx = nalgebra::SVector::<f64, NX>::zeros();
+        let zu = nalgebra::SVector::<f64, NU>::zeros();
+        for k in 0..=n {
+            let v = &mut self.it[k];
+            v.x = if k == 0 {
+                qp.x0
+            } else if warm {
+                sol.x[k]
+            } else {
+                zx
+            };
+            v.u = if k < n && warm { sol.u[k] } else { zu };
+            v.pi = if k < n && warm { sol.pi[k] } else { zx };
+            if warm {
+                let (ulb, uub) = if k < n {
+                    (sol.lam_u_lb[k], sol.lam_u_ub[k])
+                } else {
+                    (zu, zu)
+                };
+                v.bx.init(
+                    &v.x,
+                    &self.bx[k],
+                    &sol.lam_x_lb[k],
+                    &sol.lam_x_ub[k],
+                    WARM_PUSH,
+                    WARM_PUSH,
+                );
+                v.bu.init(&v.u, &self.bu[k], &ulb, &uub, WARM_PUSH, WARM_PUSH);
+            } else {
+                v.bx.init(&v.x, &self.bx[k], &zx, &zx, 1.0, 1.0);
+                v.bu.init(&v.u, &self.bu[k], &zu, &zu, 1.0, 1.0);
+            }
+        }
+    }
+
+    /// Condenses the bounds into `rhs` for the complementarity target `σμ` (and the Mehrotra
+    /// correction of `self.aff` if `corrector`).
+    fn assemble(&mut self, sigma_mu: f64, corrector: bool) {
+        let n = self.n;
+        for k in 0..=n {
+            let v = &self.it[k];
+            let r = &self.res[k];
+            let aff = if corrector { Some(&self.aff[k]) } else { None };
+            let (rc_lb, rc_ub) = v.bx.comp_rhs(&self.bx[k], aff.map(|a| &a.bx), sigma_mu);
+            let (dx, gx) =
+                v.bx.condense(&self.bx[k], &r.rx_lb, &r.rx_ub, &rc_lb, &rc_ub);
+            let (rc_lb, rc_ub) = v.bu.comp_rhs(&self.bu[k], aff.map(|a| &a.bu), sigma_mu);
+            let (du, gu) =
+                v.bu.condense(&self.bu[k], &r.ru_lb, &r.ru_ub, &rc_lb, &rc_ub);
+            let h = &mut self.rhs[k];
+            h.dx = dx;
+            h.gx = r.stat_x + gx;
+            h.du = du;
+            h.gu = r.stat_u + gu;
+            h.c = r.eq;
+        }
+    }
+
+    /// Solves the factorised Newton system into `self.step` (or `self.aff` for the predictor),
+    /// with the slack and multiplier steps; returns the largest feasible step length `<= cap`.
+    fn newton_step(&mut self, qp: &OcpQp<NX, NU>, sigma_mu: f64, corrector: bool, cap: f64) -> f64 {
+        let out = if corrector {
+            &mut self.step
+        } else {
+            &mut self.aff
+        };
+        factor::solve(qp, &self.rhs, &mut self.fac, out);
+        let mut alpha = cap;
+        for k in 0..=self.n {
+            let v = &self.it[k];
+            let r = &self.res[k];
+            let aff = if corrector { Some(&self.aff[k]) } else { None };
+            let (bx_aff, bu_aff) = (aff.map(|a| a.bx), aff.map(|a| a.bu));
+            let d = if corrector {
+                &mut self.step[k]
+            } else {
+                &mut self.aff[k]
+            };
+            let (rc_lb, rc_ub) = v.bx.comp_rhs(&self.bx[k], bx_aff.as_ref(), sigma_mu);
+            let dx = d.x;
+            v.bx.expand(
+                &self.bx[k],
+                &dx,
+                &r.rx_lb,
+                &r.rx_ub,
+                &rc_lb,
+                &rc_ub,
+                &mut d.bx,
+            );
+            let (rc_lb, rc_ub) = v.bu.comp_rhs(&self.bu[k], bu_aff.as_ref(), sigma_mu);
+            let du = d.u;
+            v.bu.expand(
+                &self.bu[k],
+                &du,
+                &r.ru_lb,
+                &r.ru_ub,
+                &rc_lb,
+                &rc_ub,
+                &mut d.bu,
+            );
+            alpha = v.bx.max_step(&d.bx, alpha);
+            alpha = v.bu.max_step(&d.bu, alpha);
+        }
+        alpha
+    }
+
+    fn step_is_finite(&self) -> bool {
+        self.step.iter().all(StageVars::is_finite)
+    }
+
+    fn write_solution(&self, sol: &mut QpSolution<NX, NU>) {
+        let n = self.n;
+        for k in 0..=n {
+            let v = &self.it[k];
+            sol.x[k] = v.x;
+            if k == 0 {
+                sol.lam_x_lb[0].fill(0.0);
+                sol.lam_x_ub[0].fill(0.0);
+            } else {
+                sol.lam_x_lb[k] = v.bx.lam_lb;
+                sol.lam_x_ub[k] = v.bx.lam_ub;
+            }
+            if k < n {
+                sol.u[k] = v.u;
+                sol.pi[k] = v.pi;
+                sol.lam_u_lb[k] = v.bu.lam_lb;
+                sol.lam_u_ub[k] = v.bu.lam_ub;
+            }
+        }
+    }
+
+    fn converged(&self, nr: &ResNorms) -> bool {
+        let s = &self.settings;
+        nr.stat <= s.tol_stat
+            && nr.eq <= s.tol_eq
+            && nr.ineq <= s.tol_ineq
+            && nr.comp_max <= s.tol_comp
+    }
+
+    fn primal_converged(&self, nr: &ResNorms) -> bool {
+        nr.eq <= self.settings.tol_eq && nr.ineq <= self.settings.tol_ineq
+    }
+
+    /// The interior-point loop, on validated data of the right horizon.
+    fn run(&mut self, qp: &OcpQp<NX, NU>, sol: &mut QpSolution<NX, NU>) -> QpInfo {
+        let m = self.setup_bounds(qp);
+        self.initialise(qp, sol);
+        let mut iterations = 0;
+        let mut stalled = 0;
+        let mut last_reg = 0.0_f64;
+        let (status, nr) = loop {
+            let nr = residuals::compute(qp, &self.bx, &self.bu, &self.it, &mut self.res, m);
+            if self.converged(&nr) {
+                break (QpStatus::Solved, nr);
+            }
+            if !(nr.stat.is_finite() && nr.eq.is_finite() && nr.ineq.is_finite()) {
+                break (QpStatus::NumericalFailure, nr);
+            }
+            if nr.lam_max > LAM_INFEASIBLE && !self.primal_converged(&nr) {
+                break (QpStatus::PrimalInfeasible, nr);
+            }
+            if nr.z_max > Z_UNBOUNDED {
+                break (QpStatus::DualInfeasible, nr);
+            }
+            if stalled >= STALL_ITERS {
+                let status = if self.primal_converged(&nr) {
+                    QpStatus::NumericalFailure
+                } else {
+                    QpStatus::PrimalInfeasible
+                };
+                break (status, nr);
+            }
+            if iterations >= self.settings.max_iter {
+                break (QpStatus::MaxIterations, nr);
+            }
+            iterations += 1;
+
+            // Predictor.
+            self.assemble(0.0, false);
+            match factor::factorize(qp, &self.rhs, self.settings.reg, &mut self.fac) {
+                Ok(r) => last_reg = last_reg.max(r),
+                Err(_) => break (QpStatus::NumericalFailure, nr),
+            }
+            let alpha = if m == 0 {
+                // No inequalities: one Newton step of the equality-constrained QP (the bound
+                // parts of the step come out zero).
+                self.newton_step(qp, 0.0, true, 1.0)
+            } else {
+                let alpha_aff = self.newton_step(qp, 0.0, false, 1.0);
+                let mut comp_aff = 0.0;
+                for k in 0..=self.n {
+                    let (v, a) = (&self.it[k], &self.aff[k]);
+                    comp_aff += v.bx.comp_after(&self.bx[k], &a.bx, alpha_aff);
+                    comp_aff += v.bu.comp_after(&self.bu[k], &a.bu, alpha_aff);
+                }
+                let mu_aff = comp_aff / m as f64;
+                let sigma = if nr.mu > 0.0 {
+                    (mu_aff / nr.mu).powi(3).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                // Corrector.
+                // Do not drive complementarity far below its tolerance: tiny slacks make the
+                // condensed Hessian ill-conditioned and stall stationarity.
+                let sigma_mu = (sigma * nr.mu).max(MU_FLOOR * self.settings.tol_comp);
+                self.assemble(sigma_mu, true);
+                TAU * self.newton_step(qp, sigma_mu, true, 1.0 / TAU)
+            };
+            if !self.step_is_finite() || !alpha.is_finite() {
+                break (QpStatus::NumericalFailure, nr);
+            }
+            stalled = if alpha < STALL_STEP { stalled + 1 } else { 0 };
+            for k in 0..=self.n {
+                let d = self.step[k];
+                let v = &mut self.it[k];
+                if k > 0 {
+                    v.x.axpy(alpha, &d.x, 1.0);
+                }
+                if k < self.n {
+                    v.u.axpy(alpha, &d.u, 1.0);
+                    v.pi.axpy(alpha, &d.pi, 1.0);
+                }
+                v.bx.axpy(alpha, &d.bx);
+                v.bu.axpy(alpha, &d.bu);
+            }
+        };
+        self.last_reg = last_reg;
+        self.write_solution(sol);
+        QpInfo {
+            status,
+            iterations,
+            res_stat: nr.stat,
+            res_eq: nr.eq,
+            res_ineq: nr.ineq,
+            res_comp: nr.comp_max,
+            objective: qp.objective(sol),
+        }
+    }
+}
+
+impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for RiccatiSolver<NX, NU> {
+    fn solve(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError> {
+        if qp.horizon() != self.n {
+            return Err(QpError::HorizonMismatch {
+                expected: self.n,
+                got: qp.horizon(),
+            });
+        }
+        if !sol.has_horizon(self.n) {
+            return Err(QpError::HorizonMismatch {
+                expected: self.n,
+                got: sol.horizon(),
+            });
+        }
+        qp.validate()?;
+        Ok(self.run(qp, sol))
+    }
+
+    fn horizon(&self) -> usize {
+        self.n
+    }
+}

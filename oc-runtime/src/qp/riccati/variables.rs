@@ -1,0 +1,304 @@
+//! Iterates of the interior-point method: primal variables, dynamics multipliers, and the slacks
+//! and multipliers of the box bounds, per stage; and the box operations the IPM is built from.
+//!
+//! Every bound is stored for every component; a mask (1.0 for a finite bound, 0.0 for an
+//! infinite one) switches it on. A masked-out component keeps slack 1 and multiplier 0 and
+//! contributes nothing to residuals, Hessian, or step lengths.
+
+use nalgebra::SVector;
+
+/// The bounds of one vector of dimension `D` as the IPM sees them.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BoxData<const D: usize> {
+    /// Lower bounds, 0 where there is none.
+    pub lb: SVector<f64, D>,
+    /// Upper bounds, 0 where there is none.
+    pub ub: SVector<f64, D>,
+    /// 1 where the lower bound is finite, else 0.
+    pub m_lb: SVector<f64, D>,
+    /// 1 where the upper bound is finite, else 0.
+    pub m_ub: SVector<f64, D>,
+}
+
+impl<const D: usize> BoxData<D> {
+    /// No bounds.
+    pub fn none() -> Self {
+        Self {
+            lb: SVector::zeros(),
+            ub: SVector::zeros(),
+            m_lb: SVector::zeros(),
+            m_ub: SVector::zeros(),
+        }
+    }
+
+    /// The bounds `lb <= z <= ub`, infinite entries masked out. Returns the number of finite
+    /// bounds.
+    pub fn set(&mut self, lb: &SVector<f64, D>, ub: &SVector<f64, D>) -> usize {
+        let mut count = 0;
+        for i in 0..D {
+            let (l, u) = (lb[i], ub[i]);
+            let (fl, fu) = (l.is_finite(), u.is_finite());
+            self.lb[i] = if fl { l } else { 0.0 };
+            self.ub[i] = if fu { u } else { 0.0 };
+            self.m_lb[i] = if fl { 1.0 } else { 0.0 };
+            self.m_ub[i] = if fu { 1.0 } else { 0.0 };
+            count += usize::from(fl) + usize::from(fu);
+        }
+        count
+    }
+}
+
+/// Slacks and multipliers of the bounds of one vector (or their steps):
+/// `z - ub + s_ub = 0`, `lb - z + s_lb = 0`, `s, lam >= 0`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BoxVars<const D: usize> {
+    /// Slack of the lower bound.
+    pub s_lb: SVector<f64, D>,
+    /// Slack of the upper bound.
+    pub s_ub: SVector<f64, D>,
+    /// Multiplier of the lower bound.
+    pub lam_lb: SVector<f64, D>,
+    /// Multiplier of the upper bound.
+    pub lam_ub: SVector<f64, D>,
+}
+
+impl<const D: usize> BoxVars<D> {
+    /// All zero (a step).
+    pub fn zeros() -> Self {
+        Self {
+            s_lb: SVector::zeros(),
+            s_ub: SVector::zeros(),
+            lam_lb: SVector::zeros(),
+            lam_ub: SVector::zeros(),
+        }
+    }
+
+    /// Slacks and multipliers pushed at least `thr` into the interior for the primal point `z`:
+    /// `s = max(gap, thr)`, `lam = max(lam_guess, thr)`; masked-out entries get `s = 1`,
+    /// `lam = 0`.
+    pub fn init(
+        &mut self,
+        z: &SVector<f64, D>,
+        bd: &BoxData<D>,
+        lam_lb: &SVector<f64, D>,
+        lam_ub: &SVector<f64, D>,
+        thr_s: f64,
+        thr_lam: f64,
+    ) {
+        for i in 0..D {
+            if bd.m_lb[i] > 0.0 {
+                self.s_lb[i] = (z[i] - bd.lb[i]).max(thr_s);
+                self.lam_lb[i] = lam_lb[i].max(thr_lam);
+            } else {
+                self.s_lb[i] = 1.0;
+                self.lam_lb[i] = 0.0;
+            }
+            if bd.m_ub[i] > 0.0 {
+                self.s_ub[i] = (bd.ub[i] - z[i]).max(thr_s);
+                self.lam_ub[i] = lam_ub[i].max(thr_lam);
+            } else {
+                self.s_ub[i] = 1.0;
+                self.lam_ub[i] = 0.0;
+            }
+        }
+    }
+
+    /// Residuals of the bound equations at `z`: `(r_lb, r_ub)`, masked.
+    pub fn residual(
+        &self,
+        z: &SVector<f64, D>,
+        bd: &BoxData<D>,
+    ) -> (SVector<f64, D>, SVector<f64, D>) {
+        let r_lb = (bd.lb - z + self.s_lb).component_mul(&bd.m_lb);
+        let r_ub = (z - bd.ub + self.s_ub).component_mul(&bd.m_ub);
+        (r_lb, r_ub)
+    }
+
+    /// `lam_ub - lam_lb`, the bounds' contribution to stationarity.
+    pub fn lam_net(&self) -> SVector<f64, D> {
+        self.lam_ub - self.lam_lb
+    }
+
+    /// Complementarity residuals `r_c = lam∘s + corr∘ − σμ` (masked), where `corr` is the
+    /// Mehrotra second-order term `dlam_aff∘ds_aff` of the affine step `aff` if given.
+    pub fn comp_rhs(
+        &self,
+        bd: &BoxData<D>,
+        aff: Option<&BoxVars<D>>,
+        sigma_mu: f64,
+    ) -> (SVector<f64, D>, SVector<f64, D>) {
+        let mut rc_lb = self.lam_lb.component_mul(&self.s_lb);
+        let mut rc_ub = self.lam_ub.component_mul(&self.s_ub);
+        if let Some(a) = aff {
+            rc_lb += a.lam_lb.component_mul(&a.s_lb);
+            rc_ub += a.lam_ub.component_mul(&a.s_ub);
+        }
+        rc_lb.add_scalar_mut(-sigma_mu);
+        rc_ub.add_scalar_mut(-sigma_mu);
+        (rc_lb.component_mul(&bd.m_lb), rc_ub.component_mul(&bd.m_ub))
+    }
+
+    /// Condensing: the diagonal `lam_lb/s_lb + lam_ub/s_ub` the bounds add to the Hessian, and
+    /// the term `(lam_ub∘r_ub − rc_ub)/s_ub + (rc_lb − lam_lb∘r_lb)/s_lb` they add to the
+    /// gradient of the Newton system.
+    pub fn condense(
+        &self,
+        bd: &BoxData<D>,
+        r_lb: &SVector<f64, D>,
+        r_ub: &SVector<f64, D>,
+        rc_lb: &SVector<f64, D>,
+        rc_ub: &SVector<f64, D>,
+    ) -> (SVector<f64, D>, SVector<f64, D>) {
+        let mut diag = SVector::<f64, D>::zeros();
+        let mut grad = SVector::<f64, D>::zeros();
+        for i in 0..D {
+            if bd.m_lb[i] > 0.0 {
+                diag[i] += self.lam_lb[i] / self.s_lb[i];
+                grad[i] += (rc_lb[i] - self.lam_lb[i] * r_lb[i]) / self.s_lb[i];
+            }
+            if bd.m_ub[i] > 0.0 {
+                diag[i] += self.lam_ub[i] / self.s_ub[i];
+                grad[i] += (self.lam_ub[i] * r_ub[i] - rc_ub[i]) / self.s_ub[i];
+            }
+        }
+        (diag, grad)
+    }
+
+    /// Expansion: the steps of slacks and multipliers (written into `step`) from the primal
+    /// step `dz`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn expand(
+        &self,
+        bd: &BoxData<D>,
+        dz: &SVector<f64, D>,
+        r_lb: &SVector<f64, D>,
+        r_ub: &SVector<f64, D>,
+        rc_lb: &SVector<f64, D>,
+        rc_ub: &SVector<f64, D>,
+        step: &mut BoxVars<D>,
+    ) {
+        for i in 0..D {
+            if bd.m_lb[i] > 0.0 {
+                let ds = -r_lb[i] + dz[i];
+                step.s_lb[i] = ds;
+                step.lam_lb[i] = (-rc_lb[i] - self.lam_lb[i] * ds) / self.s_lb[i];
+            } else {
+                step.s_lb[i] = 0.0;
+                step.lam_lb[i] = 0.0;
+            }
+            if bd.m_ub[i] > 0.0 {
+                let ds = -r_ub[i] - dz[i];
+                step.s_ub[i] = ds;
+                step.lam_ub[i] = (-rc_ub[i] - self.lam_ub[i] * ds) / self.s_ub[i];
+            } else {
+                step.s_ub[i] = 0.0;
+                step.lam_ub[i] = 0.0;
+            }
+        }
+    }
+
+    /// Largest `alpha <= alpha` with `s + alpha ds >= 0` and `lam + alpha dlam >= 0`.
+    pub fn max_step(&self, step: &BoxVars<D>, mut alpha: f64) -> f64 {
+        let pairs = [
+            (&self.s_lb, &step.s_lb),
+            (&self.s_ub, &step.s_ub),
+            (&self.lam_lb, &step.lam_lb),
+            (&self.lam_ub, &step.lam_ub),
+        ];
+        for (v, dv) in pairs {
+            for i in 0..D {
+                if dv[i] < 0.0 {
+                    alpha = alpha.min(-v[i] / dv[i]);
+                }
+            }
+        }
+        alpha
+    }
+
+    /// `Σ (s + alpha ds)∘(lam + alpha dlam)` over the finite bounds.
+    pub fn comp_after(&self, bd: &BoxData<D>, step: &BoxVars<D>, alpha: f64) -> f64 {
+        let lb = (self.s_lb + step.s_lb * alpha)
+            .component_mul(&(self.lam_lb + step.lam_lb * alpha))
+            .dot(&bd.m_lb);
+        let ub = (self.s_ub + step.s_ub * alpha)
+            .component_mul(&(self.lam_ub + step.lam_ub * alpha))
+            .dot(&bd.m_ub);
+        lb + ub
+    }
+
+    /// `self += alpha step`.
+    pub fn axpy(&mut self, alpha: f64, step: &BoxVars<D>) {
+        self.s_lb.axpy(alpha, &step.s_lb, 1.0);
+        self.s_ub.axpy(alpha, &step.s_ub, 1.0);
+        self.lam_lb.axpy(alpha, &step.lam_lb, 1.0);
+        self.lam_ub.axpy(alpha, &step.lam_ub, 1.0);
+    }
+
+    /// `(Σ lam∘s, max lam∘s, max lam)` over the finite bounds.
+    pub fn comp_stats(&self, bd: &BoxData<D>) -> (f64, f64, f64) {
+        let (mut sum, mut max, mut lmax) = (0.0, 0.0_f64, 0.0_f64);
+        for i in 0..D {
+            if bd.m_lb[i] > 0.0 {
+                let c = self.lam_lb[i] * self.s_lb[i];
+                sum += c;
+                max = max.max(c);
+                lmax = lmax.max(self.lam_lb[i]);
+            }
+            if bd.m_ub[i] > 0.0 {
+                let c = self.lam_ub[i] * self.s_ub[i];
+                sum += c;
+                max = max.max(c);
+                lmax = lmax.max(self.lam_ub[i]);
+            }
+        }
+        (sum, max, lmax)
+    }
+
+    /// Whether every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.s_lb
+            .iter()
+            .chain(self.s_ub.iter())
+            .chain(self.lam_lb.iter())
+            .chain(self.lam_ub.iter())
+            .all(|v| v.is_finite())
+    }
+}
+
+/// The iterate (or a step) of one stage `k = 0..=N`. At `k = N` only `x` and the state bounds
+/// are used; at `k = 0` the state bounds are empty.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StageVars<const NX: usize, const NU: usize> {
+    /// State `x_k`.
+    pub x: SVector<f64, NX>,
+    /// Input `u_k`.
+    pub u: SVector<f64, NU>,
+    /// Multiplier `pi_k` of the dynamics from `k` to `k+1`.
+    pub pi: SVector<f64, NX>,
+    /// Slacks and multipliers of the state bounds.
+    pub bx: BoxVars<NX>,
+    /// Slacks and multipliers of the input bounds.
+    pub bu: BoxVars<NU>,
+}
+
+impl<const NX: usize, const NU: usize> StageVars<NX, NU> {
+    /// All zero.
+    pub fn zeros() -> Self {
+        Self {
+            x: SVector::zeros(),
+            u: SVector::zeros(),
+            pi: SVector::zeros(),
+            bx: BoxVars::zeros(),
+            bu: BoxVars::zeros(),
+        }
+    }
+
+    /// Whether every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.x.iter().all(|v| v.is_finite())
+            && self.u.iter().all(|v| v.is_finite())
+            && self.pi.iter().all(|v| v.is_finite())
+            && self.bx.is_finite()
+            && self.bu.is_finite()
+    }
+}

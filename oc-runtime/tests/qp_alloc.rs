@@ -1,0 +1,99 @@
+//! The Riccati solver makes no heap allocation in `solve` after construction.
+
+mod qp_common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use oc_runtime::qp::{QpSolution, QpSolver, QpStatus, RiccatiSettings, RiccatiSolver};
+use qp_common::{random_qp, Gen};
+
+/// Counts the allocations of the current thread (the test's), so the harness' own threads do
+/// not disturb the count.
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn bump() {
+    // `try_with`: the thread-local may already be gone while a thread shuts down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCS.with(Cell::get)
+}
+
+#[test]
+fn riccati_solve_does_not_allocate() {
+    let g = Gen {
+        input_bounds: true,
+        state_bounds: true,
+        grad_scale: 3.0,
+    };
+    let n = 20;
+    let qps: Vec<_> = (0..5).map(|s| random_qp::<12, 4>(n, 200 + s, g)).collect();
+    let mut sols: Vec<QpSolution<12, 4>> = (0..qps.len()).map(|_| QpSolution::new(n)).collect();
+    let mut solver = RiccatiSolver::<12, 4>::new(n, RiccatiSettings::default());
+    let mut warm = RiccatiSolver::<12, 4>::new(
+        n,
+        RiccatiSettings {
+            warm_start: true,
+            ..RiccatiSettings::default()
+        },
+    );
+    let first = solver.solve(&qps[0], &mut sols[0]).expect("valid");
+    assert_eq!(first.status, QpStatus::Solved);
+
+    let before = allocations();
+    let mut statuses = [QpStatus::NumericalFailure; 10];
+    for (i, status) in statuses.iter_mut().enumerate() {
+        let j = i % qps.len();
+        let s = if i % 2 == 0 { &mut solver } else { &mut warm };
+        match s.solve(&qps[j], &mut sols[j]) {
+            Ok(info) => *status = info.status,
+            Err(_) => *status = QpStatus::NumericalFailure,
+        }
+    }
+    let after = allocations();
+    assert_eq!(
+        after - before,
+        0,
+        "solve allocated {} times",
+        after - before
+    );
+    assert!(
+        statuses.iter().all(|s| *s == QpStatus::Solved),
+        "{statuses:?}"
+    );
+}
+
+#[test]
+fn counter_sees_allocations() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 100]);
+    assert!(allocations() > before);
+    drop(v);
+}

@@ -1,0 +1,3 @@
+//! One module per subcommand of `oc`.
+
+pub mod model;

@@ -1,0 +1,250 @@
+//! `oc model NAME`: what a model declares and one linearisation of its RK4 map.
+
+use nalgebra::{SMatrix, SVector};
+use oc_runtime::integrator::{rk4_linearise, Linearisation};
+use oc_runtime::model::LeastSquares;
+use serde::Serialize;
+
+/// Options of `oc model`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// The model: `bluerov2` or `cart_pole`.
+    #[arg(default_value = "bluerov2")]
+    pub name: String,
+    /// Shooting interval of the linearisation (s).
+    #[arg(long, default_value_t = 0.05)]
+    pub dt: f64,
+    /// State at which to linearise, comma-separated in state order (default: zero).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub x: Option<Vec<f64>>,
+    /// Control at which to linearise, comma-separated in control order (default: the midpoint of
+    /// the bounds, 0 where unbounded).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub u: Option<Vec<f64>>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            name: "bluerov2".into(),
+            dt: 0.05,
+            x: None,
+            u: None,
+            json: false,
+        }
+    }
+}
+
+/// Errors of `oc model`.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The name is not a model of `models/`.
+    #[error("unknown model `{0}`; known models: bluerov2, cart_pole")]
+    Unknown(String),
+    /// A vector option has the wrong length.
+    #[error("--{what} has {got} values, the model has {expected}")]
+    Length {
+        /// Which option.
+        what: &'static str,
+        /// Values given.
+        got: usize,
+        /// Values expected.
+        expected: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("--{0} contains a value that is not finite")]
+    NotFinite(&'static str),
+    /// The step is not positive.
+    #[error("--dt must be positive and finite, got {0}")]
+    Dt(f64),
+}
+
+#[derive(Serialize)]
+struct Description {
+    model: &'static str,
+    nx: usize,
+    nu: usize,
+    np: usize,
+    ny: usize,
+    nyn: usize,
+    rk4_substeps: usize,
+    states: Vec<&'static str>,
+    controls: Vec<Control>,
+    params: Vec<Param>,
+    outputs: Vec<&'static str>,
+    terminal_outputs: Vec<&'static str>,
+    linearisation: Lin,
+}
+
+#[derive(Serialize)]
+struct Control {
+    name: &'static str,
+    lower: Option<f64>,
+    upper: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Param {
+    name: &'static str,
+    default: f64,
+    doc: &'static str,
+}
+
+#[derive(Serialize)]
+struct Lin {
+    dt: f64,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    x_next: Vec<f64>,
+    /// Row-major `∂F/∂x`.
+    a: Vec<Vec<f64>>,
+    /// Row-major `∂F/∂u`.
+    b: Vec<Vec<f64>>,
+}
+
+/// Runs `oc model`.
+pub fn run(args: &Args) -> Result<(), ModelError> {
+    if !(args.dt.is_finite() && args.dt > 0.0) {
+        return Err(ModelError::Dt(args.dt));
+    }
+    let d = match args.name.as_str() {
+        "bluerov2" => describe::<generated::bluerov2::Model, 12, 4, 16, 16, 12>(args)?,
+        "cart_pole" | "cart-pole" => describe::<generated::cart_pole::Model, 4, 1, 3, 5, 4>(args)?,
+        other => return Err(ModelError::Unknown(other.to_string())),
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&d).expect("serialisable")
+        );
+    } else {
+        print_text(&d);
+    }
+    Ok(())
+}
+
+fn vector<const N: usize>(
+    what: &'static str,
+    given: &Option<Vec<f64>>,
+    default: impl Fn(usize) -> f64,
+) -> Result<SVector<f64, N>, ModelError> {
+    match given {
+        None => Ok(SVector::from_fn(|i, _| default(i))),
+        Some(v) if v.len() != N => Err(ModelError::Length {
+            what,
+            got: v.len(),
+            expected: N,
+        }),
+        Some(v) if v.iter().any(|x| !x.is_finite()) => Err(ModelError::NotFinite(what)),
+        Some(v) => Ok(SVector::from_column_slice(v)),
+    }
+}
+
+fn describe<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    args: &Args,
+) -> Result<Description, ModelError>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    let x = vector::<NX>("x", &args.x, |_| 0.0)?;
+    let u = vector::<NU>("u", &args.u, |i| {
+        let (lo, hi) = (M::CONTROL_LOWER[i], M::CONTROL_UPPER[i]);
+        if lo.is_finite() && hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            0.0
+        }
+    })?;
+    let p = SVector::<f64, NP>::from_column_slice(&M::PARAM_DEFAULTS);
+    let mut lin = Linearisation::<NX, NU>::default();
+    rk4_linearise::<M, NX, NU, NP>(&x, &u, &p, args.dt, M::SUBSTEPS, &mut lin);
+    let rows = |m: &dyn Fn(usize, usize) -> f64, r: usize, c: usize| -> Vec<Vec<f64>> {
+        (0..r).map(|i| (0..c).map(|j| m(i, j)).collect()).collect()
+    };
+    let a: SMatrix<f64, NX, NX> = lin.a;
+    let b: SMatrix<f64, NX, NU> = lin.b;
+    let finite = |v: f64| v.is_finite().then_some(v);
+    Ok(Description {
+        model: M::NAME,
+        nx: NX,
+        nu: NU,
+        np: NP,
+        ny: NY,
+        nyn: NYN,
+        rk4_substeps: M::SUBSTEPS,
+        states: M::STATE_NAMES.to_vec(),
+        controls: (0..NU)
+            .map(|i| Control {
+                name: M::CONTROL_NAMES[i],
+                lower: finite(M::CONTROL_LOWER[i]),
+                upper: finite(M::CONTROL_UPPER[i]),
+            })
+            .collect(),
+        params: (0..NP)
+            .map(|i| Param {
+                name: M::PARAM_NAMES[i],
+                default: M::PARAM_DEFAULTS[i],
+                doc: M::PARAM_DOCS[i],
+            })
+            .collect(),
+        outputs: M::OUTPUT_NAMES.to_vec(),
+        terminal_outputs: M::TERMINAL_OUTPUT_NAMES.to_vec(),
+        linearisation: Lin {
+            dt: args.dt,
+            x: x.iter().copied().collect(),
+            u: u.iter().copied().collect(),
+            x_next: lin.x_next.iter().copied().collect(),
+            a: rows(&|i, j| a[(i, j)], NX, NX),
+            b: rows(&|i, j| b[(i, j)], NX, NU),
+        },
+    })
+}
+
+fn print_text(d: &Description) {
+    println!(
+        "model {}: nx = {}, nu = {}, np = {}, ny = {}, nyn = {}, RK4 substeps = {}",
+        d.model, d.nx, d.nu, d.np, d.ny, d.nyn, d.rk4_substeps
+    );
+    println!("states:   {}", d.states.join(", "));
+    println!("controls:");
+    for c in &d.controls {
+        let f = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), |v| format!("{v}"));
+        println!(
+            "  {:<8} in [{}, {}]",
+            c.name,
+            f(c.lower, "-inf"),
+            f(c.upper, "inf")
+        );
+    }
+    println!("parameter slots:");
+    for p in &d.params {
+        println!("  {:<8} = {:>9}   {}", p.name, p.default, p.doc);
+    }
+    println!("stage output:    {}", d.outputs.join(", "));
+    println!("terminal output: {}", d.terminal_outputs.join(", "));
+    let l = &d.linearisation;
+    println!(
+        "\nRK4 map over dt = {} s at x = {:?}, u = {:?} (default parameters):",
+        l.dt, l.x, l.u
+    );
+    println!("x_next = {:?}", l.x_next);
+    let mat = |name: &str, m: &Vec<Vec<f64>>| {
+        println!("{name} =");
+        for (row, state) in m.iter().zip(&d.states) {
+            let cells: Vec<String> = row.iter().map(|v| format!("{v:>9.4}")).collect();
+            println!("  {:<6} [{}]", state, cells.join(" "));
+        }
+    };
+    mat("A = dF/dx", &l.a);
+    mat("B = dF/du", &l.b);
+}
