@@ -20,14 +20,19 @@ enum Command {
     /// Describe a model of `models/`: dimensions, names, bounds, parameter slots and one
     /// linearisation of its RK4 map (with the exact Jacobians).
     Model(commands::model::Args),
+    /// Solve an open-loop OCP given as JSON (the format of
+    /// `shared/reference/bluerov2_open_loop_N20.json`) with the full SQP; prints the solution
+    /// (`status`, `iterations`, `cost`, `U`, `X`, times) as JSON.
+    Solve(commands::solve::Args),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Model(args)) => commands::model::run(&args),
+        Some(Command::Model(args)) => commands::model::run(&args).map_err(|e| e.to_string()),
+        Some(Command::Solve(args)) => commands::solve::run(&args).map_err(|e| e.to_string()),
         // The richest job that exists so far: describe the BlueROV2.
-        None => commands::model::run(&commands::model::Args::default()),
+        None => commands::model::run(&commands::model::Args::default()).map_err(|e| e.to_string()),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

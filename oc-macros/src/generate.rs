@@ -199,6 +199,10 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
                 }
             }
 
+            /// The multiple-shooting SQP / SQP-RTI solver of this model:
+            /// `Solver::new(oc_runtime::sqp::SolverConfig::new(horizon, dt))`.
+            pub type Solver = #rt::sqp::Solver<Model, NX, NU, NP, NY, NYN>;
+
             /// The RK4 map of this model linearised at a point.
             pub type Linearisation = #rt::integrator::Linearisation<NX, NU>;
 

@@ -14,6 +14,7 @@
 pub mod integrator;
 pub mod model;
 pub mod qp;
+pub mod sqp;
 
 pub use model::Scalar;
 /// The model attribute: `#[oc::model]` with `use oc_runtime as oc;`.

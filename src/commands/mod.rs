@@ -1,3 +1,4 @@
 //! One module per subcommand of `oc`.
 
 pub mod model;
+pub mod solve;

@@ -1,0 +1,94 @@
+//! The full SQP reproduces the independently solved open-loop reference problem
+//! (`../shared/reference/bluerov2_open_loop_N20.json`, KKT residuals below 1e-11 there) with both
+//! QP back ends, from the stated initial guess.
+
+use generated::bluerov2::{Solver, NU, NX, NY, NYN};
+use nalgebra::{SMatrix, SVector};
+use oc_runtime::qp::QpBackend;
+use oc_runtime::sqp::{SolverConfig, SqpStatus};
+
+fn reference() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/reference/bluerov2_open_loop_N20.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).expect("shared/reference beside the repo"))
+        .unwrap()
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn solve_reference(qp: QpBackend) -> (Solver, serde_json::Value) {
+    let json = reference();
+    let pb = &json["problem"];
+    let n = pb["N"].as_u64().unwrap() as usize;
+    let dt = pb["dt_s"].as_f64().unwrap();
+    let mut config = SolverConfig::new(n, dt).with_qp(qp);
+    config.sqp = config.sqp.with_tol(1e-10);
+    config.sqp.tol_stat = 1e-9;
+    config.sqp.tol_comp = 1e-8; // the interior-point QPs stop at complementarity ~1e-10
+    config.qp_tol = 1e-11;
+    let mut solver = Solver::new(config).unwrap();
+    solver.set_x0_slice(&floats(&pb["x0"])).unwrap();
+    let w =
+        SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_column_slice(&floats(&pb["W_diag"])));
+    let wn = SMatrix::<f64, NYN, NYN>::from_diagonal(&SVector::from_column_slice(&floats(
+        &pb["W_N_diag"],
+    )));
+    solver.set_weight_all(&w).unwrap();
+    solver.set_terminal_weight(&wn).unwrap();
+    solver
+        .set_reference_all(&SVector::from_column_slice(&floats(&pb["y_ref"])))
+        .unwrap();
+    solver
+        .set_terminal_reference(&SVector::from_column_slice(&floats(&pb["x_ref_terminal"])))
+        .unwrap();
+    let lb = SVector::<f64, NU>::from_column_slice(&floats(&pb["control_bounds"]["lower"]));
+    let ub = SVector::<f64, NU>::from_column_slice(&floats(&pb["control_bounds"]["upper"]));
+    solver.set_control_bounds_all(&lb, &ub).unwrap();
+    solver.cold_start(); // x = x0 = 0 and u = 0 on every stage, as the file states
+    let stats = solver.solve();
+    assert_eq!(stats.status, SqpStatus::Converged, "{qp}: {stats:?}");
+    (solver, json)
+}
+
+fn check(qp: QpBackend) {
+    let (solver, json) = solve_reference(qp);
+    let sol = &json["solution"];
+    let tol = &json["suggested_tolerances"];
+    let cost_ref = sol["optimal_cost"].as_f64().unwrap();
+    let cost = solver.cost();
+    let rel = (cost - cost_ref).abs() / cost_ref.abs();
+    assert!(
+        rel <= tol["cost_relative"].as_f64().unwrap(),
+        "{qp}: cost {cost} vs {cost_ref} (relative {rel:e})"
+    );
+    let (u_tol, x_tol) = (
+        tol["u_absolute"].as_f64().unwrap(),
+        tol["x_absolute"].as_f64().unwrap(),
+    );
+    for (k, row) in sol["U"].as_array().unwrap().iter().enumerate() {
+        let e = (solver.controls()[k] - SVector::<f64, NU>::from_column_slice(&floats(row))).amax();
+        assert!(e <= u_tol, "{qp}: u_{k} differs by {e:e}");
+    }
+    for (k, row) in sol["X"].as_array().unwrap().iter().enumerate() {
+        let e = (solver.states()[k] - SVector::<f64, NX>::from_column_slice(&floats(row))).amax();
+        assert!(e <= x_tol, "{qp}: x_{k} differs by {e:e}");
+    }
+}
+
+#[test]
+fn riccati_reproduces_the_reference_solution() {
+    check(QpBackend::Riccati);
+}
+
+#[test]
+fn clarabel_reproduces_the_reference_solution() {
+    check(QpBackend::Clarabel);
+}
