@@ -1,0 +1,65 @@
+//! Nothing in solve / prepare / feedback / shift / the setters allocates (counting allocator).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{SMatrix, SVector};
+use oc_runtime::model::Dynamics;
+use oc_runtime::sqp::SolverConfig;
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn the_hot_path_does_not_allocate() {
+    use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
+    let mut s = Solver::new(SolverConfig::new(20, 0.05)).unwrap();
+    let w = SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_element(10.0));
+    let wn = SMatrix::<f64, NYN, NYN>::from_diagonal(&SVector::from_element(10.0));
+    let mut y = SVector::<f64, NY>::zeros();
+    let p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    let mut x = SVector::<f64, NX>::zeros();
+    s.solve(); // first call outside the count
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for step in 0..20 {
+        y[0] = 0.1 * step as f64;
+        s.set_reference_all(&y).unwrap();
+        s.set_reference(3, &y).unwrap();
+        s.set_terminal_reference(&y.fixed_rows::<12>(0).into_owned())
+            .unwrap();
+        s.set_weight_all(&w).unwrap();
+        s.set_terminal_weight(&wn).unwrap();
+        s.set_params_all(&p).unwrap();
+        s.set_params(5, &p).unwrap();
+        s.set_control_bounds_all(&SVector::from_element(-40.0), &SVector::from_element(40.0))
+            .unwrap();
+        s.set_x0(&x).unwrap();
+        let _ = s.set_x0(&SVector::<f64, NX>::from_element(f64::NAN)); // rejected, no allocation
+        s.solve();
+        s.shift();
+        s.prepare();
+        s.feedback(&x).unwrap();
+        x = s.states()[1];
+        let u: SVector<f64, NU> = *s.first_control();
+        assert!(u.iter().all(|v| v.is_finite()));
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "allocations in the solver's hot path");
+}
