@@ -24,12 +24,19 @@ enum Command {
     /// `shared/reference/bluerov2_open_loop_N20.json`) with the full SQP; prints the solution
     /// (`status`, `iterations`, `cost`, `U`, `X`, times) as JSON.
     Solve(commands::solve::Args),
+    /// Closed-loop timing of the BlueROV2 solver (RTI step, feedback, full SQP; both QP back
+    /// ends; N = 20 and 60 by default), repeatable by other tools; `--json` for machine output.
+    Bench(commands::bench::Args),
 }
+
+#[global_allocator]
+static ALLOCATOR: commands::bench::CountingAllocator = commands::bench::CountingAllocator;
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Model(args)) => commands::model::run(&args).map_err(|e| e.to_string()),
+        Some(Command::Bench(args)) => commands::bench::run(&args).map_err(|e| e.to_string()),
         Some(Command::Solve(args)) => commands::solve::run(&args).map_err(|e| e.to_string()),
         // The richest job that exists so far: describe the BlueROV2.
         None => commands::model::run(&commands::model::Args::default()).map_err(|e| e.to_string()),

@@ -1,4 +1,5 @@
 //! One module per subcommand of `oc`.
 
+pub mod bench;
 pub mod model;
 pub mod solve;

@@ -1,0 +1,274 @@
+//! `oc bench`: closed-loop timing of the BlueROV2 solver that other tools can repeat.
+//!
+//! 800 steps of 0.05 s from rest at the origin; reference `x = 2 sin(ωt)`, `y = 2 sin(ωt) cos(ωt)`,
+//! `z = 1`, `ψ = 0`, `ω = 2π/40`, with the matching velocity feed-forward; weights
+//! `Q = diag(300, 300, 150, 10, 10, 150, 10, …)`, `R = diag(0.01, 0.01, 0.01, 0.005)`, terminal
+//! weight `Q`; plant = the same model (RK4, 4 substeps) with a 10 N force along inertial x, y and z
+//! that the controller does not know. Per horizon and QP back end: one RTI step (prepare +
+//! feedback) and feedback alone, and one full SQP solve from the warm (shifted) start to KKT
+//! tolerance 1e-6 — medians, p99 and allocation counts per step.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use nalgebra::{SMatrix, SVector};
+use oc_runtime::integrator::rk4_step;
+use oc_runtime::model::Dynamics;
+use oc_runtime::qp::QpBackend;
+use oc_runtime::sqp::{SolverConfig, SqpError};
+use serde::Serialize;
+
+/// Counts heap allocations of the whole program, so the benchmark can report them per step.
+pub struct CountingAllocator;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Options of `oc bench`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Horizons to measure.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![20, 60])]
+    pub horizons: Vec<usize>,
+    /// QP back ends to measure (`riccati`, `clarabel`).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
+    pub qp: Vec<QpBackend>,
+    /// Closed-loop steps per run (0.05 s each).
+    #[arg(long, default_value_t = 800)]
+    pub steps: usize,
+    /// Closed-loop steps for the clarabel runs (it is ~10x slower; 0 = same as --steps).
+    #[arg(long, default_value_t = 200)]
+    pub clarabel_steps: usize,
+    /// Print the results as JSON on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Serialize)]
+struct Report {
+    model: &'static str,
+    scenario: &'static str,
+    runs: Vec<Run>,
+}
+
+#[derive(Serialize)]
+struct Run {
+    #[serde(rename = "N")]
+    n: usize,
+    qp: String,
+    steps: usize,
+    rti_ms_median: f64,
+    rti_ms_p99: f64,
+    prepare_ms_median: f64,
+    feedback_ms_median: f64,
+    sqp_ms_median: f64,
+    sqp_ms_p99: f64,
+    sqp_iterations_mean: f64,
+    sqp_not_converged: usize,
+    rti_position_rmse_m: f64,
+    allocations_per_step: f64,
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((v.len() - 1) as f64 * q).round() as usize;
+    v[i]
+}
+
+/// Runs `oc bench`.
+pub fn run(args: &Args) -> Result<(), SqpError> {
+    let mut runs = Vec::new();
+    for &n in &args.horizons {
+        for &qp in &args.qp {
+            let steps = if qp == QpBackend::Clarabel && args.clarabel_steps > 0 {
+                args.clarabel_steps.min(args.steps)
+            } else {
+                args.steps
+            };
+            if !args.json {
+                eprintln!("N = {n}, {qp}: {steps} closed-loop steps …");
+            }
+            runs.push(closed_loop(n, qp, steps)?);
+        }
+    }
+    let report = Report {
+        model: "bluerov2",
+        scenario: "figure-eight x = 2 sin(wt), y = 2 sin(wt) cos(wt), z = 1, w = 2pi/40; 10 N inertial x, y, z",
+        runs,
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("serialisable")
+        );
+    } else {
+        println!(
+            "{:>4} {:>9} {:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>8} {:>10} {:>7}",
+            "N",
+            "qp",
+            "steps",
+            "rti_med",
+            "rti_p99",
+            "feedback_med",
+            "sqp_med",
+            "sqp_p99",
+            "sqp_it",
+            "rmse_m",
+            "allocs"
+        );
+        for r in &report.runs {
+            println!(
+                "{:>4} {:>9} {:>6} {:>8.3}ms {:>8.3}ms {:>10.3}ms {:>8.3}ms {:>8.3}ms {:>8.2} {:>10.4} {:>7.1}",
+                r.n, r.qp, r.steps, r.rti_ms_median, r.rti_ms_p99, r.feedback_ms_median, r.sqp_ms_median,
+                r.sqp_ms_p99, r.sqp_iterations_mean, r.rti_position_rmse_m, r.allocations_per_step
+            );
+        }
+    }
+    Ok(())
+}
+
+fn closed_loop(n: usize, qp: QpBackend, steps: usize) -> Result<Run, SqpError> {
+    use generated::bluerov2::{Model, Solver, NP, NX, NY, NYN};
+    let dt = 0.05;
+    let make = || -> Result<Solver, SqpError> {
+        let mut config = SolverConfig::new(n, dt).with_qp(qp);
+        config.sqp = config.sqp.with_tol(1e-6);
+        config.sqp.max_iter = 50;
+        let mut s = Solver::new(config)?;
+        let q = [
+            300.0, 300.0, 150.0, 10.0, 10.0, 150.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0,
+        ];
+        let mut w = SVector::<f64, NY>::zeros();
+        w.fixed_rows_mut::<12>(0).copy_from_slice(&q);
+        w.fixed_rows_mut::<4>(12)
+            .copy_from_slice(&[0.01, 0.01, 0.01, 0.005]);
+        s.set_weight_all(&SMatrix::from_diagonal(&w))?;
+        s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
+            &SVector::from_column_slice(&q),
+        ))?;
+        Ok(s)
+    };
+    let (mut rti, mut sqp) = (make()?, make()?);
+    let omega = 2.0 * std::f64::consts::PI / 40.0;
+    let reference = |t: f64| -> SVector<f64, NY> {
+        let (s, c) = ((omega * t).sin(), (omega * t).cos());
+        let mut y = SVector::<f64, NY>::zeros();
+        y[0] = 2.0 * s;
+        y[1] = 2.0 * s * c;
+        y[2] = 1.0;
+        // Velocity feed-forward (ψ = 0: body = inertial velocity).
+        y[6] = 2.0 * omega * c;
+        y[7] = 2.0 * omega * (c * c - s * s);
+        y
+    };
+    let set_refs = |s: &mut Solver, t0: f64| -> Result<(), SqpError> {
+        for k in 0..n {
+            s.set_reference(k, &reference(t0 + k as f64 * dt))?;
+        }
+        s.set_terminal_reference(
+            &reference(t0 + n as f64 * dt)
+                .fixed_rows::<12>(0)
+                .into_owned(),
+        )
+    };
+    let defaults = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    let mut x = SVector::<f64, NX>::zeros();
+    let (mut t_rti, mut t_prep, mut t_fb, mut t_sqp) = (vec![], vec![], vec![], vec![]);
+    let (mut iters, mut not_converged, mut sq_err) = (0usize, 0usize, 0.0);
+    let mut allocations = 0usize;
+    set_refs(&mut rti, 0.0)?;
+    rti.set_x0(&x)?;
+    rti.cold_start();
+    rti.prepare();
+    for step in 0..steps {
+        let t = step as f64 * dt;
+        let a0 = ALLOCATIONS.load(Ordering::Relaxed);
+        // RTI: feedback on the measurement, then prepare the next step (shift + new references).
+        let t0 = Instant::now();
+        let st = rti.feedback(&x)?;
+        let fb = t0.elapsed().as_secs_f64();
+        let u = *rti.first_control();
+        let t1 = Instant::now();
+        rti.shift();
+        set_refs(&mut rti, t + dt)?;
+        rti.prepare();
+        let prep = t1.elapsed().as_secs_f64();
+        let _ = st;
+        // Full SQP from its warm start at the same state.
+        set_refs(&mut sqp, t)?;
+        sqp.set_x0(&x)?;
+        let t2 = Instant::now();
+        let s = sqp.solve();
+        t_sqp.push(t2.elapsed().as_secs_f64() * 1e3);
+        sqp.shift();
+        allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
+        iters += s.iterations;
+        if s.status != oc_runtime::sqp::SqpStatus::Converged {
+            not_converged += 1;
+        }
+        t_fb.push(fb * 1e3);
+        t_prep.push(prep * 1e3);
+        t_rti.push((fb + prep) * 1e3);
+        // Plant: the model with 10 N along inertial x, y, z, expressed in the body frame.
+        let mut p = defaults;
+        let body = inertial_to_body(&x, &SVector::<f64, 3>::new(10.0, 10.0, 10.0));
+        p[3] = body[0];
+        p[7] = body[1];
+        p[11] = body[2];
+        x = rk4_step::<Model, NX, 4, NP>(&x, &u, &p, dt, 4);
+        let r = reference(t + dt);
+        sq_err += (x[0] - r[0]).powi(2) + (x[1] - r[1]).powi(2) + (x[2] - r[2]).powi(2);
+    }
+    Ok(Run {
+        n,
+        qp: qp.to_string(),
+        steps,
+        rti_ms_median: percentile(&mut t_rti.clone(), 0.5),
+        rti_ms_p99: percentile(&mut t_rti, 0.99),
+        prepare_ms_median: percentile(&mut t_prep, 0.5),
+        feedback_ms_median: percentile(&mut t_fb, 0.5),
+        sqp_ms_median: percentile(&mut t_sqp.clone(), 0.5),
+        sqp_ms_p99: percentile(&mut t_sqp, 0.99),
+        sqp_iterations_mean: iters as f64 / steps.max(1) as f64,
+        sqp_not_converged: not_converged,
+        rti_position_rmse_m: (sq_err / steps.max(1) as f64).sqrt(),
+        allocations_per_step: allocations as f64 / steps.max(1) as f64,
+    })
+}
+
+/// `R_zyx(φ, θ, ψ)' f`: an inertial (NED) force in the body frame.
+fn inertial_to_body(x: &SVector<f64, 12>, f: &SVector<f64, 3>) -> SVector<f64, 3> {
+    let (sp, cp) = x[3].sin_cos();
+    let (st, ct) = x[4].sin_cos();
+    let (ss, cs) = x[5].sin_cos();
+    let r = SMatrix::<f64, 3, 3>::new(
+        cs * ct,
+        cs * st * sp - ss * cp,
+        cs * st * cp + ss * sp,
+        ss * ct,
+        ss * st * sp + cs * cp,
+        ss * st * cp - cs * sp,
+        -st,
+        ct * sp,
+        ct * cp,
+    );
+    r.transpose() * f
+}
