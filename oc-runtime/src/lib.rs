@@ -11,6 +11,7 @@
 //! Conventions (frames, signs, units) are in `docs/conventions.md` of the repository.
 #![deny(missing_docs)]
 
+pub mod estimation;
 pub mod integrator;
 pub mod model;
 pub mod qp;

@@ -1,0 +1,70 @@
+//! The EAOB step, the RLS update and the identifier update make no heap allocation.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use generated::bluerov2::{Model, NP, NU, NX};
+use nalgebra::SVector;
+use oc_runtime::estimation::{
+    bluerov2_groups, observer_config_for_groups, Eaob, Identifier, Rls, RlsSettings, VffSettings,
+};
+use oc_runtime::integrator::rk4_step;
+use oc_runtime::model::Dynamics;
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn eaob_step_rls_and_identifier_updates_do_not_allocate() {
+    let groups = bluerov2_groups::<Model, NX, NU, NP>().unwrap();
+    let cfg = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(0.05, &groups).unwrap();
+    let mut obs = Eaob::<Model, NX, NU, NP, 4, 16, NX>::new(cfg).unwrap();
+    let mut ids: [Identifier<4>; 4] = groups.map(|g| {
+        Identifier::with_settings(g, RlsSettings::variable(VffSettings::default())).unwrap()
+    });
+    let mut rls_ff = Rls::<4>::new(RlsSettings::constant(0.98)).unwrap();
+    let u = SVector::<f64, NU>::new(10.0, 5.0, -3.0, 1.0);
+    let mut z = SVector::<f64, NX>::from_element(0.01);
+    let mut bad = z;
+    bad[0] = f64::NAN;
+    let p_true = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    let mut x_true = SVector::<f64, NX>::zeros();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for k in 0..200 {
+        // Measurements of a simulated plant (the model with its default hydrodynamics).
+        x_true = rk4_step::<Model, NX, NU, NP>(&x_true, &u, &p_true, 0.05, 10);
+        z = x_true;
+        obs.step(&u, Some(&z)).unwrap();
+        if k % 2 == 0 {
+            obs.step(&u, None).unwrap();
+            x_true = rk4_step::<Model, NX, NU, NP>(&x_true, &u, &p_true, 0.05, 10);
+        }
+        let _ = obs.step(&u, Some(&bad)); // error path
+        let (x, p) = (obs.state(), obs.params());
+        for id in ids.iter_mut() {
+            id.update::<Model, NX, NU, NP>(&x, &u, &p).unwrap();
+        }
+        let phi = SVector::<f64, 4>::new((k as f64).sin(), 0.3, -0.1, 1.0);
+        rls_ff.update(&phi, 2.0 * phi[0]).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(obs.disturbance().iter().all(|w| w.is_finite()));
+    assert_eq!(after - before, 0, "heap allocations in the estimation step");
+}
