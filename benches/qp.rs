@@ -3,11 +3,18 @@
 //! double-integrator chain with damping, input bounds active (the vehicle starts 3 m from the
 //! target). Time per QP for `riccati` and `clarabel`, N in {10, 20, 40, 80}.
 //!
+//! `riccati_warm` solves a cycle of slightly perturbed QPs (initial state and gradients moved by
+//! about 1e-3, as consecutive MPC problems), each warm-started from the previous solution.
+//!
 //! `cargo bench --bench qp -- --warm-up-time 1 --measurement-time 3`
+//!
+//! With `OC_QP_PROFILE=N` (and optionally `OC_QP_PROFILE_SOLVES`, default 200) the binary only
+//! runs that many cold Riccati solves at horizon `N` and exits: a fixed amount of work for
+//! `perf` or `valgrind --tool=callgrind`.
 
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{criterion_group, BenchmarkId, Criterion};
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, OcpQp, QpSolution, QpSolver, QpStatus, RiccatiSettings,
@@ -115,5 +122,86 @@ fn bench_qp(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_qp);
-criterion_main!(benches);
+/// `count` perturbations of `qp`: initial state and gradients moved by about `scale`.
+fn perturbed(qp: &OcpQp<NX, NU>, count: usize, scale: f64, seed: u64) -> Vec<OcpQp<NX, NU>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|_| {
+            let mut q = qp.clone();
+            q.x0 += SVector::<f64, NX>::from_fn(|_, _| rng.random_range(-scale..scale));
+            for st in &mut q.stages {
+                st.qv += SVector::<f64, NX>::from_fn(|_, _| rng.random_range(-scale..scale));
+                st.rv += SVector::<f64, NU>::from_fn(|_, _| rng.random_range(-scale..scale));
+            }
+            q
+        })
+        .collect()
+}
+
+fn bench_warm(c: &mut Criterion) {
+    let mut group = c.benchmark_group("qp");
+    for n in [10, 20, 40, 80] {
+        let qps = perturbed(&bluerov_qp(n, 2024), 8, 1e-3, 7);
+        let settings = RiccatiSettings {
+            warm_start: true,
+            ..RiccatiSettings::default()
+        };
+        let mut ric = RiccatiSolver::<NX, NU>::new(n, settings);
+        let mut sol = QpSolution::new(n);
+        let mut cold = RiccatiSolver::<NX, NU>::new(n, RiccatiSettings::default());
+        cold.solve(&qps[0], &mut sol).expect("valid QP");
+        let (mut it_warm, mut it_cold) = (0, 0);
+        for qp in qps.iter().cycle().skip(1).take(qps.len()) {
+            let info = ric.solve(qp, &mut sol).expect("valid QP");
+            assert_eq!(info.status, QpStatus::Solved, "warm N = {n}: {info:?}");
+            it_warm += info.iterations;
+            let mut s = QpSolution::new(n);
+            it_cold += cold.solve(qp, &mut s).expect("valid QP").iterations;
+        }
+        eprintln!(
+            "N = {n}: mean iterations over {} perturbed QPs: warm {:.1} cold {:.1}",
+            qps.len(),
+            it_warm as f64 / qps.len() as f64,
+            it_cold as f64 / qps.len() as f64
+        );
+        let mut i = 0;
+        group.bench_with_input(BenchmarkId::new("riccati_warm", n), &qps, |bch, qps| {
+            bch.iter(|| {
+                i = (i + 1) % qps.len();
+                ric.solve(black_box(&qps[i]), &mut sol)
+                    .map(|i| i.iterations)
+            })
+        });
+    }
+    group.finish();
+}
+
+/// A fixed number of cold solves at horizon `n`, for profilers.
+fn profile(n: usize, solves: usize) {
+    let qp = bluerov_qp(n, 2024);
+    let mut ric = RiccatiSolver::<NX, NU>::new(n, RiccatiSettings::default());
+    let mut sol = QpSolution::new(n);
+    let mut iterations = 0;
+    for _ in 0..solves {
+        iterations += ric
+            .solve(black_box(&qp), &mut sol)
+            .expect("valid QP")
+            .iterations;
+    }
+    eprintln!("N = {n}: {solves} solves, {iterations} iterations");
+}
+
+criterion_group!(benches, bench_qp, bench_warm);
+
+fn main() {
+    if let Ok(n) = std::env::var("OC_QP_PROFILE") {
+        let n = n.parse().expect("OC_QP_PROFILE: a horizon");
+        let solves = std::env::var("OC_QP_PROFILE_SOLVES")
+            .map(|s| s.parse().expect("OC_QP_PROFILE_SOLVES: a count"))
+            .unwrap_or(200);
+        profile(n, solves);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

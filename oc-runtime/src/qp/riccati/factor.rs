@@ -14,9 +14,47 @@
 //! [`solve`] runs the vector part and the rollout for a right-hand side. Both are
 //! `O(N (nx+nu)^3)`, use fixed-size matrices only, and do not allocate.
 
-use nalgebra::{Cholesky, Const, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 
+use super::kernels::{
+    chol_in_place, gemm, gemm_acc, gemm_sub, symmetrise, trsm_right_lt, trsv_l, trsv_lt,
+};
 use crate::qp::OcpQp;
+
+/// Transposes of one stage's data, formed once per solve so that every product in the
+/// recursion is a column `axpy` (see `kernels.rs`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StageData<const NX: usize, const NU: usize> {
+    /// `A_k'`.
+    pub at: SMatrix<f64, NX, NX>,
+    /// `B_k'`.
+    pub bt: SMatrix<f64, NU, NX>,
+    /// `S_k'`.
+    pub st: SMatrix<f64, NX, NU>,
+}
+
+impl<const NX: usize, const NU: usize> StageData<NX, NU> {
+    /// All zero.
+    pub fn zeros() -> Self {
+        Self {
+            at: SMatrix::zeros(),
+            bt: SMatrix::zeros(),
+            st: SMatrix::zeros(),
+        }
+    }
+}
+
+/// Forms the transposes of every stage of `qp` into `data` (`N` entries).
+pub(crate) fn setup<const NX: usize, const NU: usize>(
+    qp: &OcpQp<NX, NU>,
+    data: &mut [StageData<NX, NU>],
+) {
+    for (d, st) in data.iter_mut().zip(&qp.stages) {
+        d.at = st.a.transpose();
+        d.bt = st.b.transpose();
+        d.st = st.s.transpose();
+    }
+}
 
 /// Right-hand side and condensed Hessian diagonal of the Newton system at one stage.
 #[derive(Debug, Clone, Copy)]
@@ -29,7 +67,7 @@ pub(crate) struct NewtonStage<const NX: usize, const NU: usize> {
     pub gx: SVector<f64, NX>,
     /// Gradient for `du_k`.
     pub gu: SVector<f64, NU>,
-    /// Dynamics offset `c_k` (the negated dynamics residual... i.e. the residual itself).
+    /// Dynamics offset `c_k` (the dynamics residual itself).
     pub c: SVector<f64, NX>,
 }
 
@@ -47,18 +85,27 @@ impl<const NX: usize, const NU: usize> NewtonStage<NX, NU> {
 }
 
 /// The Riccati factorisation of one stage, and the vector part of the last [`solve`].
+///
+/// With the stage Hessian `H = [Huu Hux; Hxu Hxx] = [R S; S' Q] + [B A]'P_{k+1}[B A]` (plus the
+/// bound diagonals), the partial Cholesky factorisation in the order `[u; x]` gives
+/// `Luu Luu' = Huu`, `Lux = Luu^{-1} Hux` and `P_k = Hxx − Lux'Lux`; the feedback is
+/// `u = −Luu^{-T}(Lux x + y)` with `y = Luu^{-1} hu`.
 #[derive(Debug, Clone)]
 pub(crate) struct StageFactor<const NX: usize, const NU: usize> {
     /// Cost-to-go Hessian `P_k`.
     pub p: SMatrix<f64, NX, NX>,
-    /// Feedback gain `K_k`.
-    pub k: SMatrix<f64, NU, NX>,
-    /// Cholesky factor of `R + Du + B'P_{k+1}B` (+ regularisation).
-    pub chol: Option<Cholesky<f64, Const<NU>>>,
+    /// Cholesky factor `Luu` of `R + Du + B'P_{k+1}B` (+ regularisation).
+    pub luu: SMatrix<f64, NU, NU>,
+    /// `Lux = Luu^{-1} Hux`.
+    pub lux: SMatrix<f64, NU, NX>,
+    /// `Lxu = Lux'`.
+    pub lxu: SMatrix<f64, NX, NU>,
     /// Cost-to-go gradient `p_k`.
     pub pv: SVector<f64, NX>,
-    /// Feed-forward `k_k`.
-    pub kff: SVector<f64, NU>,
+    /// `1 / diag(Luu)`.
+    pub luu_inv_diag: SVector<f64, NU>,
+    /// `y_k = Luu^{-1} hu_k`.
+    pub y: SVector<f64, NU>,
 }
 
 impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
@@ -66,10 +113,12 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
     pub fn new() -> Self {
         Self {
             p: SMatrix::zeros(),
-            k: SMatrix::zeros(),
-            chol: None,
+            luu: SMatrix::identity(),
+            lux: SMatrix::zeros(),
+            lxu: SMatrix::zeros(),
             pv: SVector::zeros(),
-            kff: SVector::zeros(),
+            luu_inv_diag: SVector::repeat(1.0),
+            y: SVector::zeros(),
         }
     }
 }
@@ -81,36 +130,45 @@ const REG_MAX_REL: f64 = 1e-4;
 /// Cholesky factorisation still fails, the regularisation is raised (×100 per retry) up to
 /// `1e-4 · (1 + max diag)`. Returns the largest regularisation used, or `Err(k)` with the stage
 /// where the reduced Hessian is not positive definite.
+#[inline(never)]
 pub(crate) fn factorize<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
+    data: &[StageData<NX, NU>],
     rhs: &[NewtonStage<NX, NU>],
     reg: f64,
     fac: &mut [StageFactor<NX, NU>],
 ) -> Result<f64, usize> {
     let n = qp.horizon();
-    let qn = &qp.terminal.q;
-    fac[n].p = *qn + SMatrix::from_diagonal(&rhs[n].dx);
-    fac[n].p = (fac[n].p + fac[n].p.transpose()) * 0.5;
+    let mut pn = qp.terminal.q;
+    for i in 0..NX {
+        pn[(i, i)] += rhs[n].dx[i];
+    }
+    symmetrise(&mut pn);
+    fac[n].p = pn;
     let mut reg_used = reg;
     for k in (0..n).rev() {
         let st = &qp.stages[k];
+        let d = &data[k];
         let (head, tail) = fac.split_at_mut(k + 1);
-        let next = &tail[0];
+        let p = &tail[0].p;
         let cur = &mut head[k];
-        let pa = next.p * st.a;
-        let pb = next.p * st.b;
-        let mut huu = st.r + st.b.tr_mul(&pb) + SMatrix::from_diagonal(&rhs[k].du);
-        huu = (huu + huu.transpose()) * 0.5;
-        let hux = st.s + st.b.tr_mul(&pa);
-        let scale = 1.0 + huu.diagonal().amax();
+        let pb = gemm(p, &st.b);
+        let mut huu = st.r;
+        for i in 0..NU {
+            huu[(i, i)] += rhs[k].du[i];
+        }
+        gemm_acc(&mut huu, &d.bt, &pb);
+        let mut lxu = d.st;
+        gemm_acc(&mut lxu, &d.at, &pb);
+        let scale = 1.0 + (0..NU).fold(0.0_f64, |m, i| m.max(huu[(i, i)].abs()));
         let mut r = reg.max(0.0);
-        let chol = loop {
+        let luu = loop {
             let mut h = huu;
             for i in 0..NU {
                 h[(i, i)] += r;
             }
-            if let Some(c) = h.cholesky() {
-                break c;
+            if chol_in_place(&mut h) {
+                break h;
             }
             r = if r <= 0.0 { 1e-12 * scale } else { r * 100.0 };
             if r.is_nan() || r > REG_MAX_REL * scale {
@@ -118,23 +176,33 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
             }
         };
         reg_used = reg_used.max(r);
-        let mut kk = -hux;
-        chol.solve_mut(&mut kk);
-        cur.k = kk;
+        trsm_right_lt(&mut lxu, &luu);
+        let lux = lxu.transpose();
         if k > 0 {
-            let hxx = st.q + st.a.tr_mul(&pa) + SMatrix::from_diagonal(&rhs[k].dx);
-            let p = hxx + hux.tr_mul(&kk);
-            cur.p = (p + p.transpose()) * 0.5;
+            let pa = gemm(p, &st.a);
+            let mut pk = st.q;
+            for i in 0..NX {
+                pk[(i, i)] += rhs[k].dx[i];
+            }
+            gemm_acc(&mut pk, &d.at, &pa);
+            gemm_sub(&mut pk, &lxu, &lux);
+            symmetrise(&mut pk);
+            cur.p = pk;
         }
-        cur.chol = Some(chol);
+        cur.luu_inv_diag = SVector::from_fn(|i, _| 1.0 / luu[(i, i)]);
+        cur.luu = luu;
+        cur.lux = lux;
+        cur.lxu = lxu;
     }
     Ok(reg_used)
 }
 
 /// Vector part of the recursion and the forward rollout for the right-hand side `rhs`, with the
 /// factorisation `fac`. Writes `dx_k`, `du_k` and the dynamics multipliers `dpi_k` into `out`.
+#[inline(never)]
 pub(crate) fn solve<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
+    data: &[StageData<NX, NU>],
     rhs: &[NewtonStage<NX, NU>],
     fac: &mut [StageFactor<NX, NU>],
     out: &mut [super::variables::StageVars<NX, NU>],
@@ -142,29 +210,39 @@ pub(crate) fn solve<const NX: usize, const NU: usize>(
     let n = qp.horizon();
     fac[n].pv = rhs[n].gx;
     for k in (0..n).rev() {
-        let st = &qp.stages[k];
+        let d = &data[k];
         let (head, tail) = fac.split_at_mut(k + 1);
         let next = &tail[0];
         let cur = &mut head[k];
-        let w = next.p * rhs[k].c + next.pv;
-        let hu = rhs[k].gu + st.b.tr_mul(&w);
-        let mut kff = -hu;
-        if let Some(ch) = &cur.chol {
-            ch.solve_mut(&mut kff);
-        }
-        cur.kff = kff;
+        let mut w = next.pv;
+        gemm_acc(&mut w, &next.p, &rhs[k].c);
+        let mut y = rhs[k].gu;
+        gemm_acc(&mut y, &d.bt, &w);
+        trsv_l(&cur.luu, &cur.luu_inv_diag, &mut y);
+        cur.y = y;
         if k > 0 {
-            cur.pv = rhs[k].gx + st.a.tr_mul(&w) + cur.k.tr_mul(&hu);
+            let mut pv = rhs[k].gx;
+            gemm_acc(&mut pv, &d.at, &w);
+            gemm_sub(&mut pv, &cur.lxu, &y);
+            cur.pv = pv;
         }
     }
     out[0].x = SVector::zeros();
     for k in 0..n {
         let st = &qp.stages[k];
+        let f = &fac[k];
         let x = out[k].x;
-        let u = fac[k].k * x + fac[k].kff;
-        let xn = st.a * x + st.b * u + rhs[k].c;
+        let mut t = f.y;
+        gemm_acc(&mut t, &f.lux, &x);
+        trsv_lt(&f.luu, &f.luu_inv_diag, &mut t);
+        let u = -t;
+        let mut xn = rhs[k].c;
+        gemm_acc(&mut xn, &st.a, &x);
+        gemm_acc(&mut xn, &st.b, &u);
+        let mut pi = fac[k + 1].pv;
+        gemm_acc(&mut pi, &fac[k + 1].p, &xn);
         out[k].u = u;
-        out[k].pi = fac[k + 1].p * xn + fac[k + 1].pv;
+        out[k].pi = pi;
         out[k + 1].x = xn;
     }
     out[n].u = SVector::zeros();

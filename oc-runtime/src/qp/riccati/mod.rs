@@ -17,12 +17,14 @@
 //! All workspace is sized in [`RiccatiSolver::new`]; [`QpSolver::solve`] does not allocate.
 
 pub(crate) mod factor;
+pub(crate) mod kernels;
 pub(crate) mod residuals;
 pub(crate) mod variables;
 
-use self::factor::{NewtonStage, StageFactor};
+use self::factor::{NewtonStage, StageData, StageFactor};
 use self::residuals::{ResNorms, StageRes};
 use self::variables::{BoxData, StageVars};
+
 use super::{OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// Options of [`RiccatiSolver`].
@@ -87,6 +89,7 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     res: Vec<StageRes<NX, NU>>,
     rhs: Vec<NewtonStage<NX, NU>>,
     fac: Vec<StageFactor<NX, NU>>,
+    data: Vec<StageData<NX, NU>>,
     last_reg: f64,
 }
 
@@ -104,6 +107,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             res: vec![StageRes::zeros(); n + 1],
             rhs: vec![NewtonStage::zeros(); n + 1],
             fac: vec![StageFactor::new(); n + 1],
+            data: vec![StageData::zeros(); n],
             last_reg: 0.0,
         }
     }
@@ -215,19 +219,18 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         } else {
             &mut self.aff
         };
-        factor::solve(qp, &self.rhs, &mut self.fac, out);
+        factor::solve(qp, &self.data, &self.rhs, &mut self.fac, out);
         let mut alpha = cap;
-        for k in 0..=self.n {
+        let (out, aff): (&mut [StageVars<NX, NU>], Option<&[StageVars<NX, NU>]>) = if corrector {
+            (&mut self.step, Some(&self.aff))
+        } else {
+            (&mut self.aff, None)
+        };
+        for (k, d) in out.iter_mut().enumerate() {
             let v = &self.it[k];
             let r = &self.res[k];
-            let aff = if corrector { Some(&self.aff[k]) } else { None };
-            let (bx_aff, bu_aff) = (aff.map(|a| a.bx), aff.map(|a| a.bu));
-            let d = if corrector {
-                &mut self.step[k]
-            } else {
-                &mut self.aff[k]
-            };
-            let (rc_lb, rc_ub) = v.bx.comp_rhs(&self.bx[k], bx_aff.as_ref(), sigma_mu);
+            let a = aff.map(|a| &a[k]);
+            let (rc_lb, rc_ub) = v.bx.comp_rhs(&self.bx[k], a.map(|a| &a.bx), sigma_mu);
             let dx = d.x;
             v.bx.expand(
                 &self.bx[k],
@@ -238,7 +241,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 &rc_ub,
                 &mut d.bx,
             );
-            let (rc_lb, rc_ub) = v.bu.comp_rhs(&self.bu[k], bu_aff.as_ref(), sigma_mu);
+            let (rc_lb, rc_ub) = v.bu.comp_rhs(&self.bu[k], a.map(|a| &a.bu), sigma_mu);
             let du = d.u;
             v.bu.expand(
                 &self.bu[k],
@@ -295,12 +298,21 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// The interior-point loop, on validated data of the right horizon.
     fn run(&mut self, qp: &OcpQp<NX, NU>, sol: &mut QpSolution<NX, NU>) -> QpInfo {
         let m = self.setup_bounds(qp);
+        factor::setup(qp, &mut self.data);
         self.initialise(qp, sol);
         let mut iterations = 0;
         let mut stalled = 0;
         let mut last_reg = 0.0_f64;
         let (status, nr) = loop {
-            let nr = residuals::compute(qp, &self.bx, &self.bu, &self.it, &mut self.res, m);
+            let nr = residuals::compute(
+                qp,
+                &self.data,
+                &self.bx,
+                &self.bu,
+                &self.it,
+                &mut self.res,
+                m,
+            );
             if self.converged(&nr) {
                 break (QpStatus::Solved, nr);
             }
@@ -328,7 +340,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
 
             // Predictor.
             self.assemble(0.0, false);
-            match factor::factorize(qp, &self.rhs, self.settings.reg, &mut self.fac) {
+            match factor::factorize(qp, &self.data, &self.rhs, self.settings.reg, &mut self.fac) {
                 Ok(r) => last_reg = last_reg.max(r),
                 Err(_) => break (QpStatus::NumericalFailure, nr),
             }
@@ -361,9 +373,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 break (QpStatus::NumericalFailure, nr);
             }
             stalled = if alpha < STALL_STEP { stalled + 1 } else { 0 };
-            for k in 0..=self.n {
-                let d = self.step[k];
-                let v = &mut self.it[k];
+            for (k, (v, d)) in self.it.iter_mut().zip(&self.step).enumerate() {
                 if k > 0 {
                     v.x.axpy(alpha, &d.x, 1.0);
                 }

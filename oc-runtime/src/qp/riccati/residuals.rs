@@ -2,6 +2,8 @@
 
 use nalgebra::SVector;
 
+use super::factor::StageData;
+use super::kernels::{amax, fmax, gemm_acc};
 use super::variables::{BoxData, StageVars};
 use crate::qp::OcpQp;
 
@@ -58,14 +60,12 @@ pub(crate) struct ResNorms {
     pub z_max: f64,
 }
 
-fn amax<const D: usize>(v: &SVector<f64, D>) -> f64 {
-    v.iter().fold(0.0_f64, |m, a| m.max(a.abs()))
-}
-
 /// Computes the residuals of `it` into `res` and returns their norms. `m` is the number of
 /// finite bounds. Does not allocate.
+#[inline(never)]
 pub(crate) fn compute<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
+    data: &[StageData<NX, NU>],
     bx: &[BoxData<NX>],
     bu: &[BoxData<NU>],
     it: &[StageVars<NX, NU>],
@@ -80,14 +80,25 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
         let r = &mut res[k];
         if k < n {
             let st = &qp.stages[k];
-            r.stat_u = st.r * v.u + st.s * v.x + st.rv + st.b.tr_mul(&v.pi) + v.bu.lam_net();
+            let d = &data[k];
+            let mut su = st.rv + v.bu.lam_net();
+            gemm_acc(&mut su, &st.r, &v.u);
+            gemm_acc(&mut su, &st.s, &v.x);
+            gemm_acc(&mut su, &d.bt, &v.pi);
+            r.stat_u = su;
             r.stat_x = if k == 0 {
                 SVector::zeros()
             } else {
-                st.q * v.x + st.s.tr_mul(&v.u) + st.qv + st.a.tr_mul(&v.pi) - it[k - 1].pi
-                    + v.bx.lam_net()
+                let mut sx = st.qv - it[k - 1].pi + v.bx.lam_net();
+                gemm_acc(&mut sx, &st.q, &v.x);
+                gemm_acc(&mut sx, &d.st, &v.u);
+                gemm_acc(&mut sx, &d.at, &v.pi);
+                sx
             };
-            r.eq = st.a * v.x + st.b * v.u + st.c - it[k + 1].x;
+            let mut eq = st.c - it[k + 1].x;
+            gemm_acc(&mut eq, &st.a, &v.x);
+            gemm_acc(&mut eq, &st.b, &v.u);
+            r.eq = eq;
             let (ru_lb, ru_ub) = v.bu.residual(&v.u, &bu[k]);
             r.ru_lb = ru_lb;
             r.ru_ub = ru_ub;
@@ -108,20 +119,16 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
         r.rx_lb = rx_lb;
         r.rx_ub = rx_ub;
 
-        nr.stat = nr.stat.max(amax(&r.stat_x)).max(amax(&r.stat_u));
-        nr.eq = nr.eq.max(amax(&r.eq));
-        nr.ineq = nr
-            .ineq
-            .max(amax(&r.rx_lb))
-            .max(amax(&r.rx_ub))
-            .max(amax(&r.ru_lb))
-            .max(amax(&r.ru_ub));
+        nr.stat = amax(&r.stat_u, amax(&r.stat_x, nr.stat));
+        nr.eq = amax(&r.eq, nr.eq);
+        let ineq_x = amax(&r.rx_ub, amax(&r.rx_lb, 0.0));
+        nr.ineq = amax(&r.ru_ub, amax(&r.ru_lb, fmax(ineq_x, nr.ineq)));
         for (sum, max, lmax) in [v.bx.comp_stats(&bx[k]), v.bu.comp_stats(&bu[k])] {
             comp_sum += sum;
-            nr.comp_max = nr.comp_max.max(max);
-            nr.lam_max = nr.lam_max.max(lmax);
+            nr.comp_max = fmax(max, nr.comp_max);
+            nr.lam_max = fmax(lmax, nr.lam_max);
         }
-        nr.z_max = nr.z_max.max(amax(&v.x)).max(amax(&v.u));
+        nr.z_max = amax(&v.u, amax(&v.x, nr.z_max));
     }
     nr.mu = if m > 0 { comp_sum / m as f64 } else { 0.0 };
     nr

@@ -7,6 +7,8 @@
 
 use nalgebra::SVector;
 
+use super::kernels;
+
 /// The bounds of one vector of dimension `D` as the IPM sees them.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BoxData<const D: usize> {
@@ -143,23 +145,21 @@ impl<const D: usize> BoxVars<D> {
     /// gradient of the Newton system.
     pub fn condense(
         &self,
-        bd: &BoxData<D>,
+        _bd: &BoxData<D>,
         r_lb: &SVector<f64, D>,
         r_ub: &SVector<f64, D>,
         rc_lb: &SVector<f64, D>,
         rc_ub: &SVector<f64, D>,
     ) -> (SVector<f64, D>, SVector<f64, D>) {
+        // Masked-out entries have `lam = 0`, `s = 1` and zero residuals, so they contribute
+        // exact zeros without a branch.
         let mut diag = SVector::<f64, D>::zeros();
         let mut grad = SVector::<f64, D>::zeros();
         for i in 0..D {
-            if bd.m_lb[i] > 0.0 {
-                diag[i] += self.lam_lb[i] / self.s_lb[i];
-                grad[i] += (rc_lb[i] - self.lam_lb[i] * r_lb[i]) / self.s_lb[i];
-            }
-            if bd.m_ub[i] > 0.0 {
-                diag[i] += self.lam_ub[i] / self.s_ub[i];
-                grad[i] += (self.lam_ub[i] * r_ub[i] - rc_ub[i]) / self.s_ub[i];
-            }
+            let (il, iu) = (1.0 / self.s_lb[i], 1.0 / self.s_ub[i]);
+            diag[i] = self.lam_lb[i] * il + self.lam_ub[i] * iu;
+            grad[i] = (rc_lb[i] - self.lam_lb[i] * r_lb[i]) * il
+                + (self.lam_ub[i] * r_ub[i] - rc_ub[i]) * iu;
         }
         (diag, grad)
     }
@@ -177,42 +177,29 @@ impl<const D: usize> BoxVars<D> {
         rc_ub: &SVector<f64, D>,
         step: &mut BoxVars<D>,
     ) {
+        // Branch free: masked-out entries have `lam = 0`, `s = 1`, zero residuals and a zero
+        // mask, so their steps come out exactly zero.
         for i in 0..D {
-            if bd.m_lb[i] > 0.0 {
-                let ds = -r_lb[i] + dz[i];
-                step.s_lb[i] = ds;
-                step.lam_lb[i] = (-rc_lb[i] - self.lam_lb[i] * ds) / self.s_lb[i];
-            } else {
-                step.s_lb[i] = 0.0;
-                step.lam_lb[i] = 0.0;
-            }
-            if bd.m_ub[i] > 0.0 {
-                let ds = -r_ub[i] - dz[i];
-                step.s_ub[i] = ds;
-                step.lam_ub[i] = (-rc_ub[i] - self.lam_ub[i] * ds) / self.s_ub[i];
-            } else {
-                step.s_ub[i] = 0.0;
-                step.lam_ub[i] = 0.0;
-            }
+            let ds = bd.m_lb[i] * (dz[i] - r_lb[i]);
+            step.s_lb[i] = ds;
+            step.lam_lb[i] = (-rc_lb[i] - self.lam_lb[i] * ds) / self.s_lb[i];
+            let ds = -bd.m_ub[i] * (dz[i] + r_ub[i]);
+            step.s_ub[i] = ds;
+            step.lam_ub[i] = (-rc_ub[i] - self.lam_ub[i] * ds) / self.s_ub[i];
         }
     }
 
     /// Largest `alpha <= alpha` with `s + alpha ds >= 0` and `lam + alpha dlam >= 0`.
-    pub fn max_step(&self, step: &BoxVars<D>, mut alpha: f64) -> f64 {
-        let pairs = [
-            (&self.s_lb, &step.s_lb),
-            (&self.s_ub, &step.s_ub),
-            (&self.lam_lb, &step.lam_lb),
-            (&self.lam_ub, &step.lam_ub),
-        ];
-        for (v, dv) in pairs {
-            for i in 0..D {
-                if dv[i] < 0.0 {
-                    alpha = alpha.min(-v[i] / dv[i]);
-                }
-            }
-        }
-        alpha
+    pub fn max_step(&self, step: &BoxVars<D>, alpha: f64) -> f64 {
+        kernels::max_step(
+            [
+                (&self.s_lb, &step.s_lb),
+                (&self.s_ub, &step.s_ub),
+                (&self.lam_lb, &step.lam_lb),
+                (&self.lam_ub, &step.lam_ub),
+            ],
+            alpha,
+        )
     }
 
     /// `Σ (s + alpha ds)∘(lam + alpha dlam)` over the finite bounds.
@@ -235,22 +222,13 @@ impl<const D: usize> BoxVars<D> {
     }
 
     /// `(Σ lam∘s, max lam∘s, max lam)` over the finite bounds.
-    pub fn comp_stats(&self, bd: &BoxData<D>) -> (f64, f64, f64) {
-        let (mut sum, mut max, mut lmax) = (0.0, 0.0_f64, 0.0_f64);
-        for i in 0..D {
-            if bd.m_lb[i] > 0.0 {
-                let c = self.lam_lb[i] * self.s_lb[i];
-                sum += c;
-                max = max.max(c);
-                lmax = lmax.max(self.lam_lb[i]);
-            }
-            if bd.m_ub[i] > 0.0 {
-                let c = self.lam_ub[i] * self.s_ub[i];
-                sum += c;
-                max = max.max(c);
-                lmax = lmax.max(self.lam_ub[i]);
-            }
-        }
+    pub fn comp_stats(&self, _bd: &BoxData<D>) -> (f64, f64, f64) {
+        // Masked-out entries have `lam = 0`: they add nothing to the sum or the maxima.
+        let cl = self.lam_lb.component_mul(&self.s_lb);
+        let cu = self.lam_ub.component_mul(&self.s_ub);
+        let sum = cl.sum() + cu.sum();
+        let max = kernels::amax(&cu, kernels::amax(&cl, 0.0));
+        let lmax = kernels::amax(&self.lam_ub, kernels::amax(&self.lam_lb, 0.0));
         (sum, max, lmax)
     }
 

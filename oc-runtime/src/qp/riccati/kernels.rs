@@ -1,0 +1,219 @@
+//! Small dense kernels on fixed-size column-major matrices, written as column `axpy`s so that
+//! the compiler unrolls and vectorises them along the (contiguous) columns.
+//!
+//! Every product whose natural form is a transpose (`X'Y`) is computed from a stored transpose,
+//! so no kernel needs dot products (horizontal reductions). All take and return fixed-size
+//! values and never allocate.
+
+use nalgebra::SMatrix;
+
+/// `C += A B`.
+#[inline(always)]
+pub(crate) fn gemm_acc<const M: usize, const K: usize, const N: usize>(
+    c: &mut SMatrix<f64, M, N>,
+    a: &SMatrix<f64, M, K>,
+    b: &SMatrix<f64, K, N>,
+) {
+    let (a, b) = (&a.data.0, &b.data.0);
+    for (cj, bj) in c.data.0.iter_mut().zip(b.iter()) {
+        let mut col = *cj;
+        for (al, &s) in a.iter().zip(bj.iter()) {
+            for (ci, &ai) in col.iter_mut().zip(al.iter()) {
+                *ci = ai.mul_add(s, *ci);
+            }
+        }
+        *cj = col;
+    }
+}
+
+/// `C -= A B`.
+#[inline(always)]
+pub(crate) fn gemm_sub<const M: usize, const K: usize, const N: usize>(
+    c: &mut SMatrix<f64, M, N>,
+    a: &SMatrix<f64, M, K>,
+    b: &SMatrix<f64, K, N>,
+) {
+    let (a, b) = (&a.data.0, &b.data.0);
+    for (cj, bj) in c.data.0.iter_mut().zip(b.iter()) {
+        let mut col = *cj;
+        for (al, &s) in a.iter().zip(bj.iter()) {
+            for (ci, &ai) in col.iter_mut().zip(al.iter()) {
+                *ci = (-ai).mul_add(s, *ci);
+            }
+        }
+        *cj = col;
+    }
+}
+
+/// `A B`.
+#[inline(always)]
+pub(crate) fn gemm<const M: usize, const K: usize, const N: usize>(
+    a: &SMatrix<f64, M, K>,
+    b: &SMatrix<f64, K, N>,
+) -> SMatrix<f64, M, N> {
+    let mut c = SMatrix::<f64, M, N>::zeros();
+    gemm_acc(&mut c, a, b);
+    c
+}
+
+/// In-place lower Cholesky factorisation of a small symmetric matrix (only the lower triangle
+/// is read; the strict upper triangle is zeroed). Returns `false` if a pivot is not positive
+/// (or not finite).
+#[inline(always)]
+pub(crate) fn chol_in_place<const D: usize>(l: &mut SMatrix<f64, D, D>) -> bool {
+    let m = &mut l.data.0;
+    for j in 0..D {
+        let mut d = m[j][j];
+        for p in 0..j {
+            d -= m[p][j] * m[p][j];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j][j] = d;
+        let inv = 1.0 / d;
+        for i in j + 1..D {
+            let mut v = m[j][i];
+            for p in 0..j {
+                v -= m[p][i] * m[p][j];
+            }
+            m[j][i] = v * inv;
+        }
+        for i in 0..j {
+            m[j][i] = 0.0;
+        }
+    }
+    true
+}
+
+/// `X ← X L^{-T}` for a lower-triangular `L` (so that `X_new L' = X`): forward substitution over
+/// the columns of `X`, vectorised along them.
+#[inline(always)]
+pub(crate) fn trsm_right_lt<const M: usize, const D: usize>(
+    x: &mut SMatrix<f64, M, D>,
+    l: &SMatrix<f64, D, D>,
+) {
+    let l = &l.data.0;
+    let x = &mut x.data.0;
+    for j in 0..D {
+        let mut col = x[j];
+        for p in 0..j {
+            let s = l[p][j];
+            let xp = x[p];
+            for (ci, &v) in col.iter_mut().zip(xp.iter()) {
+                *ci = (-v).mul_add(s, *ci);
+            }
+        }
+        let inv = 1.0 / l[j][j];
+        for ci in &mut col {
+            *ci *= inv;
+        }
+        x[j] = col;
+    }
+}
+
+/// `v ← L^{-1} v` for a lower-triangular `L` with reciprocal diagonal `inv_diag`.
+#[inline(always)]
+pub(crate) fn trsv_l<const D: usize>(
+    l: &SMatrix<f64, D, D>,
+    inv_diag: &SMatrix<f64, D, 1>,
+    v: &mut SMatrix<f64, D, 1>,
+) {
+    let l = &l.data.0;
+    let inv = &inv_diag.data.0[0];
+    let v = &mut v.data.0[0];
+    for j in 0..D {
+        let x = v[j] * inv[j];
+        v[j] = x;
+        for i in j + 1..D {
+            v[i] -= l[j][i] * x;
+        }
+    }
+}
+
+/// `v ← L^{-T} v` for a lower-triangular `L` with reciprocal diagonal `inv_diag`.
+#[inline(always)]
+pub(crate) fn trsv_lt<const D: usize>(
+    l: &SMatrix<f64, D, D>,
+    inv_diag: &SMatrix<f64, D, 1>,
+    v: &mut SMatrix<f64, D, 1>,
+) {
+    let l = &l.data.0;
+    let inv = &inv_diag.data.0[0];
+    let v = &mut v.data.0[0];
+    for j in (0..D).rev() {
+        let mut x = v[j];
+        for i in j + 1..D {
+            x -= l[j][i] * v[i];
+        }
+        v[j] = x * inv[j];
+    }
+}
+
+/// `(M + M') / 2`, in place.
+#[inline(always)]
+pub(crate) fn symmetrise<const D: usize>(m: &mut SMatrix<f64, D, D>) {
+    let a = &mut m.data.0;
+    for j in 0..D {
+        for i in j + 1..D {
+            let v = 0.5 * (a[j][i] + a[i][j]);
+            a[j][i] = v;
+            a[i][j] = v;
+        }
+    }
+}
+
+/// `if a > b { a } else { b }`: one `maxpd` lane (a NaN in `a` is ignored). Unlike `f64::max`
+/// it vectorises, and a reduction over it can be split into independent lanes.
+#[inline(always)]
+pub(crate) fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `if a < b { a } else { b }` (a NaN in `a` is ignored).
+#[inline(always)]
+pub(crate) fn fmin(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Lanes of the reductions below: independent accumulators instead of one serial chain.
+const LANES: usize = 4;
+
+/// `max(init, max_i |v_i|)` (NaN entries ignored).
+#[inline(always)]
+pub(crate) fn amax<const D: usize>(v: &SMatrix<f64, D, 1>, init: f64) -> f64 {
+    let mut acc = [init; LANES];
+    for (i, a) in v.data.0[0].iter().enumerate() {
+        acc[i % LANES] = fmax(a.abs(), acc[i % LANES]);
+    }
+    acc.iter().fold(init, |m, &a| fmax(a, m))
+}
+
+/// Largest `alpha <= init` with `v + alpha dv >= 0` over all pairs `(v, dv)`.
+#[inline(always)]
+pub(crate) fn max_step<const D: usize>(
+    pairs: [(&SMatrix<f64, D, 1>, &SMatrix<f64, D, 1>); 4],
+    init: f64,
+) -> f64 {
+    let mut acc = [init; D];
+    for (v, dv) in pairs {
+        for ((m, &vi), &di) in acc.iter_mut().zip(v.iter()).zip(dv.iter()) {
+            let a = if di < 0.0 { -vi / di } else { f64::INFINITY };
+            *m = fmin(a, *m);
+        }
+    }
+    let mut lanes = [init; LANES];
+    for (i, &a) in acc.iter().enumerate() {
+        lanes[i % LANES] = fmin(a, lanes[i % LANES]);
+    }
+    lanes.iter().fold(init, |m, &a| fmin(a, m))
+}
