@@ -6,11 +6,15 @@
 //!   [`Scalar`] trait the model is written against, and the [`model::Dynamics`] /
 //!   [`model::LeastSquares`] traits a generated model implements;
 //! - [`integrator`]: the RK4 map of a model and its exact Jacobians by forward-mode dual numbers;
-//! - [`qp`]: the optimal-control-structured QP and its back ends (`riccati`, `clarabel`).
+//! - [`qp`]: the optimal-control-structured QP and its back ends (`riccati`, `clarabel`);
+//! - [`sqp`]: the multiple-shooting SQP / SQP-RTI solver over a generated model;
+//! - [`estimation`]: the EAOB observer, RLS-FF / RLS-VFF and identification groups;
+//! - [`adaptive`]: Algorithm 1 — observer + identifiers + injection into the solver's slots.
 //!
 //! Conventions (frames, signs, units) are in `docs/conventions.md` of the repository.
 #![deny(missing_docs)]
 
+pub mod adaptive;
 pub mod estimation;
 pub mod integrator;
 pub mod model;
