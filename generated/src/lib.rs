@@ -19,7 +19,8 @@
 extern crate oc_runtime as oc;
 
 include!("../../models/bluerov2.rs");
+include!("../../models/bluerov2_plant.rs");
 include!("../../models/cart_pole.rs");
 
 /// The file name (in `models/`) of every model expanded here.
-pub const MODEL_FILES: [&str; 2] = ["bluerov2.rs", "cart_pole.rs"];
+pub const MODEL_FILES: [&str; 3] = ["bluerov2.rs", "bluerov2_plant.rs", "cart_pole.rs"];

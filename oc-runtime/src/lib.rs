@@ -19,6 +19,7 @@ pub mod estimation;
 pub mod integrator;
 pub mod model;
 pub mod qp;
+pub mod sim;
 pub mod sqp;
 
 pub use model::Scalar;
