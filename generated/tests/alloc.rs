@@ -1,8 +1,5 @@
 //! The RK4 step and the Jacobian evaluations make no heap allocation (counting allocator).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::SVector;
 use oc_runtime::integrator::{
     output_linearise, rhs_linearise, rk4_linearise, rk4_param_jacobian, rk4_step, Linearisation,
@@ -10,25 +7,9 @@ use oc_runtime::integrator::{
 };
 use oc_runtime::model::Dynamics;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting.rs"]
+mod counting;
+use counting::allocations;
 
 #[test]
 fn rk4_and_jacobians_do_not_allocate() {
@@ -38,7 +19,7 @@ fn rk4_and_jacobians_do_not_allocate() {
     let u = SVector::<f64, NU>::new(10.0, 5.0, -3.0, 1.0);
     let mut lin = Linearisation::<NX, NU>::default();
     let mut out = OutputLinearisation::<NX, NU, NY>::default();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut checksum = 0.0;
     for _ in 0..100 {
         x = rk4_step::<Model, NX, NU, NP>(&x, &u, &p, 0.05, 1);
@@ -48,7 +29,7 @@ fn rk4_and_jacobians_do_not_allocate() {
         output_linearise::<Model, NX, NU, NP, NY, 12>(&x, &u, &p, &mut out);
         checksum += lin.a[(0, 6)] + jp[(6, 0)] + rl.dfdx[(0, 6)] + out.dydx[(0, 0)];
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(checksum.is_finite());
     assert_eq!(after - before, 0, "heap allocations in RK4 / Jacobians");
 }

@@ -1,8 +1,5 @@
 //! The EAOB step, the RLS update and the identifier update make no heap allocation.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use generated::bluerov2::{Model, NP, NU, NX};
 use nalgebra::SVector;
 use oc_runtime::estimation::{
@@ -11,25 +8,9 @@ use oc_runtime::estimation::{
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting.rs"]
+mod counting;
+use counting::allocations;
 
 #[test]
 fn eaob_step_rls_and_identifier_updates_do_not_allocate() {
@@ -46,7 +27,7 @@ fn eaob_step_rls_and_identifier_updates_do_not_allocate() {
     bad[0] = f64::NAN;
     let p_true = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
     let mut x_true = SVector::<f64, NX>::zeros();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for k in 0..200 {
         // Measurements of a simulated plant (the model with its default hydrodynamics).
         x_true = rk4_step::<Model, NX, NU, NP>(&x_true, &u, &p_true, 0.05, 10);
@@ -64,7 +45,7 @@ fn eaob_step_rls_and_identifier_updates_do_not_allocate() {
         let phi = SVector::<f64, 4>::new((k as f64).sin(), 0.3, -0.1, 1.0);
         rls_ff.update(&phi, 2.0 * phi[0]).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(obs.disturbance().iter().all(|w| w.is_finite()));
     assert_eq!(after - before, 0, "heap allocations in the estimation step");
 }

@@ -1,31 +1,12 @@
 //! Nothing in solve / prepare / feedback / shift / the setters allocates (counting allocator).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::SolverConfig;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting.rs"]
+mod counting;
+use counting::allocations;
 
 #[test]
 fn the_hot_path_does_not_allocate() {
@@ -37,7 +18,7 @@ fn the_hot_path_does_not_allocate() {
     let p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
     let mut x = SVector::<f64, NX>::zeros();
     s.solve(); // first call outside the count
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for step in 0..20 {
         y[0] = 0.1 * step as f64;
         s.set_reference_all(&y).unwrap();
@@ -60,6 +41,6 @@ fn the_hot_path_does_not_allocate() {
         let u: SVector<f64, NU> = *s.first_control();
         assert!(u.iter().all(|v| v.is_finite()));
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(after - before, 0, "allocations in the solver's hot path");
 }
