@@ -456,6 +456,9 @@ where
     /// Solves the built QP into `qp_sol`; on failure the iterate is untouched.
     fn qp_step(&mut self, stats: &mut SolveStats) -> Result<(), SqpStatus> {
         let t = Instant::now();
+        if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
+            s.settings_mut().warm_start = self.settings.qp_warm_start;
+        }
         let result = self.qp_solver.solve(&self.qp, &mut self.qp_sol);
         stats.time_qp += t.elapsed().as_secs_f64();
         match result {
