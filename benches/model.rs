@@ -5,7 +5,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::SVector;
-use oc_runtime::integrator::{rk4_linearise, rk4_param_jacobian, rk4_step, Linearisation};
+use oc_runtime::integrator::{
+    rk4_linearise, rk4_linearise_chunked, rk4_linearise_scalar, rk4_param_jacobian, rk4_step,
+    Linearisation,
+};
 use oc_runtime::model::Dynamics;
 use std::hint::black_box;
 
@@ -24,6 +27,58 @@ fn bluerov2(c: &mut Criterion) {
     g.bench_function("rk4_step_and_jacobians", |b| {
         b.iter(|| {
             rk4_linearise::<Model, NX, NU, NP>(black_box(&x), black_box(&u), &p, 0.05, 1, &mut lin);
+            black_box(&lin);
+        })
+    });
+    g.bench_function("rk4_step_and_jacobians_scalar_sweeps", |b| {
+        b.iter(|| {
+            rk4_linearise_scalar::<Model, NX, NU, NP>(
+                black_box(&x),
+                black_box(&u),
+                &p,
+                0.05,
+                1,
+                &mut lin,
+            );
+            black_box(&lin);
+        })
+    });
+    g.bench_function("rk4_step_and_jacobians_chunk4", |b| {
+        b.iter(|| {
+            rk4_linearise_chunked::<Model, NX, NU, NP, 4>(
+                black_box(&x),
+                black_box(&u),
+                &p,
+                0.05,
+                1,
+                &mut lin,
+            );
+            black_box(&lin);
+        })
+    });
+    g.bench_function("rk4_step_and_jacobians_chunk8", |b| {
+        b.iter(|| {
+            rk4_linearise_chunked::<Model, NX, NU, NP, 8>(
+                black_box(&x),
+                black_box(&u),
+                &p,
+                0.05,
+                1,
+                &mut lin,
+            );
+            black_box(&lin);
+        })
+    });
+    g.bench_function("rk4_step_and_jacobians_chunk16", |b| {
+        b.iter(|| {
+            rk4_linearise_chunked::<Model, NX, NU, NP, 16>(
+                black_box(&x),
+                black_box(&u),
+                &p,
+                0.05,
+                1,
+                &mut lin,
+            );
             black_box(&lin);
         })
     });

@@ -64,6 +64,20 @@ fn check_point<
         }
     };
     close("A", lin.a.as_slice(), a_fd.as_slice());
+    // Other seedings (scalar sweeps, chunks of 4) give the same derivatives.
+    let mut lin4 = Linearisation::<NX, NU>::default();
+    oc_runtime::integrator::rk4_linearise_chunked::<M, NX, NU, NP, 4>(x, u, p, dt, m, &mut lin4);
+    let mut lin1 = Linearisation::<NX, NU>::default();
+    oc_runtime::integrator::rk4_linearise_scalar::<M, NX, NU, NP>(x, u, p, dt, m, &mut lin1);
+    close("A (scalar)", lin1.a.as_slice(), a_fd.as_slice());
+    close("B (scalar)", lin1.b.as_slice(), b_fd.as_slice());
+    close("A (chunk 4)", lin4.a.as_slice(), a_fd.as_slice());
+    close("B (chunk 4)", lin4.b.as_slice(), b_fd.as_slice());
+    close(
+        "x_next (chunk 4)",
+        lin4.x_next.as_slice(),
+        lin.x_next.as_slice(),
+    );
     close("B", lin.b.as_slice(), b_fd.as_slice());
     close("dF/dp", jp.as_slice(), p_fd.as_slice());
     let x_next = rk4_step::<M, NX, NU, NP>(x, u, p, dt, m);

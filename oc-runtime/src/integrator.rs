@@ -9,10 +9,14 @@
 //! ```
 //!
 //! with `u` and `p` held constant (zero-order hold). The Jacobians of the map `F(x, u, p)` are
-//! computed exactly, by differentiating the RK4 evaluation itself with forward-mode dual numbers:
-//! one sweep with a scalar [`Dual64`] per seeded direction (`NX + NU` sweeps for `∂F/∂[x, u]`,
-//! `NP` for `∂F/∂p`). Scalar sweeps were measured faster than one wide dual (see
-//! `../shared/STYLE.md`: ≈2.3 µs against ≈11 µs for the BlueROV2) and need no heap.
+//! computed exactly, by differentiating the RK4 evaluation itself with forward-mode dual numbers.
+//!
+//! Seeding, measured (`cargo bench --bench model`, BlueROV2, RK4 + A + B, medians): 16 scalar
+//! [`Dual64`] sweeps 8.6 µs; vector duals `DualSVec64<W>` in chunks of W directions: W = 4
+//! 5.4 µs, W = 8 2.95 µs, W = 16 (one sweep) 2.76 µs. The model's trigonometry dominates and a
+//! vector dual computes it once per chunk, so [`rk4_linearise`] uses chunks of
+//! [`SEED_WIDTH`] = 8 (no heap: the derivative parts are fixed-size). `∂F/∂p` and the continuous
+//! Jacobians use scalar sweeps.
 
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
@@ -111,9 +115,27 @@ where
     ))
 }
 
-/// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u` (`NX + NU` dual sweeps),
-/// written into `out`. Allocation free.
+/// Directions per vector-dual sweep in [`rk4_linearise`] (module docs give the measurement).
+pub const SEED_WIDTH: usize = 8;
+
+/// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u`, written into `out`: vector-dual
+/// sweeps of [`SEED_WIDTH`] directions. Allocation free.
 pub fn rk4_linearise<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+    out: &mut Linearisation<NX, NU>,
+) where
+    M: Dynamics<NX, NU, NP>,
+{
+    rk4_linearise_chunked::<M, NX, NU, NP, SEED_WIDTH>(x, u, p, dt, substeps, out);
+}
+
+/// [`rk4_linearise`] with one scalar [`Dual64`] sweep per direction (`NX + NU` sweeps); kept as
+/// the benchmark's baseline and for very small models.
+pub fn rk4_linearise_scalar<M, const NX: usize, const NU: usize, const NP: usize>(
     x: &SVector<f64, NX>,
     u: &SVector<f64, NU>,
     p: &SVector<f64, NP>,
@@ -303,5 +325,52 @@ pub fn terminal_output_linearise<
         for i in 0..NYN {
             dydx[(i, j)] = r[i].eps;
         }
+    }
+}
+
+/// [`rk4_linearise`] with vector duals of width `W`: `⌈(NX + NU)/W⌉` sweeps instead of
+/// `NX + NU`, so the model's real-part work (its trigonometry) is shared by `W` directions.
+pub fn rk4_linearise_chunked<M, const NX: usize, const NU: usize, const NP: usize, const W: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+    out: &mut Linearisation<NX, NU>,
+) where
+    M: Dynamics<NX, NU, NP>,
+{
+    use num_dual::{Derivative, DualSVec64};
+    let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
+    let pd: [DualSVec64<W>; NP] = core::array::from_fn(|i| DualSVec64::<W>::from(pa[i]));
+    let seed = |v: f64, dir: usize, start: usize| -> DualSVec64<W> {
+        if dir >= start && dir < start + W {
+            let mut e = SVector::<f64, W>::zeros();
+            e[dir - start] = 1.0;
+            DualSVec64::<W>::new(v, Derivative::some(e))
+        } else {
+            DualSVec64::<W>::from(v)
+        }
+    };
+    let mut start = 0;
+    while start < NX + NU {
+        let xd: [DualSVec64<W>; NX] = core::array::from_fn(|i| seed(xa[i], i, start));
+        let ud: [DualSVec64<W>; NU] = core::array::from_fn(|j| seed(ua[j], NX + j, start));
+        let r = rk4::<M, DualSVec64<W>, NX, NU, NP>(&xd, &ud, &pd, dt, substeps);
+        for i in 0..NX {
+            if start == 0 {
+                out.x_next[i] = r[i].re;
+            }
+            let eps = r[i].eps.0.unwrap_or_else(SVector::zeros);
+            for w in 0..W {
+                let dir = start + w;
+                if dir < NX {
+                    out.a[(i, dir)] = eps[w];
+                } else if dir < NX + NU {
+                    out.b[(i, dir - NX)] = eps[w];
+                }
+            }
+        }
+        start += W;
     }
 }
