@@ -54,6 +54,10 @@ pub struct Args {
     /// Closed-loop steps for the clarabel runs (it is ~10x slower; 0 = same as --steps).
     #[arg(long, default_value_t = 200)]
     pub clarabel_steps: usize,
+    /// Warm start every interior-point QP from the previous QP solution
+    /// (`SqpSettings::qp_warm_start`; off by default).
+    #[arg(long)]
+    pub qp_warm_start: bool,
     /// Print the results as JSON on standard output.
     #[arg(long)]
     pub json: bool,
@@ -71,6 +75,7 @@ struct Run {
     #[serde(rename = "N")]
     n: usize,
     qp: String,
+    qp_warm_start: bool,
     steps: usize,
     rti_ms_median: f64,
     rti_ms_p99: f64,
@@ -106,7 +111,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
             if !args.json {
                 eprintln!("N = {n}, {qp}: {steps} closed-loop steps …");
             }
-            runs.push(closed_loop(n, qp, steps)?);
+            runs.push(closed_loop(n, qp, steps, args.qp_warm_start)?);
         }
     }
     let report = Report {
@@ -145,13 +150,19 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
     Ok(())
 }
 
-fn closed_loop(n: usize, qp: QpBackend, steps: usize) -> Result<Run, SqpError> {
+fn closed_loop(
+    n: usize,
+    qp: QpBackend,
+    steps: usize,
+    qp_warm_start: bool,
+) -> Result<Run, SqpError> {
     use generated::bluerov2::{Model, Solver, NP, NX, NY, NYN};
     let dt = 0.05;
     let make = || -> Result<Solver, SqpError> {
         let mut config = SolverConfig::new(n, dt).with_qp(qp);
         config.sqp = config.sqp.with_tol(1e-6);
         config.sqp.max_iter = 50;
+        config.sqp.qp_warm_start = qp_warm_start;
         let mut s = Solver::new(config)?;
         let q = [
             300.0, 300.0, 150.0, 10.0, 10.0, 150.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0,
@@ -240,6 +251,7 @@ fn closed_loop(n: usize, qp: QpBackend, steps: usize) -> Result<Run, SqpError> {
     Ok(Run {
         n,
         qp: qp.to_string(),
+        qp_warm_start,
         steps,
         rti_ms_median: percentile(&mut t_rti.clone(), 0.5),
         rti_ms_p99: percentile(&mut t_rti, 0.99),
