@@ -43,51 +43,39 @@ fn bluerov2(c: &mut Criterion) {
             black_box(&lin);
         })
     });
-    g.bench_function("rk4_step_and_jacobians_chunk4", |b| {
-        b.iter(|| {
-            rk4_linearise_chunked::<Model, NX, NU, NP, 4>(
-                black_box(&x),
-                black_box(&u),
-                &p,
-                0.05,
-                1,
-                &mut lin,
-            );
-            black_box(&lin);
-        })
-    });
-    g.bench_function("rk4_step_and_jacobians_chunk8", |b| {
-        b.iter(|| {
-            rk4_linearise_chunked::<Model, NX, NU, NP, 8>(
-                black_box(&x),
-                black_box(&u),
-                &p,
-                0.05,
-                1,
-                &mut lin,
-            );
-            black_box(&lin);
-        })
-    });
-    g.bench_function("rk4_step_and_jacobians_chunk16", |b| {
-        b.iter(|| {
-            rk4_linearise_chunked::<Model, NX, NU, NP, 16>(
-                black_box(&x),
-                black_box(&u),
-                &p,
-                0.05,
-                1,
-                &mut lin,
-            );
-            black_box(&lin);
-        })
-    });
+    chunked::<4>(&mut g, &x, &u, &p);
+    chunked::<8>(&mut g, &x, &u, &p);
+    chunked::<16>(&mut g, &x, &u, &p);
     g.bench_function("rk4_param_jacobian", |b| {
         b.iter(|| {
             rk4_param_jacobian::<Model, NX, NU, NP>(black_box(&x), black_box(&u), &p, 0.05, 1)
         })
     });
     g.finish();
+}
+
+/// RK4 + A + B with vector-dual seeding of `W` directions per sweep.
+fn chunked<const W: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    x: &SVector<f64, 12>,
+    u: &SVector<f64, 4>,
+    p: &SVector<f64, 16>,
+) {
+    use generated::bluerov2::Model;
+    let mut lin = Linearisation::<12, 4>::default();
+    g.bench_function(format!("rk4_step_and_jacobians_chunk{W}"), |b| {
+        b.iter(|| {
+            rk4_linearise_chunked::<Model, 12, 4, 16, W>(
+                black_box(x),
+                black_box(u),
+                p,
+                0.05,
+                1,
+                &mut lin,
+            );
+            black_box(&lin);
+        })
+    });
 }
 
 criterion_group!(benches, bluerov2);

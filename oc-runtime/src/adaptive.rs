@@ -179,21 +179,13 @@ where
 
     /// One control period (Algorithm 1, lines 4–13) with the measurement `z` (`None`: none
     /// arrived, the observer only predicts). References and weights are set on
-    /// [`AdaptiveMpc::solver_mut`] before the call. On an error nothing has changed.
+    /// [`AdaptiveMpc::solver_mut`] before the call. A rejected measurement (NaN/inf) changes
+    /// nothing; an error raised later in the period (an identifier's or the solver's) leaves the
+    /// observer already advanced.
     pub fn step(
         &mut self,
         z: Option<&SVector<f64, NZ>>,
     ) -> Result<AdaptiveStep<NU, NP>, AdaptiveError> {
-        // Validate the measurement before touching anything (the observer checks again).
-        if let Some(z) = z {
-            if z.iter().any(|v| !v.is_finite()) {
-                return Err(EstimationError::NonFinite {
-                    what: "measurement",
-                    index: z.iter().position(|v| !v.is_finite()).unwrap_or(0),
-                }
-                .into());
-            }
-        }
         // Lines 5–6: observer. The first period only corrects (nothing was applied before).
         if self.started {
             self.observer.step(&self.u_prev, z)?;

@@ -202,7 +202,9 @@ fn closed_loop(
     };
     let defaults = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
     let mut x = SVector::<f64, NX>::zeros();
-    let (mut t_rti, mut t_prep, mut t_fb, mut t_sqp) = (vec![], vec![], vec![], vec![]);
+    // Sized up front: the timing logs must not allocate inside the counted window.
+    let log = || Vec::<f64>::with_capacity(steps);
+    let (mut t_rti, mut t_prep, mut t_fb, mut t_sqp) = (log(), log(), log(), log());
     let (mut iters, mut not_converged, mut sq_err) = (0usize, 0usize, 0.0);
     let mut allocations = 0usize;
     set_refs(&mut rti, 0.0)?;
@@ -214,7 +216,7 @@ fn closed_loop(
         let a0 = ALLOCATIONS.load(Ordering::Relaxed);
         // RTI: feedback on the measurement, then prepare the next step (shift + new references).
         let t0 = Instant::now();
-        let st = rti.feedback(&x)?;
+        rti.feedback(&x)?;
         let fb = t0.elapsed().as_secs_f64();
         let u = *rti.first_control();
         let t1 = Instant::now();
@@ -222,7 +224,6 @@ fn closed_loop(
         set_refs(&mut rti, t + dt)?;
         rti.prepare();
         let prep = t1.elapsed().as_secs_f64();
-        let _ = st;
         // Full SQP from its warm start at the same state.
         set_refs(&mut sqp, t)?;
         sqp.set_x0(&x)?;

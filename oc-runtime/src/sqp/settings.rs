@@ -22,9 +22,9 @@ pub struct SqpSettings {
     /// Smallest step length tried before the step is accepted anyway (and reported).
     pub min_step: f64,
     /// Warm start the QP from its previous solution (multipliers and primal guess). Off by
-    /// default: in the closed loop of `oc bench --qp-warm-start` it cut the RTI feedback at
-    /// N = 20 from 0.23–0.24 to 0.17–0.18 ms (paired runs) with the same tracking, but one run
-    /// with `--json` counted 9 heap allocations in 800 steps that are not yet explained.
+    /// default (the tests and the reference comparison run cold); in the closed loop of
+    /// `oc bench --qp-warm-start` it cut the RTI feedback at N = 20 from 0.23–0.24 to
+    /// 0.17–0.18 ms (paired runs) with the same tracking.
     pub qp_warm_start: bool,
 }
 

@@ -329,7 +329,6 @@ where
         let start = Instant::now();
         let mut stats = SolveStats::new();
         self.prepared = false;
-        stats.status = SqpStatus::MaxIterations;
         for it in 0..=self.settings.max_iter {
             let t = Instant::now();
             let cost = build_qp::<M, NX, NU, NP, NY, NYN>(
@@ -363,23 +362,24 @@ where
                 }
             }
             stats.iterations += 1;
-            let alpha = if self.settings.line_search {
+            let (alpha, sufficient) = if self.settings.line_search {
                 match self.line_search(cost) {
-                    Some(a) => a,
+                    Some(step) => step,
                     None => {
                         stats.status = SqpStatus::NonFiniteIterate;
                         break;
                     }
                 }
             } else {
-                1.0
+                (1.0, true)
             };
-            stats.step = alpha.abs();
-            self.take_step(alpha.abs());
-            if alpha < 0.0 {
-                // Minimum step taken without sufficient decrease.
-                stats.status = SqpStatus::LineSearchFailed;
-            }
+            stats.step = alpha;
+            self.take_step(alpha);
+            stats.status = if sufficient {
+                SqpStatus::MaxIterations
+            } else {
+                SqpStatus::LineSearchFailed
+            };
         }
         stats.time_total = start.elapsed().as_secs_f64();
         self.stats = stats;
@@ -477,13 +477,16 @@ where
         }
     }
 
-    /// Backtracking on the ℓ1 merit function. Returns the accepted step, negated when the minimum
-    /// step was taken without sufficient decrease; `None` when no finite trial point was found.
-    fn line_search(&mut self, cost: f64) -> Option<f64> {
+    /// Backtracking on the ℓ1 merit function: the accepted step and whether it gave sufficient
+    /// decrease (`false`: the minimum step, taken anyway); `None` when no finite trial point was
+    /// found.
+    fn line_search(&mut self, cost: f64) -> Option<(f64, bool)> {
         let (grad_d, defects) = directional_terms(&self.qp, &self.qp_sol);
         self.mu = update_penalty(self.mu, &self.qp_sol.pi);
         let phi0 = cost + self.mu * defects;
         let slope = grad_d - self.mu * defects;
+        // Near the solution the decrease is at rounding level: allow for it.
+        let roundoff = 16.0 * f64::EPSILON * phi0.abs();
         let mut alpha = 1.0;
         loop {
             for k in 0..self.xs.len() {
@@ -501,18 +504,14 @@ where
             );
             let phi = c + self.mu * d;
             if phi.is_finite()
-                && (slope >= 0.0 || phi <= phi0 + self.settings.armijo * alpha * slope)
+                && (slope >= 0.0 || phi <= phi0 + self.settings.armijo * alpha * slope + roundoff)
             {
-                return Some(alpha);
+                return Some((alpha, true));
+            }
+            if 0.5 * alpha < self.settings.min_step {
+                return phi.is_finite().then_some((alpha, false));
             }
             alpha *= 0.5;
-            if alpha < self.settings.min_step {
-                return if phi.is_finite() {
-                    Some(-2.0 * alpha)
-                } else {
-                    None
-                };
-            }
         }
     }
 

@@ -7,6 +7,8 @@
 //! ∇_x_k L = q_k + A_k'π_k − π_{k−1} + λ^x_ub − λ^x_lb      (k = 1..N−1; x_N without A'π)
 //! ```
 
+use nalgebra::SVector;
+
 use super::statistics::KktResiduals;
 use crate::qp::{OcpQp, QpSolution};
 
@@ -57,7 +59,7 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
         }
     }
     let t = &qp.terminal;
-    let prev = if n > 0 { m.pi[n - 1] } else { t.qv * 0.0 };
+    let prev = if n > 0 { m.pi[n - 1] } else { SVector::zeros() };
     let gx = t.qv - prev + m.lam_x_ub[n] - m.lam_x_lb[n];
     res.stat = res.stat.max(gx.amax());
     if n > 0 {
