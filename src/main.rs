@@ -4,6 +4,7 @@
 //! `docs/conventions.md`.
 
 mod commands;
+mod experiments;
 
 use clap::{Parser, Subcommand};
 
@@ -17,6 +18,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the paper's experiments on the simulated BlueROV2: `oc sim lemniscate` (controller
+    /// comparison, the default of `oc` without arguments) and `oc sim training`
+    /// (identification with RLS-FF and RLS-VFF). Writes CSV logs, `summary.json` and SVG
+    /// figures; `--json` prints the summary.
+    Sim(commands::sim::Args),
     /// Describe a model of `models/`: dimensions, names, bounds, parameter slots and one
     /// linearisation of its RK4 map (with the exact Jacobians).
     Model(commands::model::Args),
@@ -38,8 +44,9 @@ fn main() {
         Some(Command::Model(args)) => commands::model::run(&args).map_err(|e| e.to_string()),
         Some(Command::Bench(args)) => commands::bench::run(&args).map_err(|e| e.to_string()),
         Some(Command::Solve(args)) => commands::solve::run(&args).map_err(|e| e.to_string()),
-        // The richest job that exists so far: describe the BlueROV2.
-        None => commands::model::run(&commands::model::Args::default()).map_err(|e| e.to_string()),
+        Some(Command::Sim(args)) => commands::sim::run(&args),
+        // The main job: the lemniscate experiment with every controller.
+        None => commands::sim::run(&commands::sim::default_args()),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

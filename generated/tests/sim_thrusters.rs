@@ -68,6 +68,40 @@ fn the_allocator_reproduces_a_wrench_within_the_limits() {
 }
 
 #[test]
+fn five_dof_allocation_holds_roll_and_leaves_the_pitch_of_the_frame() {
+    // Dof5 reproduces X, Y, Z, N with K = 0; the pitch moment is the frame's, by hand from the
+    // table: M = (0.0513 / 0.7071) X − 0.0025 Z.
+    let alloc = Allocator::new(ThrusterConfig::bluerov2(), AllocationMode::Dof5).unwrap();
+    let tau = [12.0, -20.0, 6.0, 1.5];
+    let a = alloc.allocate4(&tau).unwrap();
+    assert!(!a.saturated && within_limits(&a.thrust));
+    let w = wrench_of(&a.thrust);
+    for (k, &row) in [0usize, 1, 2, 5].iter().enumerate() {
+        assert!(
+            (w[row] - tau[k]).abs() < 1e-9,
+            "row {row}: {} vs {}",
+            w[row],
+            tau[k]
+        );
+    }
+    assert!(w[3].abs() < 1e-9, "roll moment {}", w[3]);
+    let pitch = 0.0513 / 0.7071 * tau[0] - 0.0025 * tau[2];
+    assert!(
+        (w[4] - pitch).abs() < 1e-9,
+        "pitch moment {} vs {pitch}",
+        w[4]
+    );
+    // Four DOF leaves the roll moment of the sway force, −(0.0513 / 0.7071) Y.
+    let a4 = Allocator::bluerov2().allocate4(&tau).unwrap();
+    let w4 = wrench_of(&a4.thrust);
+    assert!(
+        (w4[3] - (-(0.0513 / 0.7071) * tau[1])).abs() < 0.05,
+        "roll {}",
+        w4[3]
+    );
+}
+
+#[test]
 fn the_allocator_saturates_gracefully_keeping_the_direction() {
     let alloc = Allocator::bluerov2();
     // Pure surge of 200 N. By hand: t* = ±X/(4·0.7071) on T0..T3, the null-space base is the

@@ -179,7 +179,8 @@ where
 
     /// One control period (Algorithm 1, lines 4–13) with the measurement `z` (`None`: none
     /// arrived, the observer only predicts). References and weights are set on
-    /// [`AdaptiveMpc::solver_mut`] before the call. A rejected measurement (NaN/inf) changes
+    /// [`AdaptiveMpc::solver_mut`] before the call (in RTI mode, before [`AdaptiveMpc::prepare`]).
+    /// In RTI mode the identified slots reach the QP of the next period. A rejected measurement (NaN/inf) changes
     /// nothing; an error raised later in the period (an identifier's or the solver's) leaves the
     /// observer already advanced.
     pub fn step(
@@ -220,10 +221,10 @@ where
             clamped[i] = c != p[i];
             p[i] = c;
         }
-        self.solver.set_params_all(&p)?;
         // Line 13: MPC from the estimate.
         let stats = match self.mode {
             SolveMode::Sqp => {
+                self.solver.set_params_all(&p)?;
                 self.solver.set_x0(&x_hat)?;
                 let s = self.solver.solve();
                 self.u_prev = *self.solver.first_control();
@@ -231,10 +232,13 @@ where
                 s
             }
             SolveMode::Rti => {
+                // The QP was prepared with the previous period's estimate (as in acados' RTI,
+                // the preparation cannot wait for the measurement); the new one goes into the
+                // slots for the next preparation.
                 let s = self.solver.feedback(&x_hat)?;
                 self.u_prev = *self.solver.first_control();
                 self.solver.shift();
-                self.solver.prepare();
+                self.solver.set_params_all(&p)?;
                 s
             }
         };
@@ -244,6 +248,27 @@ where
             clamped,
             stats,
         })
+    }
+
+    /// RTI preparation for the next period (linearisation and QP at the shifted guess, with the
+    /// slots of the last [`AdaptiveMpc::step`]). Set the next period's references on
+    /// [`AdaptiveMpc::solver_mut`] first. Optional: `step` prepares on demand; a no-op in
+    /// [`SolveMode::Sqp`].
+    pub fn prepare(&mut self) {
+        if self.mode == SolveMode::Rti {
+            self.solver.prepare();
+        }
+    }
+
+    /// Tells the observer which control was actually applied in the period of the last
+    /// [`AdaptiveMpc::step`] (e.g. after thruster saturation); by default it assumes the
+    /// solver's first control. A non-finite `u` is rejected and changes nothing.
+    pub fn set_applied(&mut self, u: &SVector<f64, NU>) -> Result<(), AdaptiveError> {
+        if u.iter().any(|v| !v.is_finite()) {
+            return Err(AdaptiveError::Config("the applied control must be finite"));
+        }
+        self.u_prev = *u;
+        Ok(())
     }
 
     /// The solver (for references, weights, bounds).

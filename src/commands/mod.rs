@@ -2,4 +2,5 @@
 
 pub mod bench;
 pub mod model;
+pub mod sim;
 pub mod solve;

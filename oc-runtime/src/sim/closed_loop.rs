@@ -32,11 +32,12 @@ pub struct ClosedLoopConfig {
 }
 
 impl Default for ClosedLoopConfig {
-    /// The reference's duration, four-DOF allocation, ideal sensors.
+    /// The reference's duration, five-DOF allocation (the controllers' four and zero roll),
+    /// ideal sensors.
     fn default() -> Self {
         Self {
             duration: None,
-            allocation: AllocationMode::Dof4,
+            allocation: AllocationMode::Dof5,
             sensors: SensorConfig::ideal(),
         }
     }

@@ -9,7 +9,8 @@
 //! ## Allocation
 //!
 //! [`Allocator`] maps a commanded wrench of the chosen DOF ([`AllocationMode::Dof4`]:
-//! `X, Y, Z, N`, the controllers' four; [`AllocationMode::Dof6`]: all six) to thrusts:
+//! `X, Y, Z, N`, the controllers' four; [`AllocationMode::Dof5`]: those and a zero roll moment,
+//! the closed loop's default; [`AllocationMode::Dof6`]: all six) to thrusts:
 //!
 //! 1. `t* = B_c⁺ τ_c`, the minimum-norm thrusts that produce the commanded rows exactly
 //!    (`B_c`: the commanded rows of `B`, pseudo-inverse computed once). If `t*` is within the
@@ -24,7 +25,8 @@
 //!    wrench in a different direction — but it never turns a command.)
 //!
 //! In `Dof4`, roll and pitch are not commanded: they get what the thrusters produce as a side
-//! effect (the plant's restoring moments handle them). Note that the standard frame's `B` has
+//! effect (the plant's restoring moments handle them); a sway force then rolls the vehicle by
+//! `−0.0726 m × Y`, which `Dof5` cancels with the vertical thrusters. Note that the standard frame's `B` has
 //! rank 5: its pitch row is `M = 0.07255 X − 0.0025 Z` (the horizontal thrusters sit 7.3 cm
 //! below the body origin), so pitch is not controllable; in `Dof6` the allocator reproduces the
 //! least-squares projection of the commanded wrench onto the range of `B` (exact for wrenches in
@@ -165,6 +167,10 @@ pub enum AllocationMode {
     /// Surge, sway, heave and yaw (`X, Y, Z, N`); roll and pitch are left free.
     #[default]
     Dof4,
+    /// Surge, sway, heave, roll and yaw (`X, Y, Z, K, N`): roll is held by the vertical
+    /// thrusters, pitch is left free. On the standard frame the pitch moment is not independent
+    /// (`M = 0.07255 X − 0.0025 Z`), so this is the most the frame can reproduce.
+    Dof5,
     /// All six DOF.
     Dof6,
 }
@@ -174,6 +180,7 @@ impl AllocationMode {
     pub fn rows(self) -> &'static [usize] {
         match self {
             AllocationMode::Dof4 => &[0, 1, 2, 5],
+            AllocationMode::Dof5 => &[0, 1, 2, 3, 5],
             AllocationMode::Dof6 => &[0, 1, 2, 3, 4, 5],
         }
     }
@@ -212,20 +219,8 @@ impl Allocator {
         config.validate()?;
         let b = &config.allocation;
         let (pinv, rank) = match mode {
-            AllocationMode::Dof4 => {
-                let rows = mode.rows();
-                let bc = SMatrix::<f64, 4, N_THRUSTERS>::from_fn(|i, j| b[(rows[i], j)]);
-                let svd = bc.svd(true, true);
-                let rank = svd.rank(1e-9);
-                let p = svd
-                    .pseudo_inverse(1e-9)
-                    .map_err(|e| SimError::Config(format!("allocation pseudo-inverse: {e}")))?;
-                let mut full = SMatrix::<f64, N_THRUSTERS, 6>::zeros();
-                for (k, &r) in rows.iter().enumerate() {
-                    full.set_column(r, &p.column(k));
-                }
-                (full, rank)
-            }
+            AllocationMode::Dof4 => rows_pseudo_inverse(b, mode.rows())?,
+            AllocationMode::Dof5 => rows_pseudo_inverse(b, mode.rows())?,
             AllocationMode::Dof6 => {
                 let svd = b.svd(true, true);
                 let rank = svd.rank(1e-9);
@@ -235,11 +230,12 @@ impl Allocator {
                 (p, rank)
             }
         };
-        // Dof4 needs full row rank; in Dof6 a rank-deficient `B` (the standard frame: rank 5)
-        // gives the least-squares wrench.
-        if mode == AllocationMode::Dof4 && rank < 4 {
+        // Dof4 and Dof5 need full row rank; in Dof6 a rank-deficient `B` (the standard frame:
+        // rank 5) gives the least-squares wrench.
+        let rows = mode.rows().len();
+        if mode != AllocationMode::Dof6 && rank < rows {
             return Err(SimError::Config(format!(
-                "the commanded rows of the allocation matrix have rank {rank} < 4"
+                "the commanded rows of the allocation matrix have rank {rank} < {rows}"
             )));
         }
         // Null-space projector I − B_c⁺ B_c (B_c⁺ B_c = pinv · B because the unused columns of
@@ -282,7 +278,8 @@ impl Allocator {
         &self.config
     }
 
-    /// Thrusts for the wrench `tau = [X, Y, Z, K, M, N]` (in `Dof4`, `K` and `M` are ignored).
+    /// Thrusts for the wrench `tau = [X, Y, Z, K, M, N]` (in `Dof4`, `K` and `M` are ignored, in
+    /// `Dof5` `M`).
     pub fn allocate(&self, tau: &[f64; 6]) -> Result<Allocation, SimError> {
         check_finite("commanded wrench", tau)?;
         let ts = self.pinv * SVector::<f64, 6>::from_column_slice(tau);
@@ -313,8 +310,30 @@ impl Allocator {
         })
     }
 
-    /// Thrusts for the four-DOF wrench `[X, Y, Z, N]` (roll and pitch moments zero in `Dof6`).
+    /// Thrusts for the four-DOF wrench `[X, Y, Z, N]` (roll moment zero in `Dof5` and `Dof6`,
+    /// pitch moment zero in `Dof6`).
     pub fn allocate4(&self, tau: &[f64; 4]) -> Result<Allocation, SimError> {
         self.allocate(&[tau[0], tau[1], tau[2], 0.0, 0.0, tau[3]])
     }
+}
+
+/// `B_c⁺` of the commanded rows of `b`, embedded in a 6×6 matrix (zero columns for the rows
+/// that are not commanded), and the rank of `B_c`. Runs once, at construction.
+fn rows_pseudo_inverse(
+    b: &SMatrix<f64, 6, N_THRUSTERS>,
+    rows: &[usize],
+) -> Result<(SMatrix<f64, N_THRUSTERS, 6>, usize), SimError> {
+    let bc = nalgebra::DMatrix::<f64>::from_fn(rows.len(), N_THRUSTERS, |i, j| b[(rows[i], j)]);
+    let svd = bc.svd(true, true);
+    let rank = svd.rank(1e-9);
+    let p = svd
+        .pseudo_inverse(1e-9)
+        .map_err(|e| SimError::Config(format!("allocation pseudo-inverse: {e}")))?;
+    let mut full = SMatrix::<f64, N_THRUSTERS, 6>::zeros();
+    for (k, &r) in rows.iter().enumerate() {
+        for i in 0..N_THRUSTERS {
+            full[(i, r)] = p[(i, k)];
+        }
+    }
+    Ok((full, rank))
 }

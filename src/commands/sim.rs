@@ -1,0 +1,236 @@
+//! `oc sim`: the paper's experiments on the simulated BlueROV2 (Section IV).
+//!
+//! `oc sim lemniscate` compares the controllers on the lemniscate with 10 N disturbances;
+//! `oc sim training` identifies the hydrodynamics on the 40 s training trajectory with RLS-FF
+//! and RLS-VFF. Each run writes a folder (CSV logs, `summary.json`, SVG figures) and prints a
+//! table; `--json` prints the summary on standard output instead.
+
+use std::path::PathBuf;
+
+use oc_runtime::adaptive::SolveMode;
+use oc_runtime::qp::QpBackend;
+
+use crate::experiments::controllers::{Kind, MpcSettings};
+use crate::experiments::Scenario;
+
+/// Options shared by the experiments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Common {
+    /// Constant disturbance force along each of NED x, y and z (N).
+    #[arg(long)]
+    pub disturbance: Option<f64>,
+    /// Noisy sensors (2 cm / 0.5° pose at 10 Hz, 1 cm/s / 0.5°/s velocity at 20 Hz) instead
+    /// of ground truth (the paper used ground truth).
+    #[arg(long)]
+    pub noise: bool,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// MPC horizon (stages of 0.05 s).
+    #[arg(long, default_value_t = 20)]
+    pub horizon: usize,
+    /// Per control period: one real-time iteration (`rti`) or a full SQP (`sqp`).
+    #[arg(long, value_enum, default_value_t = Mode::Rti)]
+    pub solver: Mode,
+    /// QP back end of the MPCs (`riccati`, `clarabel`).
+    #[arg(long, default_value_t = QpBackend::Riccati)]
+    pub qp: QpBackend,
+    /// Duration (s); default: the trajectory's (60 s lemniscate, 40 s training).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Output folder (created; files in it are overwritten). Default: `runs/<experiment>`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write no files (only the table or the JSON).
+    #[arg(long)]
+    pub no_files: bool,
+    /// Print the summary as JSON on standard output (progress goes to standard error).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Solve mode per control period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// One SQP real-time iteration (prepare + feedback), as acados' SQP-RTI.
+    Rti,
+    /// A full SQP to tolerance, warm started by the shifted solution.
+    Sqp,
+}
+
+/// The experiments.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum Experiment {
+    /// The lemniscate x = 2 cos(0.5 t), y = sin t, z = 1 m, ψ = 0 for 60 s with a 10 N force
+    /// along NED x, y and z: position/yaw RMSE, maximum error, solve times and solver statuses
+    /// of every controller (Figs. 3–4).
+    Lemniscate {
+        /// Controllers to run, in order.
+        #[arg(long, value_enum, value_delimiter = ',', default_values_t = Kind::ALL.to_vec())]
+        controllers: Vec<Kind>,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// The 40 s training trajectory (surge, sway, heave, yaw excited in turn) tracked by standard
+    /// MPC, identified by RLS-FF (λ = 0.98) and RLS-VFF side by side: estimates against the
+    /// truth, λ over time, final errors and spreads (Fig. 5). `--disturbance 5` for the paper's
+    /// 5 N case.
+    Training {
+        #[command(flatten)]
+        common: Common,
+    },
+}
+
+/// Options of `oc sim`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    #[command(subcommand)]
+    pub experiment: Experiment,
+}
+
+impl Common {
+    fn scenario(&self, default_disturbance: f64) -> Result<Scenario, String> {
+        let disturbance = self.disturbance.unwrap_or(default_disturbance);
+        if !disturbance.is_finite() {
+            return Err("--disturbance must be finite".into());
+        }
+        if self.horizon == 0 {
+            return Err("--horizon must be at least 1".into());
+        }
+        if let Some(d) = self.duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err("--duration must be positive".into());
+            }
+        }
+        Ok(Scenario {
+            disturbance,
+            noise: self.noise,
+            seed: self.seed,
+            mpc: MpcSettings {
+                horizon: self.horizon,
+                mode: match self.solver {
+                    Mode::Rti => SolveMode::Rti,
+                    Mode::Sqp => SolveMode::Sqp,
+                },
+                qp: self.qp,
+                ..MpcSettings::default()
+            },
+            duration: self.duration,
+        })
+    }
+}
+
+/// The lemniscate with every controller and the defaults (what `oc` with no arguments runs).
+pub fn default_args() -> Args {
+    Args {
+        experiment: Experiment::Lemniscate {
+            controllers: Kind::ALL.to_vec(),
+            common: Common {
+                disturbance: None,
+                noise: false,
+                seed: 1,
+                horizon: 20,
+                solver: Mode::Rti,
+                qp: QpBackend::Riccati,
+                duration: None,
+                out: None,
+                no_files: false,
+                json: false,
+            },
+        },
+    }
+}
+
+/// Runs `oc sim`.
+pub fn run(args: &Args) -> Result<(), String> {
+    match &args.experiment {
+        Experiment::Lemniscate {
+            controllers,
+            common,
+        } => lemniscate(controllers, common),
+        Experiment::Training { common } => training(common),
+    }
+}
+
+fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
+    if kinds.is_empty() {
+        return Err("--controllers: name at least one controller".into());
+    }
+    let scenario = common.scenario(10.0)?;
+    eprintln!(
+        "lemniscate, {} N along NED x, y, z{}: {} controllers",
+        scenario.disturbance,
+        if scenario.noise {
+            ", noisy sensors"
+        } else {
+            ""
+        },
+        kinds.len()
+    );
+    let (summary, runs) = crate::experiments::lemniscate::run(kinds, &scenario, |r| {
+        eprintln!(
+            "  {:<9} {:>5.1} s simulated in {:.1} s: position RMSE {:.3} m",
+            r.kind.name(),
+            r.run.log.len() as f64 * scenario.mpc.dt,
+            r.wall_s,
+            r.run.metrics.rmse_position_m
+        )
+    })
+    .map_err(|e| e.to_string())?;
+    if !common.no_files {
+        let out = common
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs/lemniscate"));
+        crate::experiments::logs::write_lemniscate(&out, &summary, &runs)
+            .map_err(|e| format!("writing {}: {e}", out.display()))?;
+        eprintln!("wrote {}", out.display());
+    }
+    if common.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
+        );
+    } else {
+        print!("{}", crate::experiments::logs::lemniscate_table(&summary));
+    }
+    Ok(())
+}
+
+fn training(common: &Common) -> Result<(), String> {
+    let scenario = common.scenario(0.0)?;
+    eprintln!(
+        "training trajectory, {} N along NED x, y, z{}: MPC tracking, RLS-FF and RLS-VFF",
+        scenario.disturbance,
+        if scenario.noise {
+            ", noisy sensors"
+        } else {
+            ""
+        },
+    );
+    let (summary, run) = crate::experiments::training::run(&scenario).map_err(|e| e.to_string())?;
+    eprintln!(
+        "  {:.1} s simulated in {:.1} s: tracking RMSE {:.3} m",
+        run.run.run.log.len() as f64 * scenario.mpc.dt,
+        run.wall_s,
+        run.run.run.metrics.rmse_position_m
+    );
+    if !common.no_files {
+        let out = common
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs/training"));
+        crate::experiments::logs::write_training(&out, &summary, &run)
+            .map_err(|e| format!("writing {}: {e}", out.display()))?;
+        eprintln!("wrote {}", out.display());
+    }
+    if common.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
+        );
+    } else {
+        print!("{}", crate::experiments::logs::training_table(&summary));
+    }
+    Ok(())
+}

@@ -1,0 +1,105 @@
+//! The paper's Fig. 3–4 experiment: the lemniscate `x = 2 cos(0.5 t)`, `y = sin t` at 1 m depth,
+//! `ψ = 0`, 60 s, starting on the path, with a constant force (10 N by default) along NED x, y
+//! and z that no controller is told about (except the oracle); every controller in turn.
+
+use std::collections::BTreeMap;
+
+use oc_runtime::sim::{Lemniscate, Metrics, SimError, Trajectory};
+use serde::Serialize;
+
+use super::controllers::Kind;
+use super::{build, run_controller, ControllerRun, Scenario};
+
+/// One controller's line of the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerSummary {
+    /// Metrics of the whole run (`rmse_position_m`, `rmse_yaw_rad`, `max_position_error_m`,
+    /// solve-time median / p99 / max, `solver_failures`, `saturated_periods`).
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    /// How often each solver status occurred.
+    pub solver_status: BTreeMap<String, usize>,
+    /// Largest |pitch| of the run (deg): the frame pitches under surge thrust.
+    pub max_abs_pitch_deg: f64,
+    /// Wall time of the simulation (s).
+    pub wall_s: f64,
+}
+
+/// The summary of `oc sim lemniscate` (`summary.json`, `--json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// `"lemniscate"`.
+    pub scenario: &'static str,
+    /// Disturbance along each of NED x, y, z (N).
+    pub disturbance_n: f64,
+    /// Sensor noise on.
+    pub noise: bool,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// MPC horizon.
+    pub horizon: usize,
+    /// `rti` or `sqp`.
+    pub solve_mode: &'static str,
+    /// Duration (s).
+    pub duration_s: f64,
+    /// Per controller, in the order run.
+    pub controllers: BTreeMap<&'static str, ControllerSummary>,
+}
+
+/// The reference.
+pub fn reference() -> Lemniscate {
+    Lemniscate::default()
+}
+
+/// Runs `kinds` on the lemniscate; `progress` is told about each finished run.
+pub fn run(
+    kinds: &[Kind],
+    scenario: &Scenario,
+    mut progress: impl FnMut(&ControllerRun),
+) -> Result<(Summary, Vec<ControllerRun>), SimError> {
+    let reference = reference();
+    let mut runs = Vec::with_capacity(kinds.len());
+    for &kind in kinds {
+        let mut c = build(kind, scenario, &reference)?;
+        let r = run_controller(kind, c.as_mut(), scenario, &reference)?;
+        progress(&r);
+        runs.push(r);
+    }
+    let summary = summarise(&runs, scenario, reference.duration());
+    Ok((summary, runs))
+}
+
+/// The summary of `runs`.
+pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> Summary {
+    let controllers = runs
+        .iter()
+        .map(|r| {
+            let max_pitch = r
+                .run
+                .log
+                .state
+                .iter()
+                .map(|x| x[4].abs())
+                .fold(0.0, f64::max);
+            (
+                r.kind.name(),
+                ControllerSummary {
+                    metrics: r.run.metrics,
+                    solver_status: r.status_counts.clone(),
+                    max_abs_pitch_deg: max_pitch.to_degrees(),
+                    wall_s: r.wall_s,
+                },
+            )
+        })
+        .collect();
+    Summary {
+        scenario: "lemniscate",
+        disturbance_n: scenario.disturbance,
+        noise: scenario.noise,
+        seed: scenario.seed,
+        horizon: scenario.mpc.horizon,
+        solve_mode: super::solve_mode_name(scenario.mpc.mode),
+        duration_s: scenario.duration.unwrap_or(duration),
+        controllers,
+    }
+}

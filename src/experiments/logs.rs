@@ -1,0 +1,528 @@
+//! What a run leaves behind: CSV time series, `summary.json`, SVG figures, and the table printed
+//! at the end.
+//!
+//! Lemniscate folder: `<controller>.csv` per controller (time, true state, reference, commanded
+//! and allocated wrench, thrust commands and thrusts, allocation scale, disturbance, solve time,
+//! failure flag, and for `ampc` / `mpc_eaob` the slots written into the solver and λ per DOF),
+//! `summary.json`, `path_3d.svg`, `path_xy.svg`, `errors.svg`, `inputs.svg`, `estimates.svg`.
+//! Training folder: `tracking.csv`, `identification.csv` (both estimators' slots, λ, the truth,
+//! the observer's disturbance), `summary.json`, `estimates.svg`, `lambda.svg`, `path_3d.svg`.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::io;
+use std::path::Path;
+
+use generated::bluerov2::{Model, NP};
+use oc_runtime::model::Dynamics;
+
+use super::controllers::EstimateLog;
+use super::svg::{oblique, Figure, Panel, Series, PALETTE};
+use super::training::{IdentificationLog, TrainingRun, ESTIMATORS};
+use super::{lemniscate, training, ControllerRun};
+
+const STATE: [&str; 12] = [
+    "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+];
+const DOF: [&str; 4] = ["surge", "sway", "heave", "yaw"];
+
+fn csv_header(extra: &[String]) -> String {
+    let mut h: Vec<String> = vec!["t".into()];
+    h.extend(STATE.iter().map(|s| s.to_string()));
+    h.extend(["x_ref", "y_ref", "z_ref", "psi_ref"].map(String::from));
+    h.extend(["X_cmd", "Y_cmd", "Z_cmd", "N_cmd"].map(String::from));
+    h.extend(["X", "Y", "Z", "K", "M", "N"].map(String::from));
+    h.extend((0..6).map(|i| format!("T{i}_cmd")));
+    h.extend((0..6).map(|i| format!("T{i}")));
+    h.extend(
+        [
+            "alloc_scale",
+            "dist_x",
+            "dist_y",
+            "dist_z",
+            "solve_ms",
+            "solver_failed",
+        ]
+        .map(String::from),
+    );
+    h.extend(extra.iter().cloned());
+    h.join(",")
+}
+
+fn push_row(out: &mut String, values: impl IntoIterator<Item = f64>) {
+    let mut first = true;
+    for v in values {
+        if !first {
+            out.push(',');
+        }
+        first = false;
+        if v.is_finite() {
+            let _ = write!(out, "{v}");
+        }
+    }
+    out.push('\n');
+}
+
+/// The closed-loop CSV of `r`, with the adaptive controller's slots and λ when it has them.
+pub fn loop_csv(r: &ControllerRun) -> String {
+    let log = &r.run.log;
+    let est: &EstimateLog = &r.estimates;
+    let with_est = est.params.len() == log.len() && !est.params.is_empty();
+    let mut extra = Vec::new();
+    if with_est {
+        extra.extend(Model::PARAM_NAMES.iter().map(|s| s.to_string()));
+        extra.extend(DOF.iter().map(|d| format!("lambda_{d}")));
+    }
+    let mut out = csv_header(&extra);
+    out.push('\n');
+    for k in 0..log.len() {
+        let rf = &log.reference[k];
+        let mut row: Vec<f64> = vec![log.t[k]];
+        row.extend(log.state[k]);
+        row.extend(rf.position);
+        row.push(rf.psi);
+        row.extend(log.wrench_cmd[k]);
+        row.extend(log.wrench_alloc[k]);
+        row.extend(log.thrust_cmd[k]);
+        row.extend(log.thrust[k]);
+        row.push(log.alloc_scale[k]);
+        row.extend(log.disturbance_ned[k]);
+        row.push(log.solve_ms[k]);
+        row.push(if log.solver_failed[k] { 1.0 } else { 0.0 });
+        if with_est {
+            row.extend(est.params[k]);
+            row.extend(est.lambda[k]);
+        }
+        push_row(&mut out, row);
+    }
+    out
+}
+
+fn write(dir: &Path, name: &str, contents: &str) -> io::Result<()> {
+    fs::write(dir.join(name), contents)
+}
+
+fn json<T: serde::Serialize>(v: &T) -> io::Result<String> {
+    serde_json::to_string_pretty(v).map_err(io::Error::other)
+}
+
+/// Writes the lemniscate folder.
+pub fn write_lemniscate(
+    dir: &Path,
+    summary: &lemniscate::Summary,
+    runs: &[ControllerRun],
+) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    for r in runs {
+        write(dir, &format!("{}.csv", r.kind.name()), &loop_csv(r))?;
+    }
+    write(dir, "summary.json", &json(summary)?)?;
+    for (name, fig) in lemniscate_figures(runs) {
+        write(dir, name, &fig.render())?;
+    }
+    Ok(())
+}
+
+fn color(i: usize) -> &'static str {
+    PALETTE[i % PALETTE.len()]
+}
+
+fn time_series(r: &ControllerRun, f: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
+    (0..r.run.log.len())
+        .map(|k| (r.run.log.t[k], f(k)))
+        .collect()
+}
+
+/// The lemniscate's figures: paths (3-D and top view), errors, inputs, estimates.
+pub fn lemniscate_figures(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
+    let mut figs = Vec::new();
+    let Some(first) = runs.first() else {
+        return figs;
+    };
+    let reference_of = |f: &dyn Fn(&[f64; 3]) -> (f64, f64)| {
+        let l = &first.run.log;
+        Series::dashed(
+            "reference",
+            "#777777",
+            l.reference.iter().map(|r| f(&r.position)).collect(),
+        )
+    };
+    // 3-D path (oblique projection) and top view.
+    let mut p3 = Figure::new("Lemniscate: path (oblique 3-D view, NED)", 1);
+    p3.panel_size = (720.0, 520.0);
+    let mut panel = Panel {
+        title: "east → right, down ↓, north into the page".into(),
+        x_label: "projected east (m)".into(),
+        y_label: "projected up (m)".into(),
+        equal_aspect: true,
+        ..Panel::default()
+    };
+    panel.series.push(reference_of(&oblique));
+    for (i, r) in runs.iter().enumerate() {
+        let pts = r.run.log.state.iter().map(|x| oblique(&[x[0], x[1], x[2]]));
+        panel
+            .series
+            .push(Series::line(r.kind.name(), color(i), pts.collect()));
+    }
+    p3.panels.push(panel);
+    figs.push(("path_3d.svg", p3));
+
+    let mut xy = Figure::new("Lemniscate: top view", 1);
+    xy.panel_size = (720.0, 460.0);
+    let mut panel = Panel {
+        title: "north x against east y".into(),
+        x_label: "east y (m)".into(),
+        y_label: "north x (m)".into(),
+        equal_aspect: true,
+        ..Panel::default()
+    };
+    panel.series.push(reference_of(&|p| (p[1], p[0])));
+    for (i, r) in runs.iter().enumerate() {
+        let pts = r.run.log.state.iter().map(|x| (x[1], x[0]));
+        panel
+            .series
+            .push(Series::line(r.kind.name(), color(i), pts.collect()));
+    }
+    xy.panels.push(panel);
+    figs.push(("path_xy.svg", xy));
+
+    // Errors.
+    let mut err = Figure::new("Lemniscate: tracking errors", 2);
+    let mut pos = Panel {
+        title: "position error ‖p − p_ref‖".into(),
+        x_label: "t (s)".into(),
+        y_label: "m".into(),
+        ..Panel::default()
+    };
+    let mut yaw = Panel {
+        title: "yaw error ψ − ψ_ref".into(),
+        x_label: "t (s)".into(),
+        y_label: "deg".into(),
+        ..Panel::default()
+    };
+    let mut depth = Panel {
+        title: "depth error z − z_ref".into(),
+        x_label: "t (s)".into(),
+        y_label: "m".into(),
+        ..Panel::default()
+    };
+    let mut pitch = Panel {
+        title: "pitch θ (the frame pitches under surge thrust)".into(),
+        x_label: "t (s)".into(),
+        y_label: "deg".into(),
+        ..Panel::default()
+    };
+    for (i, r) in runs.iter().enumerate() {
+        let l = &r.run.log;
+        let n = r.kind.name();
+        pos.series.push(Series::line(
+            n,
+            color(i),
+            time_series(r, |k| l.position_error(k)),
+        ));
+        yaw.series.push(Series::line(
+            n,
+            color(i),
+            time_series(r, |k| l.yaw_error(k).to_degrees()),
+        ));
+        depth.series.push(Series::line(
+            n,
+            color(i),
+            time_series(r, |k| l.state[k][2] - l.reference[k].position[2]),
+        ));
+        pitch.series.push(Series::line(
+            n,
+            color(i),
+            time_series(r, |k| l.state[k][4].to_degrees()),
+        ));
+    }
+    err.panels = vec![pos, yaw, depth, pitch];
+    figs.push(("errors.svg", err));
+
+    // Inputs.
+    let mut inputs = Figure::new("Lemniscate: commanded wrench", 2);
+    for (j, (dof, unit)) in DOF.iter().zip(["N", "N", "N", "N m"]).enumerate() {
+        let mut p = Panel {
+            title: format!("{dof}"),
+            x_label: "t (s)".into(),
+            y_label: unit.into(),
+            ..Panel::default()
+        };
+        for (i, r) in runs.iter().enumerate() {
+            let l = &r.run.log;
+            p.series.push(Series::line(
+                r.kind.name(),
+                color(i),
+                time_series(r, |k| l.wrench_cmd[k][j]),
+            ));
+        }
+        inputs.panels.push(p);
+    }
+    figs.push(("inputs.svg", inputs));
+
+    // Estimates of the adaptive controllers, with the oracle's truth for the hydrodynamics.
+    let adaptive: Vec<(usize, &ControllerRun)> = runs
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.estimates.params.len() == r.run.log.len() && !r.run.log.is_empty())
+        .collect();
+    if !adaptive.is_empty() {
+        let truth = super::truth::hydrodynamics();
+        let mut est = Figure::new("Lemniscate: parameter slots written into the MPC", 4);
+        est.panel_size = (340.0, 230.0);
+        for s in 0..NP {
+            let mut p = Panel {
+                title: Model::PARAM_NAMES[s].into(),
+                x_label: "t (s)".into(),
+                ..Panel::default()
+            };
+            for &(i, r) in &adaptive {
+                p.series.push(Series::line(
+                    r.kind.name(),
+                    color(i),
+                    time_series(r, |k| r.estimates.params[k][s]),
+                ));
+            }
+            if s % 4 != 3 {
+                let t_end = first.run.log.t.last().copied().unwrap_or(0.0);
+                p.series.push(Series::dashed(
+                    "truth",
+                    "#777777",
+                    vec![(0.0, truth[s]), (t_end, truth[s])],
+                ));
+            }
+            est.panels.push(p);
+        }
+        figs.push(("estimates.svg", est));
+    }
+    figs
+}
+
+/// The lemniscate table.
+pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "\nlemniscate, {} N disturbance, N = {}, {}{}, {:.0} s",
+        s.disturbance_n,
+        s.horizon,
+        s.solve_mode,
+        if s.noise { ", noisy sensors" } else { "" },
+        s.duration_s
+    );
+    let _ = writeln!(
+        out,
+        "{:<9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8} {:>9}",
+        "ctrl",
+        "rmse_pos_m",
+        "rmse_yaw",
+        "max_err_m",
+        "solve_med",
+        "solve_p99",
+        "solve_max",
+        "failures",
+        "max_pitch"
+    );
+    let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+    for (name, c) in &s.controllers {
+        let m = &c.metrics;
+        let _ = writeln!(
+            out,
+            "{:<9} {:>10.4} {:>10.4} {:>10.4} {:>9} {:>9} {:>9} {:>8} {:>8.1}°",
+            name,
+            m.rmse_position_m,
+            m.rmse_yaw_rad,
+            m.max_position_error_m,
+            ms(m.solve_ms_median),
+            ms(m.solve_ms_p99),
+            ms(m.solve_ms_max),
+            m.solver_failures,
+            c.max_abs_pitch_deg
+        );
+    }
+    out.push_str("(yaw in rad, solve times in ms per control period)\n");
+    out
+}
+
+/// The identification CSV: time, both estimators' slots, λ per DOF, the truth and `ŵ`.
+pub fn identification_csv(log: &IdentificationLog) -> String {
+    let mut h: Vec<String> = vec!["t".into()];
+    for e in ESTIMATORS {
+        h.extend(Model::PARAM_NAMES.iter().map(|s| format!("{e}.{s}")));
+        h.extend(DOF.iter().map(|d| format!("{e}.lambda_{d}")));
+    }
+    h.extend(Model::PARAM_NAMES.iter().map(|s| format!("truth.{s}")));
+    h.extend(DOF.iter().map(|d| format!("w_hat_{d}")));
+    let mut out = h.join(",");
+    out.push('\n');
+    for k in 0..log.t.len() {
+        let mut row = vec![log.t[k]];
+        for e in 0..2 {
+            row.extend(log.theta[e][k]);
+            row.extend(log.lambda[e][k]);
+        }
+        row.extend(log.truth[k]);
+        row.extend(log.disturbance[k]);
+        push_row(&mut out, row);
+    }
+    out
+}
+
+/// Writes the training folder.
+pub fn write_training(
+    dir: &Path,
+    summary: &training::Summary,
+    run: &TrainingRun,
+) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    write(dir, "tracking.csv", &loop_csv(&run.run))?;
+    write(
+        dir,
+        "identification.csv",
+        &identification_csv(&run.identification),
+    )?;
+    write(dir, "summary.json", &json(summary)?)?;
+    for (name, fig) in training_figures(run) {
+        write(dir, name, &fig.render())?;
+    }
+    Ok(())
+}
+
+/// The training figures: estimates against the truth, λ, the path.
+pub fn training_figures(run: &TrainingRun) -> Vec<(&'static str, Figure)> {
+    let log = &run.identification;
+    let series = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
+        (0..log.t.len()).map(|k| (log.t[k], f(k))).collect()
+    };
+    let names = ["RLS-FF (λ = 0.98)", "RLS-VFF"];
+    let mut est = Figure::new(
+        "Training: estimates (surge 0–10 s, sway 10–20 s, heave 20–30 s, yaw 30–40 s)",
+        4,
+    );
+    est.panel_size = (340.0, 230.0);
+    for s in 0..NP {
+        let mut p = Panel {
+            title: Model::PARAM_NAMES[s].into(),
+            x_label: "t (s)".into(),
+            ..Panel::default()
+        };
+        for (e, name) in names.iter().enumerate() {
+            p.series.push(Series::line(
+                *name,
+                color(e),
+                series(&|k| log.theta[e][k][s]),
+            ));
+        }
+        p.series.push(Series::dashed(
+            "truth",
+            "#444444",
+            series(&|k| log.truth[k][s]),
+        ));
+        est.panels.push(p);
+    }
+    let mut lambda = Figure::new("Training: forgetting factor λ per DOF", 2);
+    for (g, dof) in DOF.iter().enumerate() {
+        let mut p = Panel {
+            title: (*dof).into(),
+            x_label: "t (s)".into(),
+            y_label: "λ".into(),
+            ..Panel::default()
+        };
+        for (e, name) in names.iter().enumerate() {
+            p.series.push(Series::line(
+                *name,
+                color(e),
+                series(&|k| log.lambda[e][k][g]),
+            ));
+        }
+        lambda.panels.push(p);
+    }
+    let mut path = Figure::new("Training: path (oblique 3-D view, NED)", 1);
+    path.panel_size = (620.0, 460.0);
+    let l = &run.run.run.log;
+    path.panels.push(Panel {
+        title: "east → right, down ↓, north into the page".into(),
+        x_label: "projected east (m)".into(),
+        y_label: "projected up (m)".into(),
+        equal_aspect: true,
+        series: vec![
+            Series::dashed(
+                "reference",
+                "#777777",
+                l.reference.iter().map(|r| oblique(&r.position)).collect(),
+            ),
+            Series::line(
+                "mpc",
+                color(0),
+                l.state
+                    .iter()
+                    .map(|x| oblique(&[x[0], x[1], x[2]]))
+                    .collect(),
+            ),
+        ],
+        ..Panel::default()
+    });
+    vec![
+        ("estimates.svg", est),
+        ("lambda.svg", lambda),
+        ("path_3d.svg", path),
+    ]
+}
+
+/// The training table: per slot, the truth, both estimators at the end of the slot's window
+/// with their spreads, and at the end of the run.
+pub fn training_table(s: &training::Summary) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "\ntraining, {} N disturbance{}, {:.0} s; estimates at the end of each DOF's window, spread over its last {} s | at the end of the run",
+        s.disturbance_n,
+        if s.noise { ", noisy sensors" } else { "" },
+        s.duration_s,
+        s.spread_window_s
+    );
+    let _ = writeln!(
+        out,
+        "{:<8} {:>9} {:>9} {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9}",
+        "slot", "truth", "ff", "vff", "ff_sprd", "vff_sprd", "truth", "ff", "vff"
+    );
+    let (Some(ff), Some(vff)) = (s.estimators.get("rls_ff"), s.estimators.get("rls_vff")) else {
+        return out;
+    };
+    for name in Model::PARAM_NAMES {
+        if let (Some(a), Some(b)) = (ff.params.get(name), vff.params.get(name)) {
+            let _ = writeln!(
+                out,
+                "{:<8} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3} | {:>9.3} {:>9.3} {:>9.3}",
+                name,
+                a.window_truth,
+                a.window_estimate,
+                b.window_estimate,
+                a.spread,
+                b.spread,
+                a.truth,
+                a.final_estimate,
+                b.final_estimate
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "mean relative error at the end of each window: RLS-FF {:.3}, RLS-VFF {:.3}; mean relative spread: RLS-FF {:.4}, RLS-VFF {:.4}",
+        ff.mean_window_relative_error,
+        vff.mean_window_relative_error,
+        ff.mean_relative_spread,
+        vff.mean_relative_spread
+    );
+    let _ = writeln!(
+        out,
+        "mean relative error at the end of the run: RLS-FF {:.3}, RLS-VFF {:.3}",
+        ff.mean_relative_error, vff.mean_relative_error
+    );
+    let _ = writeln!(
+        out,
+        "tracking position RMSE {:.4} m",
+        s.tracking_rmse_position_m
+    );
+    out
+}

@@ -1,0 +1,152 @@
+//! The paper's Section IV experiments on the simulated plant: the controllers of the comparison
+//! ([`controllers`]), the plant's truth in the controller's slots ([`truth`]), the lemniscate
+//! ([`lemniscate`]) and the identification run ([`training`]), their logs ([`logs`]) and
+//! figures ([`svg`]).
+//!
+//! The plant is `generated::bluerov2_plant` (uuv_simulator's BlueROV2, six thrusters with lag and
+//! limits, RK4 at 1 kHz); the controllers use `generated::bluerov2` with the Wu 2018 prior, so
+//! standard MPC has a real model mismatch.
+
+pub mod controllers;
+pub mod lemniscate;
+pub mod logs;
+pub mod svg;
+pub mod training;
+pub mod truth;
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use generated::bluerov2_plant;
+use oc_runtime::sim::{
+    run, ClosedLoopConfig, Controller, DisturbanceConfig, Pid, PidConfig, Plant, PlantConfig,
+    SensorConfig, SimError, SimRun, Trajectory,
+};
+
+use controllers::{EstimateLog, Kind, MpcController, MpcSettings};
+
+/// The plant model.
+pub type PlantModel = bluerov2_plant::Model;
+
+/// What every experiment is run with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scenario {
+    /// Constant force along each of NED x, y, z (N).
+    pub disturbance: f64,
+    /// Noisy sensors (`SensorConfig::realistic`) instead of ground truth.
+    pub noise: bool,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// The MPC variants' settings.
+    pub mpc: MpcSettings,
+    /// Duration (s); `None`: the trajectory's.
+    pub duration: Option<f64>,
+}
+
+impl Scenario {
+    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the standard thrusters.
+    pub fn plant_config(&self) -> PlantConfig {
+        PlantConfig {
+            control_dt: self.mpc.dt,
+            disturbance: DisturbanceConfig::constant(self.disturbance),
+            ..PlantConfig::default()
+        }
+    }
+
+    /// The closed loop's configuration.
+    pub fn loop_config(&self) -> ClosedLoopConfig {
+        ClosedLoopConfig {
+            duration: self.duration,
+            sensors: if self.noise {
+                SensorConfig::realistic(self.seed)
+            } else {
+                SensorConfig::ideal()
+            },
+            ..ClosedLoopConfig::default()
+        }
+    }
+
+    /// The run's duration for `reference` (s).
+    pub fn duration_for(&self, reference: &dyn Trajectory) -> f64 {
+        self.duration.unwrap_or_else(|| reference.duration())
+    }
+}
+
+/// One controller's run.
+pub struct ControllerRun {
+    /// Which controller.
+    pub kind: Kind,
+    /// Log and metrics.
+    pub run: SimRun,
+    /// Solver statuses (MPC variants).
+    pub status_counts: BTreeMap<String, usize>,
+    /// Slots and λ (adaptive variants).
+    pub estimates: EstimateLog,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+}
+
+/// Builds controller `kind` for `scenario` following `reference`.
+pub fn build(
+    kind: Kind,
+    scenario: &Scenario,
+    reference: &dyn Trajectory,
+) -> Result<Box<dyn ControllerBox>, SimError> {
+    Ok(match kind {
+        Kind::Pid => Box::new(Pid::new(PidConfig {
+            dt: scenario.mpc.dt,
+            ..PidConfig::default()
+        })?),
+        _ => Box::new(MpcController::new(
+            kind,
+            scenario.mpc,
+            &scenario.plant_config().disturbance,
+            scenario.duration_for(reference),
+        )?),
+    })
+}
+
+/// A controller of the experiments, with what the report reads from it afterwards.
+pub trait ControllerBox: Controller {
+    /// Solver statuses and estimates (empty for the PID).
+    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
+        (BTreeMap::new(), EstimateLog::default())
+    }
+}
+
+impl ControllerBox for Pid {}
+
+impl ControllerBox for MpcController {
+    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
+        (self.status_counts().clone(), self.estimates().clone())
+    }
+}
+
+/// Runs `controller` on a fresh plant starting on `reference`.
+pub fn run_controller(
+    kind: Kind,
+    controller: &mut dyn ControllerBox,
+    scenario: &Scenario,
+    reference: &dyn Trajectory,
+) -> Result<ControllerRun, SimError> {
+    let mut plant = Plant::<PlantModel>::new(scenario.plant_config(), &reference.initial_state())?;
+    let start = Instant::now();
+    let run = run(controller, &mut plant, reference, &scenario.loop_config())?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let (status_counts, estimates) = controller.take_records();
+    Ok(ControllerRun {
+        kind,
+        run,
+        status_counts,
+        estimates,
+        wall_s,
+    })
+}
+
+/// `rti` or `sqp`.
+pub fn solve_mode_name(mode: oc_runtime::adaptive::SolveMode) -> &'static str {
+    match mode {
+        oc_runtime::adaptive::SolveMode::Rti => "rti",
+        oc_runtime::adaptive::SolveMode::Sqp => "sqp",
+    }
+}
