@@ -24,7 +24,9 @@ pub enum Injection {
     /// The identified Θ of every group (Algorithm 1).
     Identified,
     /// Only the observer's disturbance ŵ into the disturbance slots; the other slots keep the
-    /// prior (MPC + EAOB).
+    /// prior (MPC + EAOB). Give it an observer whose process model keeps the prior's
+    /// hydrodynamics (no zeroed slots): then ŵ is what the prior misses; with the slots zeroed,
+    /// ŵ holds the whole damping and the prediction would count it twice.
     DisturbanceOnly,
 }
 

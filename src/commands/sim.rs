@@ -11,7 +11,7 @@ use oc_runtime::adaptive::SolveMode;
 use oc_runtime::qp::QpBackend;
 
 use crate::experiments::controllers::{Kind, MpcSettings};
-use crate::experiments::Scenario;
+use crate::experiments::{Frame, Scenario};
 
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
@@ -35,6 +35,12 @@ pub struct Common {
     /// QP back end of the MPCs (`riccati`, `clarabel`).
     #[arg(long, default_value_t = QpBackend::Riccati)]
     pub qp: QpBackend,
+    /// Thruster frame of the plant: `standard` (the BlueROV2's allocation matrix; its horizontal
+    /// thrusters sit 7.3 cm below the body origin, so surge thrust pitches the vehicle and pitch
+    /// cannot be controlled) or `level` (idealised: those thrusters at the origin's height, no
+    /// thrust-induced pitch or roll).
+    #[arg(long, value_enum, default_value_t = Frame::Standard)]
+    pub frame: Frame,
     /// Duration (s); default: the trajectory's (60 s lemniscate, 40 s training).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -116,6 +122,7 @@ impl Common {
                 ..MpcSettings::default()
             },
             duration: self.duration,
+            frame: self.frame,
         })
     }
 }
@@ -132,6 +139,7 @@ pub fn default_args() -> Args {
                 horizon: 20,
                 solver: Mode::Rti,
                 qp: QpBackend::Riccati,
+                frame: Frame::Standard,
                 duration: None,
                 out: None,
                 no_files: false,

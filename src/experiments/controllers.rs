@@ -130,12 +130,25 @@ fn config_error(e: impl std::fmt::Display) -> SimError {
     SimError::Config(e.to_string())
 }
 
-/// The observer of the adaptive controllers: every state measured, the groups' external-force
-/// slots as disturbance states, their hydrodynamic slots zeroed.
-pub fn observer(dt: f64) -> Result<Observer, SimError> {
+/// What the observer's process model keeps of the hydrodynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObserverModel {
+    /// The rigid body only (hydrodynamic slots zeroed): `ŵ` is the whole hydrodynamic force
+    /// plus the disturbance, the observation eq. 21 regresses (adaptive MPC, identification).
+    RigidBody,
+    /// The prior hydrodynamics kept: `ŵ` is what the prior model misses, the quantity the MPC +
+    /// EAOB adds to that same prior (zeroing them there would count the damping twice).
+    Prior,
+}
+
+/// The observer: every state measured, the groups' external-force slots as disturbance states.
+pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
     let groups = bluerov2_groups::<Model, NX, NU, NP>().map_err(config_error)?;
     let mut cfg: EaobConfig<NX, NP, 4, NX> =
         observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(dt, &groups).map_err(config_error)?;
+    if model == ObserverModel::Prior {
+        cfg.zeroed = [false; NP];
+    }
     cfg.r = SMatrix::identity() * 1e-6;
     cfg.q_state = [1e-4; NX];
     cfg.q_disturbance = [50.0, 50.0, 50.0, 1.0];
@@ -258,8 +271,13 @@ impl MpcController {
                     Injection::DisturbanceOnly
                 };
                 let limits = SlotLimits::from_defaults(&Model::PARAM_DEFAULTS, 5.0, 50.0);
+                let model = if kind == Kind::Ampc {
+                    ObserverModel::RigidBody
+                } else {
+                    ObserverModel::Prior
+                };
                 let a = Ampc::new(
-                    observer(settings.dt)?,
+                    observer(settings.dt, model)?,
                     identifiers(vff_settings())?,
                     solver,
                     prior(),

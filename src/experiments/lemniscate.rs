@@ -34,6 +34,8 @@ pub struct Summary {
     pub disturbance_n: f64,
     /// Sensor noise on.
     pub noise: bool,
+    /// The plant's thruster frame (`standard`, `level`).
+    pub frame: super::Frame,
     /// Seed of the noise.
     pub seed: u64,
     /// MPC horizon.
@@ -96,6 +98,7 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
         scenario: "lemniscate",
         disturbance_n: scenario.disturbance,
         noise: scenario.noise,
+        frame: scenario.frame,
         seed: scenario.seed,
         horizon: scenario.mpc.horizon,
         solve_mode: super::solve_mode_name(scenario.mpc.mode),

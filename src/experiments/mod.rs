@@ -20,7 +20,7 @@ use std::time::Instant;
 use generated::bluerov2_plant;
 use oc_runtime::sim::{
     run, ClosedLoopConfig, Controller, DisturbanceConfig, Pid, PidConfig, Plant, PlantConfig,
-    SensorConfig, SimError, SimRun, Trajectory,
+    SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
 };
 
 use controllers::{EstimateLog, Kind, MpcController, MpcSettings};
@@ -41,6 +41,28 @@ pub struct Scenario {
     pub mpc: MpcSettings,
     /// Duration (s); `None`: the trajectory's.
     pub duration: Option<f64>,
+    /// The plant's thruster frame.
+    pub frame: Frame,
+}
+
+/// Thruster frame of the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Frame {
+    /// The standard BlueROV2 frame (`ThrusterConfig::bluerov2`).
+    Standard,
+    /// Horizontal thrusters at the height of the body origin (`ThrusterConfig::bluerov2_level`).
+    Level,
+}
+
+impl Frame {
+    /// The thrusters of the frame.
+    pub fn thrusters(self) -> ThrusterConfig {
+        match self {
+            Frame::Standard => ThrusterConfig::bluerov2(),
+            Frame::Level => ThrusterConfig::bluerov2_level(),
+        }
+    }
 }
 
 impl Scenario {
@@ -49,6 +71,7 @@ impl Scenario {
         PlantConfig {
             control_dt: self.mpc.dt,
             disturbance: DisturbanceConfig::constant(self.disturbance),
+            thrusters: self.frame.thrusters(),
             ..PlantConfig::default()
         }
     }

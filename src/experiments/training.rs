@@ -21,7 +21,7 @@ use serde::Serialize;
 
 use super::controllers::{
     identifiers, observer, vff_settings, DeliveredWrench, EstimateLog, Kind, MpcController,
-    Observer,
+    Observer, ObserverModel,
 };
 use super::{run_controller, truth, ControllerBox, ControllerRun, Scenario};
 
@@ -68,7 +68,7 @@ impl TrainingController {
         let periods = (duration / scenario.mpc.dt).ceil() as usize + 1;
         Ok(Self {
             mpc: MpcController::new(Kind::Mpc, scenario.mpc, &cfg.disturbance, duration)?,
-            observer: observer(scenario.mpc.dt)?,
+            observer: observer(scenario.mpc.dt, ObserverModel::RigidBody)?,
             estimators: [
                 identifiers(RlsSettings::constant(FF_LAMBDA))?,
                 identifiers(vff_settings())?,
@@ -202,6 +202,8 @@ pub struct Summary {
     pub disturbance_n: f64,
     /// Sensor noise on.
     pub noise: bool,
+    /// The plant's thruster frame (`standard`, `level`).
+    pub frame: super::Frame,
     /// Seed of the noise.
     pub seed: u64,
     /// Duration (s).
@@ -319,6 +321,7 @@ fn summarise(
         scenario: "training",
         disturbance_n: scenario.disturbance,
         noise: scenario.noise,
+        frame: scenario.frame,
         seed: scenario.seed,
         duration_s: duration,
         spread_window_s: SPREAD_WINDOW,
