@@ -14,6 +14,9 @@ pub mod svg;
 pub mod training;
 pub mod truth;
 
+#[cfg(test)]
+mod tests;
+
 use std::collections::BTreeMap;
 use std::time::Instant;
 

@@ -1,0 +1,99 @@
+//! Checks of the experiments' glue against independent references: the truth mapping against
+//! the plant's own equations, the delivered-wrench model against the simulated thrusters.
+
+use generated::{bluerov2, bluerov2_plant as plant};
+use oc_runtime::model::Dynamics;
+use oc_runtime::sim::{ned_to_body, rotation, ThrusterConfig, Thrusters};
+
+use super::controllers::DeliveredWrench;
+use super::truth;
+
+const F_NED: [f64; 3] = [10.0, -7.0, 6.0];
+
+/// The controller model with the truth slots, and the plant with the same disturbance, at the
+/// state `x` under the wrench `tau = [X, Y, Z, N]`, plus the plant's roll and pitch moments.
+fn both(x: &[f64; 12], tau: [f64; 4], k: f64, m: f64) -> ([f64; 12], [f64; 12]) {
+    let slots: [f64; bluerov2::NP] = truth::slots(x, &F_NED).into();
+    let ctrl = bluerov2::Model::rhs(x, &tau, &slots);
+    let r = rotation(x[3], x[4], x[5]);
+    let f = ned_to_body(&r, &F_NED);
+    let env = [f[0], f[1], f[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let pl = plant::Model::rhs(x, &[tau[0], tau[1], tau[2], k, m, tau[3]], &env);
+    (ctrl, pl)
+}
+
+fn state(dof: usize, speed: f64) -> [f64; 12] {
+    let mut x = [0.0; 12];
+    x[0] = 1.0;
+    x[2] = 2.0;
+    x[5] = 0.7; // any heading: the disturbance is rotated into the body frame
+    x[dof] = speed;
+    x
+}
+
+#[test]
+fn the_truth_slots_make_the_controller_model_accelerate_like_the_plant() {
+    let tau = [12.0, -9.0, 5.0, 1.5];
+    // Heave and yaw have no coupling in the plant's mass matrix: equal accelerations.
+    for (dof, speed) in [(8, 0.35), (8, -0.5), (11, 0.4), (11, -0.9)] {
+        let (c, p) = both(&state(dof, speed), tau, 0.0, 0.0);
+        assert!(
+            (c[dof] - p[dof]).abs() < 1e-9 * p[dof].abs().max(1.0),
+            "state {dof} at {speed}: controller {} plant {}",
+            c[dof],
+            p[dof]
+        );
+    }
+    // Surge and sway are coupled to pitch and roll through the centre of gravity (m zg). The
+    // moment that keeps q̇ (ṗ) at zero is `M_uq u̇` (`M_vp v̇`); with it the plant's u̇ (v̇)
+    // must equal the controller's if the mapping of mass, damping, buoyancy and disturbance
+    // is right.
+    for speed in [0.6, -0.3] {
+        let x = state(6, speed);
+        let (c, _) = both(&x, tau, 0.0, 0.0);
+        let (_, p) = both(&x, tau, 0.0, plant::M_UQ * c[6]);
+        assert!((c[6] - p[6]).abs() < 1e-9, "surge {} vs {}", c[6], p[6]);
+        assert!(p[10].abs() < 1e-9, "pitch acceleration {}", p[10]);
+        let x = state(7, speed);
+        let (c, _) = both(&x, tau, 0.0, 0.0);
+        let (_, p) = both(&x, tau, plant::M_VP * c[7], 0.0);
+        assert!((c[7] - p[7]).abs() < 1e-9, "sway {} vs {}", c[7], p[7]);
+        assert!(p[9].abs() < 1e-9, "roll acceleration {}", p[9]);
+    }
+}
+
+#[test]
+fn the_delivered_wrench_is_the_mean_of_what_the_thrusters_produce() {
+    // The plant's thrusters at 1 ms against the closed-form mean over each 50 ms period.
+    let cfg = ThrusterConfig::bluerov2();
+    let mut thrusters = Thrusters::new(cfg).unwrap();
+    let mut model = DeliveredWrench::new(cfg.time_constant, 0.05);
+    let alloc = oc_runtime::sim::Allocator::bluerov2();
+    let commands = [
+        [20.0, -10.0, 5.0, 2.0],
+        [20.0, -10.0, 5.0, 2.0],
+        [-15.0, 8.0, 0.0, -1.0],
+    ];
+    for cmd in commands.iter().cycle().take(12) {
+        let a = alloc.allocate4(cmd).unwrap();
+        let mean = model.apply(&[a.wrench[0], a.wrench[1], a.wrench[2], a.wrench[5]]);
+        let mut sum = [0.0; 6];
+        for _ in 0..50 {
+            // The plant integrates with the thrust at the end of each millisecond.
+            let before = thrusters.wrench();
+            thrusters.step(&a.thrust, 0.001);
+            let after = thrusters.wrench();
+            for i in 0..6 {
+                sum[i] += 0.5 * (before[i] + after[i]) / 50.0;
+            }
+        }
+        for (j, row) in [0usize, 1, 2, 5].iter().enumerate() {
+            assert!(
+                (mean[j] - sum[*row]).abs() < 1e-3 * (1.0 + sum[*row].abs()),
+                "DOF {row}: model {} thrusters {}",
+                mean[j],
+                sum[*row]
+            );
+        }
+    }
+}
