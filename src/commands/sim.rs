@@ -19,11 +19,19 @@ pub struct Common {
     /// Constant disturbance force along each of NED x, y and z (N).
     #[arg(long)]
     pub disturbance: Option<f64>,
+    /// Amplitude of an added periodic force along each of NED x, y and z (N): period 10 s,
+    /// phases 0, 120°, 240°.
+    #[arg(long, default_value_t = 0.0)]
+    pub periodic: f64,
+    /// Add a Gauss–Markov ocean current (from rest, correlation time 10 s, σ = 0.02, 0.02,
+    /// 0.005 m/s/√s, at most 0.5 m/s; seeded by --seed). No controller is told about it.
+    #[arg(long)]
+    pub current: bool,
     /// Noisy sensors (2 cm / 0.5° pose at 10 Hz, 1 cm/s / 0.5°/s velocity at 20 Hz) instead
     /// of ground truth (the paper used ground truth).
     #[arg(long)]
     pub noise: bool,
-    /// Seed of the sensor noise.
+    /// Seed of the sensor noise and the current.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// MPC horizon (stages of 0.05 s).
@@ -100,6 +108,9 @@ impl Common {
         if !disturbance.is_finite() {
             return Err("--disturbance must be finite".into());
         }
+        if !self.periodic.is_finite() {
+            return Err("--periodic must be finite".into());
+        }
         if self.horizon == 0 {
             return Err("--horizon must be at least 1".into());
         }
@@ -110,6 +121,8 @@ impl Common {
         }
         Ok(Scenario {
             disturbance,
+            periodic: self.periodic,
+            current: self.current,
             noise: self.noise,
             seed: self.seed,
             mpc: MpcSettings {
@@ -134,6 +147,8 @@ pub fn default_args() -> Args {
             controllers: Kind::ALL.to_vec(),
             common: Common {
                 disturbance: None,
+                periodic: 0.0,
+                current: false,
                 noise: false,
                 seed: 1,
                 horizon: 20,

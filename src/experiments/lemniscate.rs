@@ -32,6 +32,10 @@ pub struct Summary {
     pub scenario: &'static str,
     /// Disturbance along each of NED x, y, z (N).
     pub disturbance_n: f64,
+    /// Amplitude of the periodic force along each of NED x, y, z (N).
+    pub periodic_n: f64,
+    /// Gauss–Markov current on.
+    pub current: bool,
     /// Sensor noise on.
     pub noise: bool,
     /// The plant's thruster frame (`standard`, `level`).
@@ -97,6 +101,8 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
     Summary {
         scenario: "lemniscate",
         disturbance_n: scenario.disturbance,
+        periodic_n: scenario.periodic,
+        current: scenario.current,
         noise: scenario.noise,
         frame: scenario.frame,
         seed: scenario.seed,

@@ -303,8 +303,15 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\nlemniscate, {} N disturbance, N = {}, {}{}, {:.0} s",
+        "\nlemniscate, {} N disturbance{}{}, {} frame, N = {}, {}{}, {:.0} s",
         s.disturbance_n,
+        if s.periodic_n != 0.0 {
+            format!(" + {} N periodic", s.periodic_n)
+        } else {
+            String::new()
+        },
+        if s.current { " + current" } else { "" },
+        s.frame.name(),
         s.horizon,
         s.solve_mode,
         if s.noise { ", noisy sensors" } else { "" },
@@ -475,8 +482,15 @@ pub fn training_table(s: &training::Summary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\ntraining, {} N disturbance{}, {:.0} s; estimates at the end of each DOF's window, spread over its last {} s | at the end of the run",
+        "\ntraining, {} N disturbance{}{}, {} frame{}, {:.0} s; estimates at the end of each DOF's window, spread over its last {} s | at the end of the run",
         s.disturbance_n,
+        if s.periodic_n != 0.0 {
+            format!(" + {} N periodic", s.periodic_n)
+        } else {
+            String::new()
+        },
+        if s.current { " + current" } else { "" },
+        s.frame.name(),
         if s.noise { ", noisy sensors" } else { "" },
         s.duration_s,
         s.spread_window_s

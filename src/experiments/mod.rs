@@ -22,8 +22,8 @@ use std::time::Instant;
 
 use generated::bluerov2_plant;
 use oc_runtime::sim::{
-    run, ClosedLoopConfig, Controller, DisturbanceConfig, Pid, PidConfig, Plant, PlantConfig,
-    SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
+    run, ClosedLoopConfig, Controller, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce, Pid,
+    PidConfig, Plant, PlantConfig, SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
 };
 
 use controllers::{EstimateLog, Kind, MpcController, MpcSettings};
@@ -36,6 +36,11 @@ pub type PlantModel = bluerov2_plant::Model;
 pub struct Scenario {
     /// Constant force along each of NED x, y, z (N).
     pub disturbance: f64,
+    /// Amplitude of a periodic force along each of NED x, y, z (N; 0 for none): period
+    /// [`PERIODIC_PERIOD`], phases 0, 2π/3, 4π/3.
+    pub periodic: f64,
+    /// A Gauss–Markov ocean current (`GaussMarkovCurrent::default()`, seeded by `seed`).
+    pub current: bool,
     /// Noisy sensors (`SensorConfig::realistic`) instead of ground truth.
     pub noise: bool,
     /// Seed of the sensor noise.
@@ -48,6 +53,9 @@ pub struct Scenario {
     pub frame: Frame,
 }
 
+/// Period of the periodic disturbance force (s).
+pub const PERIODIC_PERIOD: f64 = 10.0;
+
 /// Thruster frame of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -59,6 +67,14 @@ pub enum Frame {
 }
 
 impl Frame {
+    /// `standard` or `level`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Frame::Standard => "standard",
+            Frame::Level => "level",
+        }
+    }
+
     /// The thrusters of the frame.
     pub fn thrusters(self) -> ThrusterConfig {
         match self {
@@ -69,11 +85,26 @@ impl Frame {
 }
 
 impl Scenario {
-    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the standard thrusters.
+    /// The disturbances of the plant.
+    pub fn disturbance_config(&self) -> DisturbanceConfig {
+        let third = 2.0 * core::f64::consts::PI / 3.0;
+        DisturbanceConfig {
+            periodic: (self.periodic != 0.0).then_some(PeriodicForce {
+                amplitude: [self.periodic; 3],
+                omega: 2.0 * core::f64::consts::PI / PERIODIC_PERIOD,
+                phase: [0.0, third, 2.0 * third],
+            }),
+            current: self.current.then(GaussMarkovCurrent::default),
+            seed: self.seed,
+            ..DisturbanceConfig::constant(self.disturbance)
+        }
+    }
+
+    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the frame's thrusters.
     pub fn plant_config(&self) -> PlantConfig {
         PlantConfig {
             control_dt: self.mpc.dt,
-            disturbance: DisturbanceConfig::constant(self.disturbance),
+            disturbance: self.disturbance_config(),
             thrusters: self.frame.thrusters(),
             ..PlantConfig::default()
         }

@@ -16,7 +16,9 @@ use generated::bluerov2::{Model, NP, NU, NX};
 use nalgebra::SVector;
 use oc_runtime::estimation::{Identifier, RlsSettings};
 use oc_runtime::model::Dynamics;
-use oc_runtime::sim::{ControlOutput, Controller, SimError, TrainingTrajectory, Trajectory};
+use oc_runtime::sim::{
+    ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
+};
 use serde::Serialize;
 
 use super::controllers::{
@@ -53,7 +55,7 @@ pub struct TrainingController {
     mpc: MpcController,
     observer: Observer,
     estimators: [[Identifier<4>; 4]; 2],
-    force_ned: [f64; 3],
+    disturbance: Disturbance,
     delivered: DeliveredWrench,
     u_prev: SVector<f64, NU>,
     started: bool,
@@ -61,8 +63,8 @@ pub struct TrainingController {
 }
 
 impl TrainingController {
-    /// The controller for `scenario` (its constant force defines the truth of the external
-    /// slots).
+    /// The controller for `scenario` (its force disturbance defines the truth of the external
+    /// slots; a current is not in the truth).
     pub fn new(scenario: &Scenario, duration: f64) -> Result<Self, SimError> {
         let cfg = scenario.plant_config();
         let periods = (duration / scenario.mpc.dt).ceil() as usize + 1;
@@ -73,7 +75,7 @@ impl TrainingController {
                 identifiers(RlsSettings::constant(FF_LAMBDA))?,
                 identifiers(vff_settings())?,
             ],
-            force_ned: cfg.disturbance.constant_force,
+            disturbance: Disturbance::new(cfg.disturbance)?,
             delivered: DeliveredWrench::new(cfg.thrusters.time_constant, scenario.mpc.dt),
             u_prev: SVector::zeros(),
             started: false,
@@ -122,9 +124,8 @@ impl TrainingController {
             self.log.lambda[e].push(lambda);
         }
         self.log.t.push(t);
-        self.log
-            .truth
-            .push(truth::slots(x_meas, &self.force_ned).into());
+        let force = self.disturbance.force_ned(t);
+        self.log.truth.push(truth::slots(x_meas, &force).into());
         let w = self.observer.disturbance();
         self.log.disturbance.push([w[0], w[1], w[2], w[3]]);
         Ok(())
@@ -200,6 +201,10 @@ pub struct Summary {
     pub scenario: &'static str,
     /// Disturbance along each of NED x, y, z (N).
     pub disturbance_n: f64,
+    /// Amplitude of the periodic force along each of NED x, y, z (N).
+    pub periodic_n: f64,
+    /// Gauss–Markov current on.
+    pub current: bool,
     /// Sensor noise on.
     pub noise: bool,
     /// The plant's thruster frame (`standard`, `level`).
@@ -320,6 +325,8 @@ fn summarise(
     Summary {
         scenario: "training",
         disturbance_n: scenario.disturbance,
+        periodic_n: scenario.periodic,
+        current: scenario.current,
         noise: scenario.noise,
         frame: scenario.frame,
         seed: scenario.seed,
