@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use oc_runtime::adaptive::SolveMode;
 use oc_runtime::qp::QpBackend;
 
-use crate::experiments::controllers::{Kind, MpcSettings};
+use crate::experiments::controllers::{Acceleration, Kind, MpcSettings};
 use crate::experiments::{Frame, Scenario};
 
 /// Options shared by the experiments.
@@ -52,6 +52,11 @@ pub struct Common {
     /// Duration (s); default: the trajectory's (60 s lemniscate, 40 s training).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Acceleration regressor of the identification (eq. 21): the model's at the observer's
+    /// estimate (`model`, exact with ground truth) or a filtered velocity difference
+    /// (`filtered`, robust to sensor noise).
+    #[arg(long, value_enum, default_value_t = Acceleration::Model)]
+    pub acceleration: Acceleration,
     /// Output folder (created; files in it are overwritten). Default: `runs/<experiment>`.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -132,6 +137,7 @@ impl Common {
                     Mode::Sqp => SolveMode::Sqp,
                 },
                 qp: self.qp,
+                acceleration: self.acceleration,
                 ..MpcSettings::default()
             },
             duration: self.duration,
@@ -155,6 +161,7 @@ pub fn default_args() -> Args {
                 solver: Mode::Rti,
                 qp: QpBackend::Riccati,
                 frame: Frame::Standard,
+                acceleration: Acceleration::Model,
                 duration: None,
                 out: None,
                 no_files: false,

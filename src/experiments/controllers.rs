@@ -96,16 +96,48 @@ pub struct MpcSettings {
     pub mode: SolveMode,
     /// QP back end.
     pub qp: QpBackend,
+    /// Where the regressions of the adaptive controller take the acceleration from.
+    pub acceleration: Acceleration,
+}
+
+/// The acceleration regressor of eq. 21.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Acceleration {
+    /// The model's acceleration at the observer's estimate (`AccelerationSource::Model`): exact
+    /// with ground truth; with noisy sensors the noise of ŵ enters both sides of the regression
+    /// and biases the added mass towards +m.
+    Model,
+    /// A filtered difference of the estimated velocity (0.3 s first-order filter,
+    /// `AccelerationSource::FilteredDifference`): independent of ŵ, robust to sensor noise.
+    Filtered,
+}
+
+impl Acceleration {
+    /// Time constant of the filtered difference (s).
+    pub const FILTER_TIME_CONSTANT: f64 = 0.3;
+
+    /// The identifier's source for the period `dt`.
+    pub fn source(self, dt: f64) -> AccelerationSource {
+        match self {
+            Acceleration::Model => AccelerationSource::Model,
+            Acceleration::Filtered => AccelerationSource::FilteredDifference {
+                dt,
+                time_constant: Self::FILTER_TIME_CONSTANT,
+            },
+        }
+    }
 }
 
 impl Default for MpcSettings {
-    /// N = 20, dt = 0.05 s, RTI, Riccati.
+    /// N = 20, dt = 0.05 s, RTI, Riccati, the model's acceleration.
     fn default() -> Self {
         Self {
             horizon: 20,
             dt: 0.05,
             mode: SolveMode::Rti,
             qp: QpBackend::Riccati,
+            acceleration: Acceleration::Model,
         }
     }
 }
@@ -155,14 +187,18 @@ pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
     Observer::new(cfg).map_err(config_error)
 }
 
-/// One identifier per DOF group with RLS `settings`, `Θ₀ = 0`, `P₀ = 10³ I`.
-pub fn identifiers(settings: RlsSettings) -> Result<[Identifier<4>; 4], SimError> {
+/// One identifier per DOF group with RLS `settings`, `Θ₀ = 0`, `P₀ = 10³ I`, the acceleration
+/// from `source`.
+pub fn identifiers(
+    settings: RlsSettings,
+    source: AccelerationSource,
+) -> Result<[Identifier<4>; 4], SimError> {
     let groups = bluerov2_groups::<Model, NX, NU, NP>().map_err(config_error)?;
     let mut out = Vec::with_capacity(4);
     for g in groups {
         let rls = Rls::<4>::with_initial(settings, SVector::zeros(), SMatrix::identity() * 1e3)
             .map_err(config_error)?;
-        out.push(Identifier::new(g, rls, AccelerationSource::Model).map_err(config_error)?);
+        out.push(Identifier::new(g, rls, source).map_err(config_error)?);
     }
     out.try_into()
         .map_err(|_| SimError::Config("four identification groups".into()))
@@ -278,7 +314,7 @@ impl MpcController {
                 };
                 let a = Ampc::new(
                     observer(settings.dt, model)?,
-                    identifiers(vff_settings())?,
+                    identifiers(vff_settings(), settings.acceleration.source(settings.dt))?,
                     solver,
                     prior(),
                     limits,

@@ -38,6 +38,8 @@ pub struct Summary {
     pub current: bool,
     /// Sensor noise on.
     pub noise: bool,
+    /// The adaptive controller's acceleration regressor (`model`, `filtered`).
+    pub acceleration: super::controllers::Acceleration,
     /// The plant's thruster frame (`standard`, `level`).
     pub frame: super::Frame,
     /// Seed of the noise.
@@ -104,6 +106,7 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
         periodic_n: scenario.periodic,
         current: scenario.current,
         noise: scenario.noise,
+        acceleration: scenario.mpc.acceleration,
         frame: scenario.frame,
         seed: scenario.seed,
         horizon: scenario.mpc.horizon,

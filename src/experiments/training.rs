@@ -68,12 +68,13 @@ impl TrainingController {
     pub fn new(scenario: &Scenario, duration: f64) -> Result<Self, SimError> {
         let cfg = scenario.plant_config();
         let periods = (duration / scenario.mpc.dt).ceil() as usize + 1;
+        let source = scenario.mpc.acceleration.source(scenario.mpc.dt);
         Ok(Self {
             mpc: MpcController::new(Kind::Mpc, scenario.mpc, &cfg.disturbance, duration)?,
             observer: observer(scenario.mpc.dt, ObserverModel::RigidBody)?,
             estimators: [
-                identifiers(RlsSettings::constant(FF_LAMBDA))?,
-                identifiers(vff_settings())?,
+                identifiers(RlsSettings::constant(FF_LAMBDA), source)?,
+                identifiers(vff_settings(), source)?,
             ],
             disturbance: Disturbance::new(cfg.disturbance)?,
             delivered: DeliveredWrench::new(cfg.thrusters.time_constant, scenario.mpc.dt),
@@ -207,6 +208,8 @@ pub struct Summary {
     pub current: bool,
     /// Sensor noise on.
     pub noise: bool,
+    /// The acceleration regressor (`model`, `filtered`).
+    pub acceleration: super::controllers::Acceleration,
     /// The plant's thruster frame (`standard`, `level`).
     pub frame: super::Frame,
     /// Seed of the noise.
@@ -328,6 +331,7 @@ fn summarise(
         periodic_n: scenario.periodic,
         current: scenario.current,
         noise: scenario.noise,
+        acceleration: scenario.mpc.acceleration,
         frame: scenario.frame,
         seed: scenario.seed,
         duration_s: duration,
