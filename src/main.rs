@@ -39,6 +39,13 @@ enum Command {
 static ALLOCATOR: commands::bench::CountingAllocator = commands::bench::CountingAllocator;
 
 fn main() {
+    // Rust ignores SIGPIPE, so printing into a closed pipe (`oc model bluerov2 | head`) would
+    // panic; the default action ends the program quietly, as other command-line tools do.
+    #[cfg(unix)]
+    // SAFETY: called once at start-up, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Model(args)) => commands::model::run(&args).map_err(|e| e.to_string()),
