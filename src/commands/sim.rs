@@ -11,7 +11,7 @@ use oc_runtime::adaptive::SolveMode;
 use oc_runtime::qp::QpBackend;
 
 use crate::experiments::controllers::{Acceleration, Kind, MpcSettings};
-use crate::experiments::{Frame, Scenario};
+use crate::experiments::{lemniscate, logs, training, Frame, Scenario};
 
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
@@ -182,22 +182,42 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
 }
 
+/// Writes the run's folder (unless `--no-files`) and prints the table or the JSON.
+fn report<S: serde::Serialize>(
+    common: &Common,
+    default_out: &str,
+    summary: &S,
+    table: String,
+    write: impl FnOnce(&std::path::Path) -> std::io::Result<()>,
+) -> Result<(), String> {
+    if !common.no_files {
+        let out = common
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(default_out));
+        write(&out).map_err(|e| format!("writing {}: {e}", out.display()))?;
+        eprintln!("wrote {}", out.display());
+    }
+    if common.json {
+        let json = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
+        println!("{json}");
+    } else {
+        print!("{table}");
+    }
+    Ok(())
+}
+
 fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
     if kinds.is_empty() {
         return Err("--controllers: name at least one controller".into());
     }
     let scenario = common.scenario(10.0)?;
     eprintln!(
-        "lemniscate, {} N along NED x, y, z{}: {} controllers",
-        scenario.disturbance,
-        if scenario.noise {
-            ", noisy sensors"
-        } else {
-            ""
-        },
+        "lemniscate, {}: {} controllers",
+        scenario.setup().describe(),
         kinds.len()
     );
-    let (summary, runs) = crate::experiments::lemniscate::run(kinds, &scenario, |r| {
+    let (summary, runs) = lemniscate::run(kinds, &scenario, |r| {
         eprintln!(
             "  {:<9} {:>5.1} s simulated in {:.1} s: position RMSE {:.3} m",
             r.kind.name(),
@@ -207,60 +227,27 @@ fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
         )
     })
     .map_err(|e| e.to_string())?;
-    if !common.no_files {
-        let out = common
-            .out
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("runs/lemniscate"));
-        crate::experiments::logs::write_lemniscate(&out, &summary, &runs)
-            .map_err(|e| format!("writing {}: {e}", out.display()))?;
-        eprintln!("wrote {}", out.display());
-    }
-    if common.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
-        );
-    } else {
-        print!("{}", crate::experiments::logs::lemniscate_table(&summary));
-    }
-    Ok(())
+    let table = logs::lemniscate_table(&summary);
+    report(common, "runs/lemniscate", &summary, table, |dir| {
+        logs::write_lemniscate(dir, &summary, &runs)
+    })
 }
 
 fn training(common: &Common) -> Result<(), String> {
     let scenario = common.scenario(0.0)?;
     eprintln!(
-        "training trajectory, {} N along NED x, y, z{}: MPC tracking, RLS-FF and RLS-VFF",
-        scenario.disturbance,
-        if scenario.noise {
-            ", noisy sensors"
-        } else {
-            ""
-        },
+        "training trajectory, {}: MPC tracking, RLS-FF and RLS-VFF",
+        scenario.setup().describe()
     );
-    let (summary, run) = crate::experiments::training::run(&scenario).map_err(|e| e.to_string())?;
+    let (summary, run) = training::run(&scenario).map_err(|e| e.to_string())?;
     eprintln!(
         "  {:.1} s simulated in {:.1} s: tracking RMSE {:.3} m",
         run.run.run.log.len() as f64 * scenario.mpc.dt,
         run.wall_s,
         run.run.run.metrics.rmse_position_m
     );
-    if !common.no_files {
-        let out = common
-            .out
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("runs/training"));
-        crate::experiments::logs::write_training(&out, &summary, &run)
-            .map_err(|e| format!("writing {}: {e}", out.display()))?;
-        eprintln!("wrote {}", out.display());
-    }
-    if common.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
-        );
-    } else {
-        print!("{}", crate::experiments::logs::training_table(&summary));
-    }
-    Ok(())
+    let table = logs::training_table(&summary);
+    report(common, "runs/training", &summary, table, |dir| {
+        logs::write_training(dir, &summary, &run)
+    })
 }

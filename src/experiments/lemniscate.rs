@@ -30,20 +30,9 @@ pub struct ControllerSummary {
 pub struct Summary {
     /// `"lemniscate"`.
     pub scenario: &'static str,
-    /// Disturbance along each of NED x, y, z (N).
-    pub disturbance_n: f64,
-    /// Amplitude of the periodic force along each of NED x, y, z (N).
-    pub periodic_n: f64,
-    /// Gauss–Markov current on.
-    pub current: bool,
-    /// Sensor noise on.
-    pub noise: bool,
-    /// The adaptive controller's acceleration regressor (`model`, `filtered`).
-    pub acceleration: super::controllers::Acceleration,
-    /// The plant's thruster frame (`standard`, `level`).
-    pub frame: super::Frame,
-    /// Seed of the noise.
-    pub seed: u64,
+    /// Disturbances, sensors, plant and estimator settings.
+    #[serde(flatten)]
+    pub setup: super::Setup,
     /// MPC horizon.
     pub horizon: usize,
     /// `rti` or `sqp`.
@@ -102,13 +91,7 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
         .collect();
     Summary {
         scenario: "lemniscate",
-        disturbance_n: scenario.disturbance,
-        periodic_n: scenario.periodic,
-        current: scenario.current,
-        noise: scenario.noise,
-        acceleration: scenario.mpc.acceleration,
-        frame: scenario.frame,
-        seed: scenario.seed,
+        setup: scenario.setup(),
         horizon: scenario.mpc.horizon,
         solve_mode: super::solve_mode_name(scenario.mpc.mode),
         duration_s: scenario.duration.unwrap_or(duration),

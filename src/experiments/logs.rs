@@ -15,6 +15,7 @@ use std::path::Path;
 
 use generated::bluerov2::{Model, NP};
 use oc_runtime::model::Dynamics;
+use oc_runtime::sim::SimLog;
 
 use super::controllers::EstimateLog;
 use super::svg::{oblique, Figure, Panel, Series, PALETTE};
@@ -133,130 +134,111 @@ fn time_series(r: &ControllerRun, f: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// A panel over time with one line per run of `f(log, period)`.
+fn time_panel(
+    title: &str,
+    y_label: &str,
+    runs: &[ControllerRun],
+    f: impl Fn(&SimLog, usize) -> f64,
+) -> Panel {
+    let series = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            Series::line(
+                r.kind.name(),
+                color(i),
+                time_series(r, |k| f(&r.run.log, k)),
+            )
+        })
+        .collect();
+    Panel {
+        title: title.into(),
+        x_label: "t (s)".into(),
+        y_label: y_label.into(),
+        series,
+        ..Panel::default()
+    }
+}
+
 /// The lemniscate's figures: paths (3-D and top view), errors, inputs, estimates.
 pub fn lemniscate_figures(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
     let mut figs = Vec::new();
     let Some(first) = runs.first() else {
         return figs;
     };
-    let reference_of = |f: &dyn Fn(&[f64; 3]) -> (f64, f64)| {
-        let l = &first.run.log;
-        Series::dashed(
-            "reference",
-            "#777777",
-            l.reference.iter().map(|r| f(&r.position)).collect(),
-        )
+    // The reference and every run's path through one projection of NED positions.
+    let path = |title: &str,
+                panel: &str,
+                labels: (&str, &str),
+                size,
+                f: &dyn Fn(&[f64; 3]) -> (f64, f64)| {
+        let mut fig = Figure::new(title, 1);
+        fig.panel_size = size;
+        let reference = first.run.log.reference.iter().map(|r| f(&r.position));
+        let mut series = vec![Series::dashed("reference", "#777777", reference.collect())];
+        for (i, r) in runs.iter().enumerate() {
+            let pts = r.run.log.state.iter().map(|x| f(&[x[0], x[1], x[2]]));
+            series.push(Series::line(r.kind.name(), color(i), pts.collect()));
+        }
+        fig.panels.push(Panel {
+            title: panel.into(),
+            x_label: labels.0.into(),
+            y_label: labels.1.into(),
+            equal_aspect: true,
+            series,
+            ..Panel::default()
+        });
+        fig
     };
-    // 3-D path (oblique projection) and top view.
-    let mut p3 = Figure::new("Lemniscate: path (oblique 3-D view, NED)", 1);
-    p3.panel_size = (720.0, 520.0);
-    let mut panel = Panel {
-        title: "east → right, down ↓, north into the page".into(),
-        x_label: "projected east (m)".into(),
-        y_label: "projected up (m)".into(),
-        equal_aspect: true,
-        ..Panel::default()
-    };
-    panel.series.push(reference_of(&oblique));
-    for (i, r) in runs.iter().enumerate() {
-        let pts = r.run.log.state.iter().map(|x| oblique(&[x[0], x[1], x[2]]));
-        panel
-            .series
-            .push(Series::line(r.kind.name(), color(i), pts.collect()));
-    }
-    p3.panels.push(panel);
-    figs.push(("path_3d.svg", p3));
-
-    let mut xy = Figure::new("Lemniscate: top view", 1);
-    xy.panel_size = (720.0, 460.0);
-    let mut panel = Panel {
-        title: "north x against east y".into(),
-        x_label: "east y (m)".into(),
-        y_label: "north x (m)".into(),
-        equal_aspect: true,
-        ..Panel::default()
-    };
-    panel.series.push(reference_of(&|p| (p[1], p[0])));
-    for (i, r) in runs.iter().enumerate() {
-        let pts = r.run.log.state.iter().map(|x| (x[1], x[0]));
-        panel
-            .series
-            .push(Series::line(r.kind.name(), color(i), pts.collect()));
-    }
-    xy.panels.push(panel);
-    figs.push(("path_xy.svg", xy));
+    figs.push((
+        "path_3d.svg",
+        path(
+            "Lemniscate: path (oblique 3-D view, NED)",
+            "east → right, down ↓, north into the page",
+            ("projected east (m)", "projected up (m)"),
+            (720.0, 520.0),
+            &oblique,
+        ),
+    ));
+    figs.push((
+        "path_xy.svg",
+        path(
+            "Lemniscate: top view",
+            "north x against east y",
+            ("east y (m)", "north x (m)"),
+            (720.0, 460.0),
+            &|p| (p[1], p[0]),
+        ),
+    ));
 
     // Errors.
     let mut err = Figure::new("Lemniscate: tracking errors", 2);
-    let mut pos = Panel {
-        title: "position error ‖p − p_ref‖".into(),
-        x_label: "t (s)".into(),
-        y_label: "m".into(),
-        ..Panel::default()
-    };
-    let mut yaw = Panel {
-        title: "yaw error ψ − ψ_ref".into(),
-        x_label: "t (s)".into(),
-        y_label: "deg".into(),
-        ..Panel::default()
-    };
-    let mut depth = Panel {
-        title: "depth error z − z_ref".into(),
-        x_label: "t (s)".into(),
-        y_label: "m".into(),
-        ..Panel::default()
-    };
-    let mut pitch = Panel {
-        title: "pitch θ (the frame pitches under surge thrust)".into(),
-        x_label: "t (s)".into(),
-        y_label: "deg".into(),
-        ..Panel::default()
-    };
-    for (i, r) in runs.iter().enumerate() {
-        let l = &r.run.log;
-        let n = r.kind.name();
-        pos.series.push(Series::line(
-            n,
-            color(i),
-            time_series(r, |k| l.position_error(k)),
-        ));
-        yaw.series.push(Series::line(
-            n,
-            color(i),
-            time_series(r, |k| l.yaw_error(k).to_degrees()),
-        ));
-        depth.series.push(Series::line(
-            n,
-            color(i),
-            time_series(r, |k| l.state[k][2] - l.reference[k].position[2]),
-        ));
-        pitch.series.push(Series::line(
-            n,
-            color(i),
-            time_series(r, |k| l.state[k][4].to_degrees()),
-        ));
-    }
-    err.panels = vec![pos, yaw, depth, pitch];
+    err.panels = vec![
+        time_panel("position error ‖p − p_ref‖", "m", runs, |l, k| {
+            l.position_error(k)
+        }),
+        time_panel("yaw error ψ − ψ_ref", "deg", runs, |l, k| {
+            l.yaw_error(k).to_degrees()
+        }),
+        time_panel("depth error z − z_ref", "m", runs, |l, k| {
+            l.state[k][2] - l.reference[k].position[2]
+        }),
+        time_panel(
+            "pitch θ (the frame pitches under surge thrust)",
+            "deg",
+            runs,
+            |l, k| l.state[k][4].to_degrees(),
+        ),
+    ];
     figs.push(("errors.svg", err));
 
     // Inputs.
     let mut inputs = Figure::new("Lemniscate: commanded wrench", 2);
     for (j, (dof, unit)) in DOF.iter().zip(["N", "N", "N", "N m"]).enumerate() {
-        let mut p = Panel {
-            title: format!("{dof}"),
-            x_label: "t (s)".into(),
-            y_label: unit.into(),
-            ..Panel::default()
-        };
-        for (i, r) in runs.iter().enumerate() {
-            let l = &r.run.log;
-            p.series.push(Series::line(
-                r.kind.name(),
-                color(i),
-                time_series(r, |k| l.wrench_cmd[k][j]),
-            ));
-        }
-        inputs.panels.push(p);
+        inputs
+            .panels
+            .push(time_panel(dof, unit, runs, |l, k| l.wrench_cmd[k][j]));
     }
     figs.push(("inputs.svg", inputs));
 
@@ -303,18 +285,10 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\nlemniscate, {} N disturbance{}{}, {} frame, N = {}, {}{}, {:.0} s",
-        s.disturbance_n,
-        if s.periodic_n != 0.0 {
-            format!(" + {} N periodic", s.periodic_n)
-        } else {
-            String::new()
-        },
-        if s.current { " + current" } else { "" },
-        s.frame.name(),
+        "\nlemniscate, {}, N = {}, {}, {:.0} s",
+        s.setup.describe(),
         s.horizon,
         s.solve_mode,
-        if s.noise { ", noisy sensors" } else { "" },
         s.duration_s
     );
     let _ = writeln!(
@@ -482,16 +456,8 @@ pub fn training_table(s: &training::Summary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\ntraining, {} N disturbance{}{}, {} frame{}, {:.0} s; estimates at the end of each DOF's window, spread over its last {} s | at the end of the run",
-        s.disturbance_n,
-        if s.periodic_n != 0.0 {
-            format!(" + {} N periodic", s.periodic_n)
-        } else {
-            String::new()
-        },
-        if s.current { " + current" } else { "" },
-        s.frame.name(),
-        if s.noise { ", noisy sensors" } else { "" },
+        "\ntraining, {}, {:.0} s; estimates at the end of each DOF's window, spread over its last {} s | at the end of the run",
+        s.setup.describe(),
         s.duration_s,
         s.spread_window_s
     );

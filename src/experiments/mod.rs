@@ -123,9 +123,59 @@ impl Scenario {
         }
     }
 
+    /// What the summaries record of the scenario.
+    pub fn setup(&self) -> Setup {
+        Setup {
+            disturbance_n: self.disturbance,
+            periodic_n: self.periodic,
+            current: self.current,
+            noise: self.noise,
+            seed: self.seed,
+            frame: self.frame,
+            acceleration: self.mpc.acceleration,
+        }
+    }
+
     /// The run's duration for `reference` (s).
     pub fn duration_for(&self, reference: &dyn Trajectory) -> f64 {
         self.duration.unwrap_or_else(|| reference.duration())
+    }
+}
+
+/// What a summary records of the scenario (flattened into it).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Setup {
+    /// Constant force along each of NED x, y, z (N).
+    pub disturbance_n: f64,
+    /// Amplitude of the periodic force along each of NED x, y, z (N).
+    pub periodic_n: f64,
+    /// Gauss–Markov current on.
+    pub current: bool,
+    /// Sensor noise on.
+    pub noise: bool,
+    /// Seed of the noise and the current.
+    pub seed: u64,
+    /// The plant's thruster frame (`standard`, `level`).
+    pub frame: Frame,
+    /// The identification's acceleration regressor (`model`, `filtered`).
+    pub acceleration: controllers::Acceleration,
+}
+
+impl Setup {
+    /// One line for tables and progress: "10 N along NED x, y, z + 5 N periodic, standard frame".
+    pub fn describe(&self) -> String {
+        let mut s = format!("{} N along NED x, y, z", self.disturbance_n);
+        if self.periodic_n != 0.0 {
+            s += &format!(" + {} N periodic", self.periodic_n);
+        }
+        if self.current {
+            s += " + current";
+        }
+        s += &format!(", {} frame", self.frame.name());
+        if self.noise {
+            s += &format!(", noisy sensors (seed {})", self.seed);
+        }
+        s
     }
 }
 

@@ -200,20 +200,9 @@ pub struct EstimatorSummary {
 pub struct Summary {
     /// `"training"`.
     pub scenario: &'static str,
-    /// Disturbance along each of NED x, y, z (N).
-    pub disturbance_n: f64,
-    /// Amplitude of the periodic force along each of NED x, y, z (N).
-    pub periodic_n: f64,
-    /// Gauss–Markov current on.
-    pub current: bool,
-    /// Sensor noise on.
-    pub noise: bool,
-    /// The acceleration regressor (`model`, `filtered`).
-    pub acceleration: super::controllers::Acceleration,
-    /// The plant's thruster frame (`standard`, `level`).
-    pub frame: super::Frame,
-    /// Seed of the noise.
-    pub seed: u64,
+    /// Disturbances, sensors, plant and estimator settings.
+    #[serde(flatten)]
+    pub setup: super::Setup,
     /// Duration (s).
     pub duration_s: f64,
     /// Seconds at the end of each window over which spreads are taken.
@@ -327,13 +316,7 @@ fn summarise(
     }
     Summary {
         scenario: "training",
-        disturbance_n: scenario.disturbance,
-        periodic_n: scenario.periodic,
-        current: scenario.current,
-        noise: scenario.noise,
-        acceleration: scenario.mpc.acceleration,
-        frame: scenario.frame,
-        seed: scenario.seed,
+        setup: scenario.setup(),
         duration_s: duration,
         spread_window_s: SPREAD_WINDOW,
         tracking_rmse_position_m: run.run.metrics.rmse_position_m,
