@@ -62,11 +62,15 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
     let substeps = Literal::usize_unsuffixed(model.args.substeps);
 
     // Stage output: the user's `output`, or y = [x; u].
-    let (ny, output_names, output_body) = match (&model.output, model.var(Role::Output)) {
+    let (ny, output_names, output_body, identity_output) = match (
+        &model.output,
+        model.var(Role::Output),
+    ) {
         (Some(_), Some(out)) => (
             out.fields.len(),
             names(out),
             quote!(output(&#state_t::from_array(*x), &#control_t::from_array(*u), &#params_t::from_array(*p)).to_array()),
+            false,
         ),
         _ => {
             let mut all = names(states);
@@ -78,6 +82,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
                     let _ = p;
                     ::core::array::from_fn(|i| if i < NX { x[i] } else { u[i - NX] })
                 }),
+                true,
             )
         }
     };
@@ -96,11 +101,12 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             },
             syn::ReturnType::Default => None,
         });
-    let (nyn, terminal_names, terminal_body) = match terminal_var {
+    let (nyn, terminal_names, terminal_body, identity_terminal) = match terminal_var {
         Some(var) => (
             var.fields.len(),
             names(var),
             quote!(terminal_output(&#state_t::from_array(*x), &#params_t::from_array(*p)).to_array()),
+            false,
         ),
         None => (
             nx,
@@ -109,6 +115,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
                 let _ = p;
                 *x
             }),
+            true,
         ),
     };
 
@@ -187,6 +194,8 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             impl #rt::model::LeastSquares<NX, NU, NP, NY, NYN> for Model {
                 const OUTPUT_NAMES: [&'static str; NY] = OUTPUT_NAMES;
                 const TERMINAL_OUTPUT_NAMES: [&'static str; NYN] = TERMINAL_OUTPUT_NAMES;
+                const IDENTITY_OUTPUT: bool = #identity_output;
+                const IDENTITY_TERMINAL_OUTPUT: bool = #identity_terminal;
 
                 #[inline(always)]
                 fn output<S: #rt::Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NY] {

@@ -64,6 +64,11 @@ pub trait LeastSquares<
     const OUTPUT_NAMES: [&'static str; NY];
     /// Names of the terminal outputs, in vector order.
     const TERMINAL_OUTPUT_NAMES: [&'static str; NYN];
+    /// Whether `y(x, u, p) = [x; u]` (the default output of `#[oc::model]`): the Gauss–Newton
+    /// Hessian is then `dt·W` itself, split into blocks, and the output needs no derivatives.
+    const IDENTITY_OUTPUT: bool = false;
+    /// Whether `y_N(x, p) = x` (the default terminal output).
+    const IDENTITY_TERMINAL_OUTPUT: bool = false;
 
     /// Stage output `y(x, u, p)`.
     fn output<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NY];

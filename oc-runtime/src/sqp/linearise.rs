@@ -3,7 +3,8 @@
 //! With `r_k = y(x_k, u_k, p_k) − y_ref,k` and `J_k = [∂y/∂x, ∂y/∂u]`, the Gauss–Newton model of
 //! the stage cost `dt·½‖r_k‖²_W` has Hessian `dt·J'WJ` and (exact) gradient `dt·J'W r`; the
 //! dynamics `x_{k+1} = F(x_k, u_k)` linearise to `dx_{k+1} = A dx_k + B du_k + (F(x_k, u_k) − x_{k+1})`,
-//! and the bounds shift to `lb − z ≤ dz ≤ ub − z`.
+//! and the bounds shift to `lb − z ≤ dz ≤ ub − z`. For the default outputs `y = [x; u]`,
+//! `y_N = x` (`LeastSquares::IDENTITY_OUTPUT`) `J = I`: the products are blocks of `W`.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -42,37 +43,59 @@ where
     for k in 0..n {
         let (x, u, p) = (&xs[k], &us[k], &ocp.p[k]);
         rk4_linearise::<M, NX, NU, NP>(x, u, p, dt, substeps, &mut lin);
-        output_linearise::<M, NX, NU, NP, NY, NYN>(x, u, p, &mut out);
         let st = &mut qp.stages[k];
         st.a = lin.a;
         st.b = lin.b;
         st.c = lin.x_next - xs[k + 1];
         let w = &ocp.w[k];
-        let r = out.y - ocp.y_ref[k];
-        let wr = w * r;
-        cost += 0.5 * dt * r.dot(&wr);
-        let wcx: SMatrix<f64, NY, NX> = w * out.dydx;
-        let wcu: SMatrix<f64, NY, NU> = w * out.dydu;
-        st.q = out.dydx.tr_mul(&wcx) * dt;
-        st.s = out.dydu.tr_mul(&wcx) * dt;
-        st.r = out.dydu.tr_mul(&wcu) * dt;
-        st.qv = out.dydx.tr_mul(&wr) * dt;
-        st.rv = out.dydu.tr_mul(&wr) * dt;
+        if M::IDENTITY_OUTPUT && NY == NX + NU {
+            // y = [x; u], J = I: the Hessian is dt·W in blocks, the gradient dt·W r.
+            let r = SVector::<f64, NY>::from_fn(|i, _| {
+                (if i < NX { x[i] } else { u[i - NX] }) - ocp.y_ref[k][i]
+            });
+            let wr = w * r;
+            cost += 0.5 * dt * r.dot(&wr);
+            st.q = w.fixed_view::<NX, NX>(0, 0) * dt;
+            st.s = w.fixed_view::<NU, NX>(NX, 0) * dt;
+            st.r = w.fixed_view::<NU, NU>(NX, NX) * dt;
+            st.qv = wr.fixed_rows::<NX>(0) * dt;
+            st.rv = wr.fixed_rows::<NU>(NX) * dt;
+        } else {
+            output_linearise::<M, NX, NU, NP, NY, NYN>(x, u, p, &mut out);
+            let r = out.y - ocp.y_ref[k];
+            let wr = w * r;
+            cost += 0.5 * dt * r.dot(&wr);
+            let wcx: SMatrix<f64, NY, NX> = w * out.dydx;
+            let wcu: SMatrix<f64, NY, NU> = w * out.dydu;
+            st.q = out.dydx.tr_mul(&wcx) * dt;
+            st.s = out.dydu.tr_mul(&wcx) * dt;
+            st.r = out.dydu.tr_mul(&wcu) * dt;
+            st.qv = out.dydx.tr_mul(&wr) * dt;
+            st.rv = out.dydu.tr_mul(&wr) * dt;
+        }
         st.u_lb = ocp.u_lb[k] - u;
         st.u_ub = ocp.u_ub[k] - u;
         st.x_lb = ocp.x_lb[k] - x;
         st.x_ub = ocp.x_ub[k] - x;
     }
     let (x, p) = (&xs[n], &ocp.p[n]);
-    let mut yn = SVector::<f64, NYN>::zeros();
-    let mut cn = SMatrix::<f64, NYN, NX>::zeros();
-    terminal_output_linearise::<M, NX, NU, NP, NY, NYN>(x, p, &mut yn, &mut cn);
-    let rn = yn - ocp.y_ref_n;
-    let wrn = ocp.w_n * rn;
-    cost += 0.5 * rn.dot(&wrn);
     let t = &mut qp.terminal;
-    t.q = cn.tr_mul(&(ocp.w_n * cn));
-    t.qv = cn.tr_mul(&wrn);
+    if M::IDENTITY_TERMINAL_OUTPUT && NYN == NX {
+        let rn = SVector::<f64, NYN>::from_fn(|i, _| x[i] - ocp.y_ref_n[i]);
+        let wrn = ocp.w_n * rn;
+        cost += 0.5 * rn.dot(&wrn);
+        t.q = ocp.w_n.fixed_view::<NX, NX>(0, 0).into_owned();
+        t.qv = wrn.fixed_rows::<NX>(0).into_owned();
+    } else {
+        let mut yn = SVector::<f64, NYN>::zeros();
+        let mut cn = SMatrix::<f64, NYN, NX>::zeros();
+        terminal_output_linearise::<M, NX, NU, NP, NY, NYN>(x, p, &mut yn, &mut cn);
+        let rn = yn - ocp.y_ref_n;
+        let wrn = ocp.w_n * rn;
+        cost += 0.5 * rn.dot(&wrn);
+        t.q = cn.tr_mul(&(ocp.w_n * cn));
+        t.qv = cn.tr_mul(&wrn);
+    }
     t.x_lb = ocp.x_lb[n] - x;
     t.x_ub = ocp.x_ub[n] - x;
     cost
