@@ -54,10 +54,10 @@ pub struct Args {
     /// Closed-loop steps for the clarabel runs (it is ~10x slower; 0 = same as --steps).
     #[arg(long, default_value_t = 200)]
     pub clarabel_steps: usize,
-    /// Warm start every interior-point QP from the previous QP solution
-    /// (`SqpSettings::qp_warm_start`; off by default).
+    /// Start every interior-point QP cold instead of from the previous QP solution
+    /// (`SqpSettings::qp_warm_start = false`; the warm start is the default).
     #[arg(long)]
-    pub qp_warm_start: bool,
+    pub qp_cold_start: bool,
     /// Print the results as JSON on standard output.
     #[arg(long)]
     pub json: bool,
@@ -84,6 +84,8 @@ struct Run {
     sqp_ms_median: f64,
     sqp_ms_p99: f64,
     sqp_iterations_mean: f64,
+    rti_qp_iterations_mean: f64,
+    sqp_qp_iterations_mean: f64,
     sqp_not_converged: usize,
     rti_position_rmse_m: f64,
     allocations_per_step: f64,
@@ -111,7 +113,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
             if !args.json {
                 eprintln!("N = {n}, {qp}: {steps} closed-loop steps …");
             }
-            runs.push(closed_loop(n, qp, steps, args.qp_warm_start)?);
+            runs.push(closed_loop(n, qp, steps, !args.qp_cold_start)?);
         }
     }
     let report = Report {
@@ -207,6 +209,7 @@ fn closed_loop(
     let (mut t_rti, mut t_prep, mut t_fb, mut t_sqp) = (log(), log(), log(), log());
     let (mut iters, mut not_converged, mut sq_err) = (0usize, 0usize, 0.0);
     let mut allocations = 0usize;
+    let (mut rti_qp_iters, mut sqp_qp_iters) = (0usize, 0usize);
     set_refs(&mut rti, 0.0)?;
     rti.set_x0(&x)?;
     rti.cold_start();
@@ -216,8 +219,9 @@ fn closed_loop(
         let a0 = ALLOCATIONS.load(Ordering::Relaxed);
         // RTI: feedback on the measurement, then prepare the next step (shift + new references).
         let t0 = Instant::now();
-        rti.feedback(&x)?;
+        let fb_stats = rti.feedback(&x)?;
         let fb = t0.elapsed().as_secs_f64();
+        rti_qp_iters += fb_stats.qp_iterations;
         let u = *rti.first_control();
         let t1 = Instant::now();
         rti.shift();
@@ -233,6 +237,7 @@ fn closed_loop(
         sqp.shift();
         allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
         iters += s.iterations;
+        sqp_qp_iters += s.qp_iterations;
         if s.status != oc_runtime::sqp::SqpStatus::Converged {
             not_converged += 1;
         }
@@ -261,6 +266,8 @@ fn closed_loop(
         sqp_ms_median: percentile(&mut t_sqp.clone(), 0.5),
         sqp_ms_p99: percentile(&mut t_sqp, 0.99),
         sqp_iterations_mean: iters as f64 / steps.max(1) as f64,
+        rti_qp_iterations_mean: rti_qp_iters as f64 / steps.max(1) as f64,
+        sqp_qp_iterations_mean: sqp_qp_iters as f64 / steps.max(1) as f64,
         sqp_not_converged: not_converged,
         rti_position_rmse_m: (sq_err / steps.max(1) as f64).sqrt(),
         allocations_per_step: allocations as f64 / steps.max(1) as f64,

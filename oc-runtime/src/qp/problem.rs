@@ -93,7 +93,9 @@ fn check_finite<const R: usize, const C: usize>(
     what: &'static str,
     stage: usize,
 ) -> Result<(), QpError> {
-    if m.iter().all(|v| v.is_finite()) {
+    // `v · 0` is 0 for a finite `v` and NaN for ±inf or NaN, so the sum is 0 exactly when every
+    // entry is finite; unlike `all(is_finite)` it has no early exit and vectorises.
+    if m.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0 {
         Ok(())
     } else {
         Err(QpError::NonFinite { what, stage })

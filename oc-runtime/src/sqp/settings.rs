@@ -21,10 +21,10 @@ pub struct SqpSettings {
     pub armijo: f64,
     /// Smallest step length tried before the step is accepted anyway (and reported).
     pub min_step: f64,
-    /// Warm start the QP from its previous solution (multipliers and primal guess). Off by
-    /// default (the tests and the reference comparison run cold); in the closed loop of
-    /// `oc bench --qp-warm-start` it cut the RTI feedback at N = 20 from 0.23–0.24 to
-    /// 0.17–0.18 ms (paired runs) with the same tracking.
+    /// Warm start the QP from its previous solution (multipliers and primal guess, pushed into
+    /// the interior). On by default: in the closed loop of `oc bench` it takes fewer
+    /// interior-point iterations than a cold start (`oc bench --qp-cold-start`), with the same
+    /// tracking; every test passes either way.
     pub qp_warm_start: bool,
 }
 
@@ -39,7 +39,7 @@ impl Default for SqpSettings {
             line_search: true,
             armijo: 1e-4,
             min_step: 1e-3,
-            qp_warm_start: false,
+            qp_warm_start: true,
         }
     }
 }
