@@ -16,7 +16,8 @@ use crate::experiments::{lemniscate, logs, training, Frame, Scenario};
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Common {
-    /// Constant disturbance force along each of NED x, y and z (N).
+    /// Constant disturbance force along each of NED x, y and z (N). Default: 10 for the
+    /// lemniscate (the paper's), 0 for training (`--disturbance 5` is the paper's second case).
     #[arg(long)]
     pub disturbance: Option<f64>,
     /// Amplitude of an added periodic force along each of NED x, y and z (N): period 10 s,

@@ -434,12 +434,13 @@ impl Controller for MpcController {
         let mut y_ref = self.y_ref;
         let stats = match &mut self.engine {
             Engine::Plain(s) => {
-                if let Some(d) = &self.oracle {
-                    let f = d.force_ned(t);
-                    s.set_params_all(&truth::slots(x_meas, &f))
-                        .map_err(config_error)?;
-                }
+                // The oracle's slots: the truth now before a solve from scratch; in RTI, the truth
+                // of the next period (at the current attitude) goes into the preparation below.
+                let truth_at = |d: &Disturbance, t: f64| truth::slots(x_meas, &d.force_ned(t));
                 if first || !rti {
+                    if let Some(d) = &self.oracle {
+                        s.set_params_all(&truth_at(d, t)).map_err(config_error)?;
+                    }
                     Self::set_references(s, &mut y_ref, t, reference)?;
                 }
                 let stats = if first || !rti {
@@ -451,6 +452,10 @@ impl Controller for MpcController {
                 let u = *s.first_control();
                 s.shift();
                 if rti {
+                    if let Some(d) = &self.oracle {
+                        s.set_params_all(&truth_at(d, t + dt))
+                            .map_err(config_error)?;
+                    }
                     Self::set_references(s, &mut y_ref, t + dt, reference)?;
                     s.prepare();
                 }
