@@ -48,4 +48,7 @@ fn eaob_step_rls_and_identifier_updates_do_not_allocate() {
     let after = allocations();
     assert!(obs.disturbance().iter().all(|w| w.is_finite()));
     assert_eq!(after - before, 0, "heap allocations in the estimation step");
+    // The counter does see this thread's allocations.
+    let v = std::hint::black_box(vec![0u8; 64]);
+    assert!(allocations() > after && v.len() == 64);
 }
