@@ -12,10 +12,13 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
 use oc_runtime::qp::QpBackend;
+use oc_runtime::sim::{ned_to_body, rotation};
+
+use crate::experiments::controllers::set_table2_weights;
 use oc_runtime::sqp::{SolverConfig, SqpError};
 use serde::Serialize;
 
@@ -158,7 +161,7 @@ fn closed_loop(
     steps: usize,
     qp_warm_start: bool,
 ) -> Result<Run, SqpError> {
-    use generated::bluerov2::{Model, Solver, NP, NX, NY, NYN};
+    use generated::bluerov2::{Model, Solver, NP, NX, NY};
     let dt = 0.05;
     let make = || -> Result<Solver, SqpError> {
         let mut config = SolverConfig::new(n, dt).with_qp(qp);
@@ -166,17 +169,7 @@ fn closed_loop(
         config.sqp.max_iter = 50;
         config.sqp.qp_warm_start = qp_warm_start;
         let mut s = Solver::new(config)?;
-        let q = [
-            300.0, 300.0, 150.0, 10.0, 10.0, 150.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0,
-        ];
-        let mut w = SVector::<f64, NY>::zeros();
-        w.fixed_rows_mut::<12>(0).copy_from_slice(&q);
-        w.fixed_rows_mut::<4>(12)
-            .copy_from_slice(&[0.01, 0.01, 0.01, 0.005]);
-        s.set_weight_all(&SMatrix::from_diagonal(&w))?;
-        s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
-            &SVector::from_column_slice(&q),
-        ))?;
+        set_table2_weights(&mut s)?;
         Ok(s)
     };
     let (mut rti, mut sqp) = (make()?, make()?);
@@ -246,7 +239,7 @@ fn closed_loop(
         t_rti.push((fb + prep) * 1e3);
         // Plant: the model with 10 N along inertial x, y, z, expressed in the body frame.
         let mut p = defaults;
-        let body = inertial_to_body(&x, &SVector::<f64, 3>::new(10.0, 10.0, 10.0));
+        let body = ned_to_body(&rotation(x[3], x[4], x[5]), &[10.0, 10.0, 10.0]);
         p[3] = body[0];
         p[7] = body[1];
         p[11] = body[2];
@@ -272,23 +265,4 @@ fn closed_loop(
         rti_position_rmse_m: (sq_err / steps.max(1) as f64).sqrt(),
         allocations_per_step: allocations as f64 / steps.max(1) as f64,
     })
-}
-
-/// `R_zyx(φ, θ, ψ)' f`: an inertial (NED) force in the body frame.
-fn inertial_to_body(x: &SVector<f64, 12>, f: &SVector<f64, 3>) -> SVector<f64, 3> {
-    let (sp, cp) = x[3].sin_cos();
-    let (st, ct) = x[4].sin_cos();
-    let (ss, cs) = x[5].sin_cos();
-    let r = SMatrix::<f64, 3, 3>::new(
-        cs * ct,
-        cs * st * sp - ss * cp,
-        cs * st * cp + ss * sp,
-        ss * ct,
-        ss * st * sp + cs * cp,
-        ss * st * cp - cs * sp,
-        -st,
-        ct * sp,
-        ct * cp,
-    );
-    r.transpose() * f
 }

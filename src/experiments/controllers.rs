@@ -30,7 +30,7 @@ use oc_runtime::qp::QpBackend;
 use oc_runtime::sim::{
     ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
 };
-use oc_runtime::sqp::{SolveStats, SolverConfig, SqpStatus};
+use oc_runtime::sqp::{SolveStats, SolverConfig, SqpError, SqpStatus};
 
 use super::truth;
 
@@ -142,19 +142,22 @@ impl Default for MpcSettings {
     }
 }
 
+/// Sets Table II's weights on `s`: `W = diag(Q, R)` on every stage, `W_N = Q`.
+pub fn set_table2_weights(s: &mut Solver) -> Result<(), SqpError> {
+    let mut w = SVector::<f64, NY>::zeros();
+    w.fixed_rows_mut::<12>(0).copy_from_slice(&Q);
+    w.fixed_rows_mut::<4>(12).copy_from_slice(&R);
+    s.set_weight_all(&SMatrix::from_diagonal(&w))?;
+    s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
+        &SVector::from_column_slice(&Q),
+    ))
+}
+
 /// The solver with Table II's weights.
 pub fn solver(settings: &MpcSettings) -> Result<Solver, SimError> {
     let config = SolverConfig::new(settings.horizon, settings.dt).with_qp(settings.qp);
     let mut s = Solver::new(config).map_err(config_error)?;
-    let mut w = SVector::<f64, NY>::zeros();
-    w.fixed_rows_mut::<12>(0).copy_from_slice(&Q);
-    w.fixed_rows_mut::<4>(12).copy_from_slice(&R);
-    s.set_weight_all(&SMatrix::from_diagonal(&w))
-        .map_err(config_error)?;
-    s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
-        &SVector::from_column_slice(&Q),
-    ))
-    .map_err(config_error)?;
+    set_table2_weights(&mut s).map_err(config_error)?;
     Ok(s)
 }
 
@@ -353,16 +356,6 @@ impl MpcController {
         })
     }
 
-    /// How often each solver status occurred (`converged`, `rti_step`, …).
-    pub fn status_counts(&self) -> &BTreeMap<String, usize> {
-        &self.status_counts
-    }
-
-    /// The slots and λ of an adaptive controller, per period (empty otherwise).
-    pub fn estimates(&self) -> &EstimateLog {
-        &self.estimates
-    }
-
     fn set_references(
         solver: &mut Solver,
         y_ref: &mut SVector<f64, NY>,
@@ -400,6 +393,16 @@ impl MpcController {
             t,
             message: e.to_string(),
         }
+    }
+}
+
+impl super::ControllerBox for MpcController {
+    /// The status counts and the estimate log, handed over (they are left empty).
+    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
+        (
+            std::mem::take(&mut self.status_counts),
+            std::mem::take(&mut self.estimates),
+        )
     }
 }
 

@@ -223,12 +223,6 @@ pub trait ControllerBox: Controller {
 
 impl ControllerBox for Pid {}
 
-impl ControllerBox for MpcController {
-    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
-        (self.status_counts().clone(), self.estimates().clone())
-    }
-}
-
 /// Runs `controller` on a fresh plant starting on `reference`.
 pub fn run_controller(
     kind: Kind,

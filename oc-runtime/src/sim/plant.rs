@@ -141,37 +141,34 @@ where
     /// Advances one control period with the thrust commands `thrust_cmd` held.
     pub fn step(&mut self, thrust_cmd: &[f64; N_THRUSTERS]) -> Result<(), SimError> {
         check_finite("thrust command", thrust_cmd)?;
-        let n = self.config.substeps();
-        let h = self.config.control_dt / n as f64;
-        let t0 = self.t;
-        for k in 0..n {
-            let t = t0 + k as f64 * h;
-            self.thrusters.step(thrust_cmd, h);
-            let tau = self.thrusters.wrench();
-            self.last_params = self.disturbance.params(t, &self.x);
-            self.x =
-                rk4::<M, f64, PLANT_NX, PLANT_NU, PLANT_NP>(&self.x, &tau, &self.last_params, h, 1);
-            self.disturbance.step(h);
-        }
-        self.t = t0 + self.config.control_dt;
-        if self.x.iter().any(|v| !v.is_finite()) {
-            return Err(SimError::Diverged { t: self.t });
-        }
-        Ok(())
+        self.advance(|thrusters, h| {
+            thrusters.step(thrust_cmd, h);
+            thrusters.wrench()
+        })
     }
 
     /// Advances one control period with a body wrench applied directly (no thrusters, no lag):
     /// for open-loop tests of the model.
     pub fn step_wrench(&mut self, tau: &[f64; PLANT_NU]) -> Result<(), SimError> {
         check_finite("wrench", tau)?;
+        self.advance(|_, _| *tau)
+    }
+
+    /// One control period of internal steps; `wrench(thrusters, h)` gives the body wrench held
+    /// over each internal step of length `h` (evaluated at its start).
+    fn advance(
+        &mut self,
+        mut wrench: impl FnMut(&mut Thrusters, f64) -> [f64; PLANT_NU],
+    ) -> Result<(), SimError> {
         let n = self.config.substeps();
         let h = self.config.control_dt / n as f64;
         let t0 = self.t;
         for k in 0..n {
             let t = t0 + k as f64 * h;
+            let tau = wrench(&mut self.thrusters, h);
             self.last_params = self.disturbance.params(t, &self.x);
             self.x =
-                rk4::<M, f64, PLANT_NX, PLANT_NU, PLANT_NP>(&self.x, tau, &self.last_params, h, 1);
+                rk4::<M, f64, PLANT_NX, PLANT_NU, PLANT_NP>(&self.x, &tau, &self.last_params, h, 1);
             self.disturbance.step(h);
         }
         self.t = t0 + self.config.control_dt;
