@@ -16,6 +16,7 @@
 
 pub mod adaptive;
 pub mod estimation;
+mod finite;
 pub mod integrator;
 pub mod model;
 pub mod qp;

@@ -93,9 +93,7 @@ fn check_finite<const R: usize, const C: usize>(
     what: &'static str,
     stage: usize,
 ) -> Result<(), QpError> {
-    // `v · 0` is 0 for a finite `v` and NaN for ±inf or NaN, so the sum is 0 exactly when every
-    // entry is finite; unlike `all(is_finite)` it has no early exit and vectorises.
-    if m.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0 {
+    if crate::finite::all_finite(m.as_slice()) {
         Ok(())
     } else {
         Err(QpError::NonFinite { what, stage })
@@ -246,7 +244,7 @@ impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
 
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
-        let fin = |v: &[f64]| v.iter().all(|a| a.is_finite());
+        let fin = crate::finite::all_finite;
         self.x.iter().all(|v| fin(v.as_slice()))
             && self.u.iter().all(|v| fin(v.as_slice()))
             && self.pi.iter().all(|v| fin(v.as_slice()))

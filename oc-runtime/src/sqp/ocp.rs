@@ -28,7 +28,7 @@ pub struct Ocp<const NX: usize, const NU: usize, const NP: usize, const NY: usiz
 }
 
 fn finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
-    m.iter().all(|v| v.is_finite())
+    crate::finite::all_finite(m.as_slice())
 }
 
 fn check_stage(what: &'static str, stage: usize, last: usize) -> Result<(), SqpError> {

@@ -53,7 +53,7 @@ pub struct Solver<
 }
 
 fn finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
-    m.iter().all(|v| v.is_finite())
+    crate::finite::all_finite(m.as_slice())
 }
 
 impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>

@@ -17,7 +17,8 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::kernels::{
-    chol_in_place, gemm, gemm_acc, gemm_sub, symmetrise, trsm_right_lt, trsv_l, trsv_lt,
+    chol_in_place, gemm, gemm_acc, gemm_nt_sub, gemm_sub, gemv_t_acc, symmetrise, trsm_right_lt,
+    trsv_l, trsv_lt,
 };
 use crate::qp::OcpQp;
 
@@ -89,16 +90,20 @@ impl<const NX: usize, const NU: usize> NewtonStage<NX, NU> {
 /// With the stage Hessian `H = [Huu Hux; Hxu Hxx] = [R S; S' Q] + [B A]'P_{k+1}[B A]` (plus the
 /// bound diagonals), the partial Cholesky factorisation in the order `[u; x]` gives
 /// `Luu Luu' = Huu`, `Lux = Luu^{-1} Hux` and `P_k = Hxx − Lux'Lux`; the feedback is
-/// `u = −Luu^{-T}(Lux x + y)` with `y = Luu^{-1} hu`.
+/// `u = −Luu^{-T}(Lux x + y)` with `y = Luu^{-1} hu`. Only `Lxu = Lux'` is stored; the
+/// products with `Lux` read it transposed.
+///
+/// `P_k` is not symmetrised: it is symmetric up to rounding, and every use of it is a product
+/// (the Cholesky factorisation of `Huu` reads only its lower triangle). Forming `(P + P')/2`
+/// of a column-major matrix needs strided loads and stores (gathers and scatters), which cost
+/// more than the rest of the stage's update.
 #[derive(Debug, Clone)]
 pub(crate) struct StageFactor<const NX: usize, const NU: usize> {
     /// Cost-to-go Hessian `P_k`.
     pub p: SMatrix<f64, NX, NX>,
     /// Cholesky factor `Luu` of `R + Du + B'P_{k+1}B` (+ regularisation).
     pub luu: SMatrix<f64, NU, NU>,
-    /// `Lux = Luu^{-1} Hux`.
-    pub lux: SMatrix<f64, NU, NX>,
-    /// `Lxu = Lux'`.
+    /// `Lxu = Lux' = Hxu Luu^{-T}`.
     pub lxu: SMatrix<f64, NX, NU>,
     /// Cost-to-go gradient `p_k`.
     pub pv: SVector<f64, NX>,
@@ -114,7 +119,6 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
         Self {
             p: SMatrix::zeros(),
             luu: SMatrix::identity(),
-            lux: SMatrix::zeros(),
             lxu: SMatrix::zeros(),
             pv: SVector::zeros(),
             luu_inv_diag: SVector::repeat(1.0),
@@ -177,7 +181,6 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         };
         reg_used = reg_used.max(r);
         trsm_right_lt(&mut lxu, &luu);
-        let lux = lxu.transpose();
         if k > 0 {
             let pa = gemm(p, &st.a);
             let mut pk = st.q;
@@ -185,13 +188,11 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
                 pk[(i, i)] += rhs[k].dx[i];
             }
             gemm_acc(&mut pk, &d.at, &pa);
-            gemm_sub(&mut pk, &lxu, &lux);
-            symmetrise(&mut pk);
+            gemm_nt_sub(&mut pk, &lxu, &lxu);
             cur.p = pk;
         }
         cur.luu_inv_diag = SVector::from_fn(|i, _| 1.0 / luu[(i, i)]);
         cur.luu = luu;
-        cur.lux = lux;
         cur.lxu = lxu;
     }
     Ok(reg_used)
@@ -233,7 +234,7 @@ pub(crate) fn solve<const NX: usize, const NU: usize>(
         let f = &fac[k];
         let x = out[k].x;
         let mut t = f.y;
-        gemm_acc(&mut t, &f.lux, &x);
+        gemv_t_acc(&mut t, &f.lxu, &x);
         trsv_lt(&f.luu, &f.luu_inv_diag, &mut t);
         let u = -t;
         let mut xn = rhs[k].c;

@@ -45,6 +45,44 @@ pub(crate) fn gemm_sub<const M: usize, const K: usize, const N: usize>(
     }
 }
 
+/// `C -= A B'` (`B` is `N × K`): the `B'` entries are read as scalars, so no transpose is
+/// formed.
+#[inline(always)]
+pub(crate) fn gemm_nt_sub<const M: usize, const K: usize, const N: usize>(
+    c: &mut SMatrix<f64, M, N>,
+    a: &SMatrix<f64, M, K>,
+    b: &SMatrix<f64, N, K>,
+) {
+    let (a, b) = (&a.data.0, &b.data.0);
+    for (j, cj) in c.data.0.iter_mut().enumerate() {
+        let mut col = *cj;
+        for (al, bl) in a.iter().zip(b.iter()) {
+            let s = bl[j];
+            for (ci, &ai) in col.iter_mut().zip(al.iter()) {
+                *ci = (-ai).mul_add(s, *ci);
+            }
+        }
+        *cj = col;
+    }
+}
+
+/// `y += A' x`: one dot product per column of `A`, each summed in [`LANES`] independent lanes.
+#[inline(always)]
+pub(crate) fn gemv_t_acc<const M: usize, const N: usize>(
+    y: &mut SMatrix<f64, N, 1>,
+    a: &SMatrix<f64, M, N>,
+    x: &SMatrix<f64, M, 1>,
+) {
+    let x = &x.data.0[0];
+    for (yi, ai) in y.data.0[0].iter_mut().zip(a.data.0.iter()) {
+        let mut acc = [0.0; LANES];
+        for (r, (&av, &xv)) in ai.iter().zip(x.iter()).enumerate() {
+            acc[r % LANES] = av.mul_add(xv, acc[r % LANES]);
+        }
+        *yi += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    }
+}
+
 /// `A B`.
 #[inline(always)]
 pub(crate) fn gemm<const M: usize, const K: usize, const N: usize>(

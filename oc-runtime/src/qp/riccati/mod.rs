@@ -252,8 +252,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 &rc_ub,
                 &mut d.bu,
             );
-            alpha = v.bx.max_step(&d.bx, alpha);
-            alpha = v.bu.max_step(&d.bu, alpha);
+            alpha = v.bx.max_step(&self.bx[k], &d.bx, alpha);
+            alpha = v.bu.max_step(&self.bu[k], &d.bu, alpha);
         }
         alpha
     }
@@ -381,8 +381,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                     v.u.axpy(alpha, &d.u, 1.0);
                     v.pi.axpy(alpha, &d.pi, 1.0);
                 }
-                v.bx.axpy(alpha, &d.bx);
-                v.bu.axpy(alpha, &d.bu);
+                v.bx.axpy(&self.bx[k], alpha, &d.bx);
+                v.bu.axpy(&self.bu[k], alpha, &d.bu);
             }
         };
         self.last_reg = last_reg;

@@ -20,6 +20,10 @@ pub(crate) struct BoxData<const D: usize> {
     pub m_lb: SVector<f64, D>,
     /// 1 where the upper bound is finite, else 0.
     pub m_ub: SVector<f64, D>,
+    /// Whether any bound is finite. Without one, the slacks stay 1 and the multipliers 0, every
+    /// residual and step is zero, and the box operations below return at once (most states
+    /// have no bounds).
+    pub active: bool,
 }
 
 impl<const D: usize> BoxData<D> {
@@ -30,6 +34,7 @@ impl<const D: usize> BoxData<D> {
             ub: SVector::zeros(),
             m_lb: SVector::zeros(),
             m_ub: SVector::zeros(),
+            active: false,
         }
     }
 
@@ -46,6 +51,7 @@ impl<const D: usize> BoxData<D> {
             self.m_ub[i] = if fu { 1.0 } else { 0.0 };
             count += usize::from(fl) + usize::from(fu);
         }
+        self.active = count > 0;
         count
     }
 }
@@ -111,6 +117,9 @@ impl<const D: usize> BoxVars<D> {
         z: &SVector<f64, D>,
         bd: &BoxData<D>,
     ) -> (SVector<f64, D>, SVector<f64, D>) {
+        if !bd.active {
+            return (SVector::zeros(), SVector::zeros());
+        }
         let r_lb = (bd.lb - z + self.s_lb).component_mul(&bd.m_lb);
         let r_ub = (z - bd.ub + self.s_ub).component_mul(&bd.m_ub);
         (r_lb, r_ub)
@@ -129,6 +138,9 @@ impl<const D: usize> BoxVars<D> {
         aff: Option<&BoxVars<D>>,
         sigma_mu: f64,
     ) -> (SVector<f64, D>, SVector<f64, D>) {
+        if !bd.active {
+            return (SVector::zeros(), SVector::zeros());
+        }
         let mut rc_lb = self.lam_lb.component_mul(&self.s_lb);
         let mut rc_ub = self.lam_ub.component_mul(&self.s_ub);
         if let Some(a) = aff {
@@ -145,12 +157,15 @@ impl<const D: usize> BoxVars<D> {
     /// gradient of the Newton system.
     pub fn condense(
         &self,
-        _bd: &BoxData<D>,
+        bd: &BoxData<D>,
         r_lb: &SVector<f64, D>,
         r_ub: &SVector<f64, D>,
         rc_lb: &SVector<f64, D>,
         rc_ub: &SVector<f64, D>,
     ) -> (SVector<f64, D>, SVector<f64, D>) {
+        if !bd.active {
+            return (SVector::zeros(), SVector::zeros());
+        }
         // Masked-out entries have `lam = 0`, `s = 1` and zero residuals, so they contribute
         // exact zeros without a branch.
         let mut diag = SVector::<f64, D>::zeros();
@@ -177,6 +192,10 @@ impl<const D: usize> BoxVars<D> {
         rc_ub: &SVector<f64, D>,
         step: &mut BoxVars<D>,
     ) {
+        if !bd.active {
+            *step = BoxVars::zeros();
+            return;
+        }
         // Branch free: masked-out entries have `lam = 0`, `s = 1`, zero residuals and a zero
         // mask, so their steps come out exactly zero.
         for i in 0..D {
@@ -190,7 +209,10 @@ impl<const D: usize> BoxVars<D> {
     }
 
     /// Largest `alpha <= alpha` with `s + alpha ds >= 0` and `lam + alpha dlam >= 0`.
-    pub fn max_step(&self, step: &BoxVars<D>, alpha: f64) -> f64 {
+    pub fn max_step(&self, bd: &BoxData<D>, step: &BoxVars<D>, alpha: f64) -> f64 {
+        if !bd.active {
+            return alpha;
+        }
         kernels::max_step(
             [
                 (&self.s_lb, &step.s_lb),
@@ -204,6 +226,9 @@ impl<const D: usize> BoxVars<D> {
 
     /// `Σ (s + alpha ds)∘(lam + alpha dlam)` over the finite bounds.
     pub fn comp_after(&self, bd: &BoxData<D>, step: &BoxVars<D>, alpha: f64) -> f64 {
+        if !bd.active {
+            return 0.0;
+        }
         let lb = (self.s_lb + step.s_lb * alpha)
             .component_mul(&(self.lam_lb + step.lam_lb * alpha))
             .dot(&bd.m_lb);
@@ -214,7 +239,10 @@ impl<const D: usize> BoxVars<D> {
     }
 
     /// `self += alpha step`.
-    pub fn axpy(&mut self, alpha: f64, step: &BoxVars<D>) {
+    pub fn axpy(&mut self, bd: &BoxData<D>, alpha: f64, step: &BoxVars<D>) {
+        if !bd.active {
+            return;
+        }
         self.s_lb.axpy(alpha, &step.s_lb, 1.0);
         self.s_ub.axpy(alpha, &step.s_ub, 1.0);
         self.lam_lb.axpy(alpha, &step.lam_lb, 1.0);
@@ -222,7 +250,10 @@ impl<const D: usize> BoxVars<D> {
     }
 
     /// `(Σ lam∘s, max lam∘s, max lam)` over the finite bounds.
-    pub fn comp_stats(&self, _bd: &BoxData<D>) -> (f64, f64, f64) {
+    pub fn comp_stats(&self, bd: &BoxData<D>) -> (f64, f64, f64) {
+        if !bd.active {
+            return (0.0, 0.0, 0.0);
+        }
         // Masked-out entries have `lam = 0`: they add nothing to the sum or the maxima.
         let cl = self.lam_lb.component_mul(&self.s_lb);
         let cu = self.lam_ub.component_mul(&self.s_ub);
@@ -234,12 +265,8 @@ impl<const D: usize> BoxVars<D> {
 
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.s_lb
-            .iter()
-            .chain(self.s_ub.iter())
-            .chain(self.lam_lb.iter())
-            .chain(self.lam_ub.iter())
-            .all(|v| v.is_finite())
+        let fin = |v: &SVector<f64, D>| crate::finite::all_finite(v.as_slice());
+        fin(&self.s_lb) & fin(&self.s_ub) & fin(&self.lam_lb) & fin(&self.lam_ub)
     }
 }
 
@@ -273,10 +300,11 @@ impl<const NX: usize, const NU: usize> StageVars<NX, NU> {
 
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.x.iter().all(|v| v.is_finite())
-            && self.u.iter().all(|v| v.is_finite())
-            && self.pi.iter().all(|v| v.is_finite())
-            && self.bx.is_finite()
-            && self.bu.is_finite()
+        let fin = crate::finite::all_finite;
+        fin(self.x.as_slice())
+            & fin(self.u.as_slice())
+            & fin(self.pi.as_slice())
+            & self.bx.is_finite()
+            & self.bu.is_finite()
     }
 }
