@@ -61,6 +61,11 @@ pub struct Args {
     /// (`SqpSettings::qp_warm_start = false`; the warm start is the default).
     #[arg(long)]
     pub qp_cold_start: bool,
+    /// Do not try the previous QP's active set before the interior-point iterations
+    /// (`SqpSettings::qp_active_set_guess = false`; the guess is the default with the warm
+    /// start).
+    #[arg(long)]
+    pub no_active_set_guess: bool,
     /// Print the results as JSON on standard output.
     #[arg(long)]
     pub json: bool,
@@ -79,6 +84,7 @@ struct Run {
     n: usize,
     qp: String,
     qp_warm_start: bool,
+    qp_active_set_guess: bool,
     steps: usize,
     rti_ms_median: f64,
     rti_ms_p99: f64,
@@ -89,6 +95,10 @@ struct Run {
     sqp_iterations_mean: f64,
     rti_qp_iterations_mean: f64,
     sqp_qp_iterations_mean: f64,
+    /// Fraction of the RTI QPs solved on their guessed active set.
+    rti_qp_active_set_hit_rate: f64,
+    /// Fraction of the full-SQP QPs solved on their guessed active set.
+    sqp_qp_active_set_hit_rate: f64,
     sqp_not_converged: usize,
     rti_position_rmse_m: f64,
     allocations_per_step: f64,
@@ -116,7 +126,13 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
             if !args.json {
                 eprintln!("N = {n}, {qp}: {steps} closed-loop steps …");
             }
-            runs.push(closed_loop(n, qp, steps, !args.qp_cold_start)?);
+            runs.push(closed_loop(
+                n,
+                qp,
+                steps,
+                !args.qp_cold_start,
+                !args.no_active_set_guess,
+            )?);
         }
     }
     let report = Report {
@@ -131,7 +147,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
         );
     } else {
         println!(
-            "{:>4} {:>9} {:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>8} {:>10} {:>7}",
+            "{:>4} {:>9} {:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>8} {:>9} {:>9} {:>10} {:>7}",
             "N",
             "qp",
             "steps",
@@ -141,14 +157,17 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
             "sqp_med",
             "sqp_p99",
             "sqp_it",
+            "rti_qp_it",
+            "guess_hit",
             "rmse_m",
             "allocs"
         );
         for r in &report.runs {
             println!(
-                "{:>4} {:>9} {:>6} {:>8.3}ms {:>8.3}ms {:>10.3}ms {:>8.3}ms {:>8.3}ms {:>8.2} {:>10.4} {:>7.1}",
+                "{:>4} {:>9} {:>6} {:>8.3}ms {:>8.3}ms {:>10.3}ms {:>8.3}ms {:>8.3}ms {:>8.2} {:>9.2} {:>8.0}% {:>10.4} {:>7.1}",
                 r.n, r.qp, r.steps, r.rti_ms_median, r.rti_ms_p99, r.feedback_ms_median, r.sqp_ms_median,
-                r.sqp_ms_p99, r.sqp_iterations_mean, r.rti_position_rmse_m, r.allocations_per_step
+                r.sqp_ms_p99, r.sqp_iterations_mean, r.rti_qp_iterations_mean,
+                100.0 * r.rti_qp_active_set_hit_rate, r.rti_position_rmse_m, r.allocations_per_step
             );
         }
     }
@@ -160,6 +179,7 @@ fn closed_loop(
     qp: QpBackend,
     steps: usize,
     qp_warm_start: bool,
+    qp_active_set_guess: bool,
 ) -> Result<Run, SqpError> {
     use generated::bluerov2::{Model, Solver, NP, NX, NY};
     let dt = 0.05;
@@ -168,6 +188,7 @@ fn closed_loop(
         config.sqp = config.sqp.with_tol(1e-6);
         config.sqp.max_iter = 50;
         config.sqp.qp_warm_start = qp_warm_start;
+        config.sqp.qp_active_set_guess = qp_active_set_guess;
         let mut s = Solver::new(config)?;
         set_table2_weights(&mut s)?;
         Ok(s)
@@ -203,6 +224,7 @@ fn closed_loop(
     let (mut iters, mut not_converged, mut sq_err) = (0usize, 0usize, 0.0);
     let mut allocations = 0usize;
     let (mut rti_qp_iters, mut sqp_qp_iters) = (0usize, 0usize);
+    let (mut rti_hits, mut sqp_hits, mut sqp_qps) = (0usize, 0usize, 0usize);
     set_refs(&mut rti, 0.0)?;
     rti.set_x0(&x)?;
     rti.cold_start();
@@ -215,6 +237,7 @@ fn closed_loop(
         let fb_stats = rti.feedback(&x)?;
         let fb = t0.elapsed().as_secs_f64();
         rti_qp_iters += fb_stats.qp_iterations;
+        rti_hits += fb_stats.qp_active_set_hits;
         let u = *rti.first_control();
         let t1 = Instant::now();
         rti.shift();
@@ -231,6 +254,8 @@ fn closed_loop(
         allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
         iters += s.iterations;
         sqp_qp_iters += s.qp_iterations;
+        sqp_hits += s.qp_active_set_hits;
+        sqp_qps += s.iterations;
         if s.status != oc_runtime::sqp::SqpStatus::Converged {
             not_converged += 1;
         }
@@ -251,6 +276,7 @@ fn closed_loop(
         n,
         qp: qp.to_string(),
         qp_warm_start,
+        qp_active_set_guess: qp_warm_start && qp_active_set_guess,
         steps,
         rti_ms_median: percentile(&mut t_rti.clone(), 0.5),
         rti_ms_p99: percentile(&mut t_rti, 0.99),
@@ -261,6 +287,8 @@ fn closed_loop(
         sqp_iterations_mean: iters as f64 / steps.max(1) as f64,
         rti_qp_iterations_mean: rti_qp_iters as f64 / steps.max(1) as f64,
         sqp_qp_iterations_mean: sqp_qp_iters as f64 / steps.max(1) as f64,
+        rti_qp_active_set_hit_rate: rti_hits as f64 / steps.max(1) as f64,
+        sqp_qp_active_set_hit_rate: sqp_hits as f64 / sqp_qps.max(1) as f64,
         sqp_not_converged: not_converged,
         rti_position_rmse_m: (sq_err / steps.max(1) as f64).sqrt(),
         allocations_per_step: allocations as f64 / steps.max(1) as f64,

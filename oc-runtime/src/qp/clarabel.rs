@@ -278,6 +278,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
             res_ineq,
             res_comp,
             objective: qp.objective(sol),
+            active_set_guess: false,
         })
     }
 

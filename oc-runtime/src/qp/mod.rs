@@ -86,6 +86,9 @@ pub struct QpInfo {
     pub res_comp: f64,
     /// Objective value at the returned solution.
     pub objective: f64,
+    /// Whether the solution came from the active set of the warm start (one Riccati solve,
+    /// `iterations == 1`; see [`RiccatiSettings::active_set_guess`]).
+    pub active_set_guess: bool,
 }
 
 /// Errors of the QP back ends: bad input, detected before the solve touches anything.

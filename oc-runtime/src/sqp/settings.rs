@@ -26,6 +26,11 @@ pub struct SqpSettings {
     /// interior-point iterations than a cold start (`oc bench --qp-cold-start`), with the same
     /// tracking; every test passes either way.
     pub qp_warm_start: bool,
+    /// With the warm start, first try the QP's previous active set (`riccati` back end,
+    /// [`crate::qp::RiccatiSettings::active_set_guess`]): when it still holds, one Riccati
+    /// solve replaces the interior-point iterations; the result is checked against the QP's
+    /// KKT conditions either way. On by default.
+    pub qp_active_set_guess: bool,
 }
 
 impl Default for SqpSettings {
@@ -40,6 +45,7 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             min_step: 1e-3,
             qp_warm_start: true,
+            qp_active_set_guess: true,
         }
     }
 }

@@ -82,7 +82,9 @@ where
         let p = SVector::from_column_slice(&M::PARAM_DEFAULTS);
         let mut qp_solver = AnyQpSolver::new(config.qp, n, config.qp_tol, config.qp_max_iter);
         if let AnyQpSolver::Riccati(s) = &mut qp_solver {
-            s.settings_mut().warm_start = config.sqp.qp_warm_start;
+            let r = s.settings_mut();
+            r.warm_start = config.sqp.qp_warm_start;
+            r.active_set_guess = config.sqp.qp_warm_start && config.sqp.qp_active_set_guess;
         }
         let mut solver = Solver {
             ocp: Ocp::new(n, u_lb, u_ub, p),
@@ -306,14 +308,20 @@ where
         if !finite(&self.xs[n]) {
             self.xs[n] = self.xs[n - 1];
         }
-        let m = &mut self.mult;
-        m.pi.rotate_left(1);
-        m.lam_u_lb.rotate_left(1);
-        m.lam_u_ub.rotate_left(1);
-        m.lam_x_lb.rotate_left(1);
-        m.lam_x_ub.rotate_left(1);
-        m.lam_x_lb[0] = SVector::zeros();
-        m.lam_x_ub[0] = SVector::zeros();
+        // Multipliers and the QP's warm start (with its active-set guess) move with the
+        // stages; the last stage keeps its values.
+        let (m, q) = (&mut self.mult, &mut self.qp_sol);
+        for s in [m, q] {
+            shift_left(&mut s.x);
+            shift_left(&mut s.u);
+            shift_left(&mut s.pi);
+            shift_left(&mut s.lam_u_lb);
+            shift_left(&mut s.lam_u_ub);
+            shift_left(&mut s.lam_x_lb);
+            shift_left(&mut s.lam_x_ub);
+            s.lam_x_lb[0] = SVector::zeros();
+            s.lam_x_ub[0] = SVector::zeros();
+        }
         self.prepared = false;
     }
 
@@ -457,13 +465,16 @@ where
     fn qp_step(&mut self, stats: &mut SolveStats) -> Result<(), SqpStatus> {
         let t = Instant::now();
         if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
-            s.settings_mut().warm_start = self.settings.qp_warm_start;
+            let r = s.settings_mut();
+            r.warm_start = self.settings.qp_warm_start;
+            r.active_set_guess = self.settings.qp_warm_start && self.settings.qp_active_set_guess;
         }
         let result = self.qp_solver.solve(&self.qp, &mut self.qp_sol);
         stats.time_qp += t.elapsed().as_secs_f64();
         match result {
             Ok(info) => {
                 stats.qp_iterations += info.iterations;
+                stats.qp_active_set_hits += usize::from(info.active_set_guess);
                 if info.status != QpStatus::Solved && info.status != QpStatus::MaxIterations {
                     return Err(SqpStatus::QpFailure(info.status));
                 }
@@ -593,6 +604,13 @@ where
             self.substeps,
         )
         .0
+    }
+}
+
+/// `v[i] = v[i+1]`, the last entry kept.
+fn shift_left<T: Copy>(v: &mut [T]) {
+    if v.len() > 1 {
+        v.copy_within(1.., 0);
     }
 }
 

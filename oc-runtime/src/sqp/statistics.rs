@@ -50,8 +50,11 @@ pub struct SolveStats {
     pub status: SqpStatus,
     /// SQP iterations (QP solves).
     pub iterations: usize,
-    /// QP iterations, summed.
+    /// QP iterations, summed (a QP solved on its guessed active set counts its Riccati solves).
     pub qp_iterations: usize,
+    /// QPs solved on the active set of their warm start
+    /// ([`super::SqpSettings::qp_active_set_guess`]).
+    pub qp_active_set_hits: usize,
     /// KKT residuals at the returned iterate (for RTI: before the step).
     pub kkt: KktResiduals,
     /// Objective at the returned iterate.
@@ -72,6 +75,7 @@ impl SolveStats {
             status: SqpStatus::MaxIterations,
             iterations: 0,
             qp_iterations: 0,
+            qp_active_set_hits: 0,
             kkt: KktResiduals::default(),
             cost: 0.0,
             step: 0.0,

@@ -85,6 +85,50 @@ impl<const NX: usize, const NU: usize> NewtonStage<NX, NU> {
     }
 }
 
+/// Inputs held at a value (a bound of the guessed active set) in an equality-constrained
+/// solve: with `u = (u_f, u_a)` and `u_a = δ_a` fixed, the recursion runs on the free inputs
+/// only, `Huu_ff`, `Hux_f`, and the fixed ones enter the gradients as `Huu_fa δ_a` and
+/// `Hxu_a δ_a`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FixedInputs<const NU: usize> {
+    /// 1 where the input is fixed, else 0.
+    pub mask: SVector<f64, NU>,
+    /// The fixed values `δ_a` (0 for free inputs).
+    pub value: SVector<f64, NU>,
+    /// Whether any input of the stage is fixed.
+    pub any: bool,
+}
+
+impl<const NU: usize> FixedInputs<NU> {
+    /// Nothing fixed.
+    pub fn none() -> Self {
+        Self {
+            mask: SVector::zeros(),
+            value: SVector::zeros(),
+            any: false,
+        }
+    }
+
+    /// Holds input `i` at `value`.
+    pub fn fix(&mut self, i: usize, value: f64) {
+        self.mask[i] = 1.0;
+        self.value[i] = value;
+        self.any = true;
+    }
+
+    /// Frees input `i`.
+    pub fn release(&mut self, i: usize) {
+        self.mask[i] = 0.0;
+        self.value[i] = 0.0;
+        self.any = self.mask.iter().any(|&m| m > 0.0);
+    }
+
+    /// `1 − mask`.
+    pub fn free(&self) -> SVector<f64, NU> {
+        SVector::repeat(1.0) - self.mask
+    }
+}
+
 /// The Riccati factorisation of one stage, and the vector part of the last [`solve`].
 ///
 /// With the stage Hessian `H = [Huu Hux; Hxu Hxx] = [R S; S' Q] + [B A]'P_{k+1}[B A]` (plus the
@@ -92,11 +136,6 @@ impl<const NX: usize, const NU: usize> NewtonStage<NX, NU> {
 /// `Luu Luu' = Huu`, `Lux = Luu^{-1} Hux` and `P_k = Hxx − Lux'Lux`; the feedback is
 /// `u = −Luu^{-T}(Lux x + y)` with `y = Luu^{-1} hu`. Only `Lxu = Lux'` is stored; the
 /// products with `Lux` read it transposed.
-///
-/// `P_k` is not symmetrised: it is symmetric up to rounding, and every use of it is a product
-/// (the Cholesky factorisation of `Huu` reads only its lower triangle). Forming `(P + P')/2`
-/// of a column-major matrix needs strided loads and stores (gathers and scatters), which cost
-/// more than the rest of the stage's update.
 #[derive(Debug, Clone)]
 pub(crate) struct StageFactor<const NX: usize, const NU: usize> {
     /// Cost-to-go Hessian `P_k`.
@@ -111,6 +150,16 @@ pub(crate) struct StageFactor<const NX: usize, const NU: usize> {
     pub luu_inv_diag: SVector<f64, NU>,
     /// `y_k = Luu^{-1} hu_k`.
     pub y: SVector<f64, NU>,
+    /// Whether inputs are fixed at this stage ([`FixedInputs`]); then `Luu` is the factor of
+    /// `Huu_ff` bordered by the identity and `Lxu` has zero columns for the fixed inputs.
+    pub fixed: bool,
+    /// `1 − mask` of the fixed inputs.
+    pub free: SVector<f64, NU>,
+    /// What the fixed inputs add to `hu`: `Huu_fa δ_a` in the free rows, `−δ_a` in the fixed
+    /// ones (so that `u_a = δ_a` comes out of the rollout).
+    pub fix_u: SVector<f64, NU>,
+    /// What the fixed inputs add to `hx`: `Hxu_a δ_a`.
+    pub fix_x: SVector<f64, NX>,
 }
 
 impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
@@ -123,6 +172,10 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
             pv: SVector::zeros(),
             luu_inv_diag: SVector::repeat(1.0),
             y: SVector::zeros(),
+            fixed: false,
+            free: SVector::repeat(1.0),
+            fix_u: SVector::zeros(),
+            fix_x: SVector::zeros(),
         }
     }
 }
@@ -132,7 +185,8 @@ const REG_MAX_REL: f64 = 1e-4;
 
 /// Backward Riccati factorisation. `reg` is added to the diagonal of every `R + B'PB`; if a
 /// Cholesky factorisation still fails, the regularisation is raised (×100 per retry) up to
-/// `1e-4 · (1 + max diag)`. Returns the largest regularisation used, or `Err(k)` with the stage
+/// `1e-4 · (1 + max diag)`. With `fixed`, the inputs it marks are held at its values
+/// ([`FixedInputs`]). Returns the largest regularisation used, or `Err(k)` with the stage
 /// where the reduced Hessian is not positive definite.
 #[inline(never)]
 pub(crate) fn factorize<const NX: usize, const NU: usize>(
@@ -140,6 +194,7 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
     data: &[StageData<NX, NU>],
     rhs: &[NewtonStage<NX, NU>],
     reg: f64,
+    fixed: Option<&[FixedInputs<NU>]>,
     fac: &mut [StageFactor<NX, NU>],
 ) -> Result<f64, usize> {
     let n = qp.horizon();
@@ -164,6 +219,10 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         gemm_acc(&mut huu, &d.bt, &pb);
         let mut lxu = d.st;
         gemm_acc(&mut lxu, &d.at, &pb);
+        cur.fixed = false;
+        if let Some(f) = fixed.map(|f| &f[k]).filter(|f| f.any) {
+            fix_inputs(f, &mut huu, &mut lxu, cur);
+        }
         let scale = 1.0 + (0..NU).fold(0.0_f64, |m, i| m.max(huu[(i, i)].abs()));
         let mut r = reg.max(0.0);
         let luu = loop {
@@ -189,6 +248,7 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
             }
             gemm_acc(&mut pk, &d.at, &pa);
             gemm_nt_sub(&mut pk, &lxu, &lxu);
+            symmetrise(&mut pk);
             cur.p = pk;
         }
         cur.luu_inv_diag = SVector::from_fn(|i, _| 1.0 / luu[(i, i)]);
@@ -196,6 +256,28 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         cur.lxu = lxu;
     }
     Ok(reg_used)
+}
+
+/// Moves the fixed inputs of `f` out of `Huu` and `Hxu` into `cur`'s gradient terms.
+fn fix_inputs<const NX: usize, const NU: usize>(
+    f: &FixedInputs<NU>,
+    huu: &mut SMatrix<f64, NU, NU>,
+    hxu: &mut SMatrix<f64, NX, NU>,
+    cur: &mut StageFactor<NX, NU>,
+) {
+    let free = f.free();
+    cur.fix_u = (*huu * f.value).component_mul(&free) - f.value.component_mul(&f.mask);
+    cur.fix_x = *hxu * f.value;
+    for i in 0..NU {
+        if f.mask[i] > 0.0 {
+            huu.row_mut(i).fill(0.0);
+            huu.column_mut(i).fill(0.0);
+            huu[(i, i)] = 1.0;
+            hxu.column_mut(i).fill(0.0);
+        }
+    }
+    cur.free = free;
+    cur.fixed = true;
 }
 
 /// Vector part of the recursion and the forward rollout for the right-hand side `rhs`, with the
@@ -219,12 +301,18 @@ pub(crate) fn solve<const NX: usize, const NU: usize>(
         gemm_acc(&mut w, &next.p, &rhs[k].c);
         let mut y = rhs[k].gu;
         gemm_acc(&mut y, &d.bt, &w);
+        if cur.fixed {
+            y = y.component_mul(&cur.free) + cur.fix_u;
+        }
         trsv_l(&cur.luu, &cur.luu_inv_diag, &mut y);
         cur.y = y;
         if k > 0 {
             let mut pv = rhs[k].gx;
             gemm_acc(&mut pv, &d.at, &w);
             gemm_sub(&mut pv, &cur.lxu, &y);
+            if cur.fixed {
+                pv += cur.fix_x;
+            }
             cur.pv = pv;
         }
     }

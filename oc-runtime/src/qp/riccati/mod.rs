@@ -14,6 +14,15 @@
 //! 4. solves for the combined step with the Mehrotra correction, reusing the factorisation;
 //! 5. takes the largest step that keeps `s, lam > 0` (fraction to the boundary 0.995).
 //!
+//! With [`RiccatiSettings::active_set_guess`], a solve first tries the active set of the warm
+//! start: the input bounds whose multipliers in the guess are positive are held as equalities,
+//! the rest are dropped, and one Riccati factorisation and solve give the primal point and, by
+//! stationarity, the multipliers of the held bounds. If that point satisfies every KKT condition
+//! to the tolerances (bounds, signs of the multipliers, stationarity, complementarity), it is
+//! the solution; otherwise the interior-point loop runs from the warm start as usual. Successive
+//! MPC problems mostly share their active set, so this replaces ~4 interior-point iterations by
+//! the cost of about one.
+//!
 //! All workspace is sized in [`RiccatiSolver::new`]; [`QpSolver::solve`] does not allocate.
 
 pub(crate) mod factor;
@@ -21,9 +30,9 @@ pub(crate) mod kernels;
 pub(crate) mod residuals;
 pub(crate) mod variables;
 
-use self::factor::{NewtonStage, StageData, StageFactor};
+use self::factor::{FixedInputs, NewtonStage, StageData, StageFactor};
 use self::residuals::{ResNorms, StageRes};
-use self::variables::{BoxData, StageVars};
+use self::variables::{BoxData, BoxVars, StageVars};
 
 use super::{OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
@@ -46,7 +55,17 @@ pub struct RiccatiSettings {
     /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB`; it is
     /// raised automatically (up to `1e-4` relative) if a Cholesky factorisation fails.
     pub reg: f64,
+    /// Try the active set of the guess in the solution first (see the module docs). The
+    /// guess holds an input bound whose multiplier exceeds [`ACTIVE_MULTIPLIER`]; a guess with
+    /// an active state bound is not tried.
+    pub active_set_guess: bool,
 }
+
+/// A bound multiplier above this in the warm start puts the bound in the guessed active set.
+pub const ACTIVE_MULTIPLIER: f64 = 1e-6;
+/// Equality-constrained solves the active-set guess may take (the guess and its primal–dual
+/// active-set corrections) before the interior-point method takes over.
+pub const GUESS_ROUNDS: usize = 3;
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
@@ -58,6 +77,7 @@ impl Default for RiccatiSettings {
             max_iter: 50,
             warm_start: false,
             reg: 1e-12,
+            active_set_guess: false,
         }
     }
 }
@@ -90,6 +110,7 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     rhs: Vec<NewtonStage<NX, NU>>,
     fac: Vec<StageFactor<NX, NU>>,
     data: Vec<StageData<NX, NU>>,
+    fixed: Vec<FixedInputs<NU>>,
     last_reg: f64,
 }
 
@@ -108,6 +129,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             rhs: vec![NewtonStage::zeros(); n + 1],
             fac: vec![StageFactor::new(); n + 1],
             data: vec![StageData::zeros(); n],
+            fixed: vec![FixedInputs::none(); n],
             last_reg: 0.0,
         }
     }
@@ -299,6 +321,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     fn run(&mut self, qp: &OcpQp<NX, NU>, sol: &mut QpSolution<NX, NU>) -> QpInfo {
         let m = self.setup_bounds(qp);
         factor::setup(qp, &mut self.data);
+        if self.settings.active_set_guess && m > 0 {
+            if let Some(info) = self.solve_on_guessed_active_set(qp, sol, m) {
+                return info;
+            }
+        }
         self.initialise(qp, sol);
         let mut iterations = 0;
         let mut stalled = 0;
@@ -340,7 +367,14 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
 
             // Predictor.
             self.assemble(0.0, false);
-            match factor::factorize(qp, &self.data, &self.rhs, self.settings.reg, &mut self.fac) {
+            match factor::factorize(
+                qp,
+                &self.data,
+                &self.rhs,
+                self.settings.reg,
+                None,
+                &mut self.fac,
+            ) {
                 Ok(r) => last_reg = last_reg.max(r),
                 Err(_) => break (QpStatus::NumericalFailure, nr),
             }
@@ -395,7 +429,195 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             res_ineq: nr.ineq,
             res_comp: nr.comp_max,
             objective: qp.objective(sol),
+            active_set_guess: false,
         }
+    }
+
+    /// The active set of the warm start in `sol`, held as equalities and corrected by up to
+    /// [`GUESS_ROUNDS`] − 1 primal–dual active-set updates. Returns the solution's statistics
+    /// if a round satisfies the KKT conditions, else `None` with `sol` untouched.
+    fn solve_on_guessed_active_set(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+        m: usize,
+    ) -> Option<QpInfo> {
+        let n = self.n;
+        let active = |l: f64| l > ACTIVE_MULTIPLIER;
+        for k in 1..=n {
+            if self.bx[k].active
+                && (sol.lam_x_lb[k].iter().any(|&l| active(l))
+                    || sol.lam_x_ub[k].iter().any(|&l| active(l)))
+            {
+                return None;
+            }
+        }
+        for k in 0..n {
+            let (b, f) = (&self.bu[k], &mut self.fixed[k]);
+            *f = FixedInputs::none();
+            for i in 0..NU {
+                if b.m_lb[i] > 0.0 && active(sol.lam_u_lb[k][i]) {
+                    f.fix(i, b.lb[i]);
+                } else if b.m_ub[i] > 0.0 && active(sol.lam_u_ub[k][i]) {
+                    f.fix(i, b.ub[i]);
+                }
+            }
+        }
+        let mut rounds = 0;
+        loop {
+            rounds += 1;
+            let reg = self.solve_equality_qp(qp, m)?;
+            // Violated bounds and wrong-signed multipliers become residuals the check sees.
+            for v in self.it.iter_mut() {
+                v.bx.clamp_nonnegative();
+                v.bu.clamp_nonnegative();
+            }
+            let nr = residuals::compute(
+                qp,
+                &self.data,
+                &self.bx,
+                &self.bu,
+                &self.it,
+                &mut self.res,
+                m,
+            );
+            if self.converged(&nr) {
+                self.last_reg = reg;
+                self.write_solution(sol);
+                return Some(QpInfo {
+                    status: QpStatus::Solved,
+                    iterations: rounds,
+                    res_stat: nr.stat,
+                    res_eq: nr.eq,
+                    res_ineq: nr.ineq,
+                    res_comp: nr.comp_max,
+                    objective: qp.objective(sol),
+                    active_set_guess: true,
+                });
+            }
+            if rounds == GUESS_ROUNDS || !self.update_active_set() {
+                return None;
+            }
+        }
+    }
+
+    /// One Riccati factorisation and solve of the QP with the inputs of `self.fixed` held:
+    /// the Newton step from the zero point (where no bound holds any force) solves it exactly.
+    /// Leaves the point in `self.it`: slacks from the primal point, and the held bounds'
+    /// multipliers from stationarity (`stat_u = … + lam_ub − lam_lb`), both unclamped.
+    fn solve_equality_qp(&mut self, qp: &OcpQp<NX, NU>, m: usize) -> Option<f64> {
+        let n = self.n;
+        for (k, v) in self.it.iter_mut().enumerate() {
+            v.x = if k == 0 {
+                qp.x0
+            } else {
+                nalgebra::SVector::zeros()
+            };
+            v.u = nalgebra::SVector::zeros();
+            v.pi = nalgebra::SVector::zeros();
+            v.bx = BoxVars::unit();
+            v.bu = BoxVars::unit();
+        }
+        residuals::compute(
+            qp,
+            &self.data,
+            &self.bx,
+            &self.bu,
+            &self.it,
+            &mut self.res,
+            m,
+        );
+        self.assemble(0.0, false);
+        let reg = factor::factorize(
+            qp,
+            &self.data,
+            &self.rhs,
+            self.settings.reg,
+            Some(&self.fixed),
+            &mut self.fac,
+        )
+        .ok()?;
+        factor::solve(qp, &self.data, &self.rhs, &mut self.fac, &mut self.step);
+        for (k, (v, d)) in self.it.iter_mut().zip(&self.step).enumerate() {
+            if k > 0 {
+                v.x += d.x;
+            }
+            v.u += d.u;
+            if let Some(f) = self.fixed.get(k).filter(|f| f.any) {
+                // Exactly on the bound (the regularisation of `Luu` perturbs it by ~1e-12).
+                v.u = v.u.component_mul(&f.free()) + f.value.component_mul(&f.mask);
+            }
+            v.pi += d.pi;
+            v.bx.set_slacks(&v.x, &self.bx[k]);
+            v.bu.set_slacks(&v.u, &self.bu[k]);
+        }
+        residuals::compute(
+            qp,
+            &self.data,
+            &self.bx,
+            &self.bu,
+            &self.it,
+            &mut self.res,
+            m,
+        );
+        for k in 0..n {
+            let f = &self.fixed[k];
+            if !f.any {
+                continue;
+            }
+            let (v, r, b) = (&mut self.it[k].bu, &self.res[k], &self.bu[k]);
+            for i in 0..NU {
+                if f.mask[i] == 0.0 {
+                    continue;
+                }
+                let stat = r.stat_u[i];
+                let at_lb = b.m_lb[i] > 0.0 && f.value[i] == b.lb[i];
+                let at_ub = b.m_ub[i] > 0.0 && f.value[i] == b.ub[i];
+                // An equality bound (`lb = ub`) takes the force on the side its sign asks for.
+                if at_lb && (stat >= 0.0 || !at_ub) {
+                    v.lam_lb[i] = stat;
+                    v.s_lb[i] = 0.0;
+                } else {
+                    v.lam_ub[i] = -stat;
+                    v.s_ub[i] = 0.0;
+                }
+            }
+        }
+        Some(reg)
+    }
+
+    /// The primal–dual active-set update from the last point, after the clamp and with its
+    /// residuals: a held bound whose multiplier came out negative (clamped to 0, leaving a
+    /// stationarity residual) is released, a free input beyond a bound is held there. Returns
+    /// whether the set changed.
+    fn update_active_set(&mut self) -> bool {
+        let (tol_lam, tol_s) = (self.settings.tol_stat, self.settings.tol_ineq);
+        let mut changed = false;
+        for k in 0..self.n {
+            let (v, r, b, f) = (&self.it[k], &self.res[k], &self.bu[k], &mut self.fixed[k]);
+            for i in 0..NU {
+                if f.mask[i] > 0.0 {
+                    let at_lb = f.value[i] == b.lb[i] && b.m_lb[i] > 0.0;
+                    let lam = if at_lb {
+                        v.bu.lam_lb[i]
+                    } else {
+                        v.bu.lam_ub[i]
+                    };
+                    let wrong_sign = lam == 0.0 && r.stat_u[i].abs() > tol_lam;
+                    if wrong_sign {
+                        f.release(i);
+                        changed = true;
+                    }
+                } else if b.m_lb[i] > 0.0 && v.u[i] < b.lb[i] - tol_s {
+                    f.fix(i, b.lb[i]);
+                    changed = true;
+                } else if b.m_ub[i] > 0.0 && v.u[i] > b.ub[i] + tol_s {
+                    f.fix(i, b.ub[i]);
+                    changed = true;
+                }
+            }
+        }
+        changed
     }
 }
 

@@ -81,6 +81,48 @@ impl<const D: usize> BoxVars<D> {
         }
     }
 
+    /// Slacks 1 and multipliers 0: no bound holds any force.
+    pub fn unit() -> Self {
+        Self {
+            s_lb: SVector::repeat(1.0),
+            s_ub: SVector::repeat(1.0),
+            lam_lb: SVector::zeros(),
+            lam_ub: SVector::zeros(),
+        }
+    }
+
+    /// Slacks that close the bound equations at `z` exactly (`s_lb = z − lb`, `s_ub = ub − z`;
+    /// 1 for masked-out entries); multipliers unchanged.
+    pub fn set_slacks(&mut self, z: &SVector<f64, D>, bd: &BoxData<D>) {
+        if !bd.active {
+            return;
+        }
+        for i in 0..D {
+            self.s_lb[i] = if bd.m_lb[i] > 0.0 {
+                z[i] - bd.lb[i]
+            } else {
+                1.0
+            };
+            self.s_ub[i] = if bd.m_ub[i] > 0.0 {
+                bd.ub[i] - z[i]
+            } else {
+                1.0
+            };
+        }
+    }
+
+    /// Slacks and multipliers clamped at 0 from below.
+    pub fn clamp_nonnegative(&mut self) {
+        for v in [
+            &mut self.s_lb,
+            &mut self.s_ub,
+            &mut self.lam_lb,
+            &mut self.lam_ub,
+        ] {
+            v.iter_mut().for_each(|a| *a = a.max(0.0));
+        }
+    }
+
     /// Slacks and multipliers pushed at least `thr` into the interior for the primal point `z`:
     /// `s = max(gap, thr)`, `lam = max(lam_guess, thr)`; masked-out entries get `s = 1`,
     /// `lam = 0`.
