@@ -140,10 +140,11 @@ pub mod bluerov2 {
 
     /// `eta_dot = J(eta) nu` (R_zyx, T(phi, theta)) and the force balances of eqs. 2–7.
     pub fn dynamics<S: Scalar>(x: &State<S>, u: &Control<S>, p: &Params<S>) -> State<S> {
-        let (sphi, cphi) = (x.phi.sin(), x.phi.cos());
-        let (sth, cth) = (x.theta.sin(), x.theta.cos());
-        let (spsi, cpsi) = (x.psi.sin(), x.psi.cos());
-        let tth = x.theta.tan();
+        // One `sin_cos` per angle (a dual `sin` or `cos` alone evaluates both).
+        let (sphi, cphi) = x.phi.sin_cos();
+        let (sth, cth) = x.theta.sin_cos();
+        let (spsi, cpsi) = x.psi.sin_cos();
+        let tth = sth / cth;
         let (uu, vv, ww) = (x.u, x.v, x.w);
         let (pp, qq, rr) = (x.p, x.q, x.r);
         let m = M;

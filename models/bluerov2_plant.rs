@@ -180,10 +180,11 @@ pub mod bluerov2_plant {
 
     /// `η̇ = J(η) ν` and `ν̇ = M⁻¹ (τ + τ_ext − C_RB ν − C_A(ν_r) ν_r − D(ν_r) ν_r − g(η))`.
     pub fn dynamics<S: Scalar>(x: &State<S>, u: &Control<S>, p: &Params<S>) -> State<S> {
-        let (sphi, cphi) = (x.phi.sin(), x.phi.cos());
-        let (sth, cth) = (x.theta.sin(), x.theta.cos());
-        let (spsi, cpsi) = (x.psi.sin(), x.psi.cos());
-        let tth = x.theta.tan();
+        // One `sin_cos` per angle (a dual `sin` or `cos` alone evaluates both).
+        let (sphi, cphi) = x.phi.sin_cos();
+        let (sth, cth) = x.theta.sin_cos();
+        let (spsi, cpsi) = x.psi.sin_cos();
+        let tth = sth / cth;
         let (uu, vv, ww) = (x.u, x.v, x.w);
         let (pp, qq, rr) = (x.p, x.q, x.r);
 

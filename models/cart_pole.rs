@@ -63,7 +63,7 @@ pub mod cart_pole {
 
     /// Equations of motion of the cart-pole.
     pub fn dynamics<S: Scalar>(x: &State<S>, u: &Control<S>, p: &Params<S>) -> State<S> {
-        let (s, c) = (x.theta.sin(), x.theta.cos());
+        let (s, c) = x.theta.sin_cos();
         let (mc, mp, l) = (p.m_cart, p.m_pole, p.length);
         let denominator = mc + mp - mp * c * c;
         let w2 = x.omega.powi(2);

@@ -11,12 +11,14 @@
 //! with `u` and `p` held constant (zero-order hold). The Jacobians of the map `F(x, u, p)` are
 //! computed exactly, by differentiating the RK4 evaluation itself with forward-mode dual numbers.
 //!
-//! Seeding, measured (`cargo bench --bench model`, BlueROV2, RK4 + A + B, medians): 16 scalar
-//! [`Dual64`] sweeps 8.6 µs; vector duals `DualSVec64<W>` in chunks of W directions: W = 4
-//! 5.4 µs, W = 8 2.95 µs, W = 16 (one sweep) 2.76 µs. The model's trigonometry dominates and a
-//! vector dual computes it once per chunk, so [`rk4_linearise`] uses chunks of
-//! [`SEED_WIDTH`] = 8 (no heap: the derivative parts are fixed-size). `∂F/∂p` and the continuous
-//! Jacobians use scalar sweeps.
+//! Seeding, measured (`cargo bench --bench model`, BlueROV2, RK4 + A + B, medians, 2026-12-13):
+//! 16 scalar [`Dual64`] sweeps 11.3 µs; vector duals `DualSVec64<W>` in chunks of W directions:
+//! W = 4 8.5 µs, W = 8 4.8 µs, W = 16 (one sweep) 3.25 µs. The model's real-part work (its
+//! trigonometry) is done once per sweep and num-dual branches on every operand of every
+//! operation, so fewer, wider sweeps win: [`rk4_linearise`] seeds all `NX + NU` directions of the
+//! BlueROV2 in one sweep of [`SEED_WIDTH`] = 16 (no heap: the derivative parts are fixed-size).
+//! In the closed loop of `oc bench` (N = 20) the RTI preparation went from 0.135 to 0.084 ms
+//! when the width went from 8 to 16. `∂F/∂p` and the continuous Jacobians use scalar sweeps.
 
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
@@ -116,7 +118,7 @@ where
 }
 
 /// Directions per vector-dual sweep in [`rk4_linearise`] (module docs give the measurement).
-pub const SEED_WIDTH: usize = 8;
+pub const SEED_WIDTH: usize = 16;
 
 /// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u`, written into `out`: vector-dual
 /// sweeps of [`SEED_WIDTH`] directions. Allocation free.
