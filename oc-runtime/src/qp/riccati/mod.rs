@@ -518,16 +518,34 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             v.bx = BoxVars::unit();
             v.bu = BoxVars::unit();
         }
-        residuals::compute(
-            qp,
-            &self.data,
-            &self.bx,
-            &self.bu,
-            &self.it,
-            &mut self.res,
-            m,
-        );
-        self.assemble(0.0, false);
+        // The Newton system at the zero point: the QP's own gradients and dynamics offsets (its
+        // residuals there), no bound terms.
+        for (k, h) in self.rhs.iter_mut().enumerate() {
+            h.dx = nalgebra::SVector::zeros();
+            h.du = nalgebra::SVector::zeros();
+            if k < n {
+                let st = &qp.stages[k];
+                h.gx = if k == 0 {
+                    nalgebra::SVector::zeros()
+                } else {
+                    st.qv
+                };
+                h.gu = st.rv;
+                h.c = st.c;
+                if k == 0 {
+                    h.gu += st.s * qp.x0;
+                    h.c += st.a * qp.x0;
+                }
+            } else {
+                h.gx = if n > 0 {
+                    qp.terminal.qv
+                } else {
+                    nalgebra::SVector::zeros()
+                };
+                h.gu = nalgebra::SVector::zeros();
+                h.c = nalgebra::SVector::zeros();
+            }
+        }
         let reg = factor::factorize(
             qp,
             &self.data,
