@@ -64,8 +64,24 @@ fn riccati_solve_does_not_allocate() {
             ..RiccatiSettings::default()
         },
     );
+    // The active-set guess on input bounds only (it is not tried with active state bounds).
+    let input_bounds = Gen {
+        state_bounds: false,
+        ..g
+    };
+    let guess_qp = random_qp::<12, 4>(n, 300, input_bounds);
+    let mut guess_sol = QpSolution::<12, 4>::new(n);
+    let mut guessing = RiccatiSolver::<12, 4>::new(
+        n,
+        RiccatiSettings {
+            warm_start: true,
+            active_set_guess: true,
+            ..RiccatiSettings::default()
+        },
+    );
     let first = solver.solve(&qps[0], &mut sols[0]).expect("valid");
     assert_eq!(first.status, QpStatus::Solved);
+    guessing.solve(&guess_qp, &mut guess_sol).expect("valid");
 
     let before = allocations();
     let mut statuses = [QpStatus::NumericalFailure; 10];
@@ -77,6 +93,11 @@ fn riccati_solve_does_not_allocate() {
             Err(_) => *status = QpStatus::NumericalFailure,
         }
     }
+    // From its own solution the guess holds; from a cleared one it falls back to the IPM.
+    let hit = guessing.solve(&guess_qp, &mut guess_sol).expect("valid");
+    guess_sol.lam_u_lb.iter_mut().for_each(|l| l.fill(0.0));
+    guess_sol.lam_u_ub.iter_mut().for_each(|l| l.fill(0.0));
+    let miss = guessing.solve(&guess_qp, &mut guess_sol).expect("valid");
     let after = allocations();
     assert_eq!(
         after - before,
@@ -87,6 +108,14 @@ fn riccati_solve_does_not_allocate() {
     assert!(
         statuses.iter().all(|s| *s == QpStatus::Solved),
         "{statuses:?}"
+    );
+    assert!(
+        hit.active_set_guess && hit.status == QpStatus::Solved,
+        "{hit:?}"
+    );
+    assert!(
+        miss.iterations > 1 && miss.status == QpStatus::Solved,
+        "{miss:?}"
     );
 }
 

@@ -466,7 +466,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let mut rounds = 0;
         loop {
             rounds += 1;
-            let reg = self.solve_equality_qp(qp, m)?;
+            let reg = self.solve_equality_qp(qp)?;
             // Violated bounds and wrong-signed multipliers become residuals the check sees.
             for v in self.it.iter_mut() {
                 v.bx.clamp_nonnegative();
@@ -505,7 +505,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// the Newton step from the zero point (where no bound holds any force) solves it exactly.
     /// Leaves the point in `self.it`: slacks from the primal point, and the held bounds'
     /// multipliers from stationarity (`stat_u = … + lam_ub − lam_lb`), both unclamped.
-    fn solve_equality_qp(&mut self, qp: &OcpQp<NX, NU>, m: usize) -> Option<f64> {
+    fn solve_equality_qp(&mut self, qp: &OcpQp<NX, NU>) -> Option<f64> {
         let n = self.n;
         for (k, v) in self.it.iter_mut().enumerate() {
             v.x = if k == 0 {
@@ -569,26 +569,21 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             v.bx.set_slacks(&v.x, &self.bx[k]);
             v.bu.set_slacks(&v.u, &self.bu[k]);
         }
-        residuals::compute(
-            qp,
-            &self.data,
-            &self.bx,
-            &self.bu,
-            &self.it,
-            &mut self.res,
-            m,
-        );
         for k in 0..n {
             let f = &self.fixed[k];
             if !f.any {
                 continue;
             }
-            let (v, r, b) = (&mut self.it[k].bu, &self.res[k], &self.bu[k]);
+            // Stationarity without bound forces, `R u + S x + B'π + r` (only where it is needed).
+            let (st, it) = (&qp.stages[k], &self.it[k]);
+            let mut stat_u = st.rv + st.r * it.u + st.s * it.x;
+            kernels::gemm_acc(&mut stat_u, &self.data[k].bt, &it.pi);
+            let (v, b) = (&mut self.it[k].bu, &self.bu[k]);
             for i in 0..NU {
                 if f.mask[i] == 0.0 {
                     continue;
                 }
-                let stat = r.stat_u[i];
+                let stat = stat_u[i];
                 let at_lb = b.m_lb[i] > 0.0 && f.value[i] == b.lb[i];
                 let at_ub = b.m_ub[i] > 0.0 && f.value[i] == b.ub[i];
                 // An equality bound (`lb = ub`) takes the force on the side its sign asks for.
