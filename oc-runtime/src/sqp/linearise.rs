@@ -13,7 +13,7 @@ use crate::integrator::{
     output_linearise, rk4, rk4_linearise, terminal_output_linearise, to_array, to_vector,
     Linearisation, OutputLinearisation,
 };
-use crate::model::LeastSquares;
+use crate::model::{Dynamics, LeastSquares};
 use crate::qp::OcpQp;
 
 /// Fills `qp` with the linearisation at `(xs, us)` and returns the cost there.
@@ -36,13 +36,155 @@ pub fn build_qp<
 where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
+    fill_qp::<M, NX, NU, NP, NY, NYN>(ocp, xs, us, dt, qp, |_, x, u, p, lin| {
+        rk4_linearise::<M, NX, NU, NP>(x, u, p, dt, substeps, lin)
+    })
+}
+
+/// [`build_qp`], taking each interval's linearisation from `cache` when its point
+/// `(x_k, u_k, p_k)` is exactly the one the cached linearisation was taken at. The QP is
+/// bitwise the one [`build_qp`] builds.
+#[allow(clippy::too_many_arguments)]
+pub fn build_qp_cached<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    ocp: &Ocp<NX, NU, NP, NY, NYN>,
+    xs: &[SVector<f64, NX>],
+    us: &[SVector<f64, NU>],
+    dt: f64,
+    substeps: usize,
+    cache: &mut LinearisationCache<NX, NU, NP>,
+    qp: &mut OcpQp<NX, NU>,
+) -> f64
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    fill_qp::<M, NX, NU, NP, NY, NYN>(ocp, xs, us, dt, qp, |k, x, u, p, lin| {
+        *lin = *cache.linearise::<M>(k, x, u, p, dt, substeps);
+    })
+}
+
+/// The linearisation of every interval and the point it was taken at.
+///
+/// A full SQP ends by linearising at its solution only to check convergence; after
+/// [`LinearisationCache::shift`] (with the solver's shift) intervals `0..N-1` of the next
+/// problem sit exactly at points already linearised, so the next solve recomputes one interval
+/// instead of `N`. Reuse needs bitwise equality of the state, the control and the parameter
+/// slots (`dt` and the substeps are fixed per solver), so it never changes a result.
+#[derive(Debug, Clone)]
+pub struct LinearisationCache<const NX: usize, const NU: usize, const NP: usize> {
+    entries: Vec<CachedInterval<NX, NU, NP>>,
+    reused: usize,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct CachedInterval<const NX: usize, const NU: usize, const NP: usize> {
+    x: SVector<f64, NX>,
+    u: SVector<f64, NU>,
+    p: SVector<f64, NP>,
+    lin: Linearisation<NX, NU>,
+    valid: bool,
+}
+
+/// Bitwise equality (NaN never matches, `-0.0` does not match `0.0`).
+fn same<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(p, q)| p.to_bits() == q.to_bits())
+        && a.iter().all(|v| !v.is_nan())
+}
+
+impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, NU, NP> {
+    /// An empty cache for `n` intervals.
+    pub fn new(n: usize) -> Self {
+        let empty = CachedInterval {
+            x: SVector::zeros(),
+            u: SVector::zeros(),
+            p: SVector::zeros(),
+            lin: Linearisation::default(),
+            valid: false,
+        };
+        Self {
+            entries: vec![empty; n],
+            reused: 0,
+        }
+    }
+
+    /// Moves every entry one interval forward (entry `k` takes entry `k+1`), as the solver's
+    /// shift does with the trajectory; the last entry stays.
+    pub fn shift(&mut self) {
+        if self.entries.len() > 1 {
+            self.entries.copy_within(1.., 0);
+        }
+    }
+
+    /// How many interval linearisations were reused so far.
+    pub fn reused(&self) -> usize {
+        self.reused
+    }
+
+    /// The linearisation of interval `k` at `(x, u, p)`: the cached one if it was taken at
+    /// exactly this point, else a fresh one (which replaces it).
+    pub fn linearise<M: Dynamics<NX, NU, NP>>(
+        &mut self,
+        k: usize,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        p: &SVector<f64, NP>,
+        dt: f64,
+        substeps: usize,
+    ) -> &Linearisation<NX, NU> {
+        let e = &mut self.entries[k];
+        if e.valid && same(&e.x, x) && same(&e.u, u) && same(&e.p, p) {
+            self.reused += 1;
+        } else {
+            rk4_linearise::<M, NX, NU, NP>(x, u, p, dt, substeps, &mut e.lin);
+            e.x = *x;
+            e.u = *u;
+            e.p = *p;
+            e.valid = true;
+        }
+        &e.lin
+    }
+}
+
+/// The QP at `(xs, us)` with the dynamics linearisation of interval `k` from `linearise`.
+fn fill_qp<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    ocp: &Ocp<NX, NU, NP, NY, NYN>,
+    xs: &[SVector<f64, NX>],
+    us: &[SVector<f64, NU>],
+    dt: f64,
+    qp: &mut OcpQp<NX, NU>,
+    mut linearise: impl FnMut(
+        usize,
+        &SVector<f64, NX>,
+        &SVector<f64, NU>,
+        &SVector<f64, NP>,
+        &mut Linearisation<NX, NU>,
+    ),
+) -> f64
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let n = us.len();
     let mut lin = Linearisation::<NX, NU>::default();
     let mut out = OutputLinearisation::<NX, NU, NY>::default();
     let mut cost = 0.0;
     for k in 0..n {
         let (x, u, p) = (&xs[k], &us[k], &ocp.p[k]);
-        rk4_linearise::<M, NX, NU, NP>(x, u, p, dt, substeps, &mut lin);
+        linearise(k, x, u, p, &mut lin);
         let st = &mut qp.stages[k];
         st.a = lin.a;
         st.b = lin.b;

@@ -6,7 +6,7 @@ use std::time::Instant;
 use nalgebra::{SMatrix, SVector};
 
 use super::globalisation::{directional_terms, update_penalty};
-use super::linearise::{build_qp, cost_and_defects};
+use super::linearise::{build_qp_cached, cost_and_defects, LinearisationCache};
 use super::ocp::Ocp;
 use super::settings::{SolverConfig, SqpSettings};
 use super::statistics::{KktResiduals, SolveStats, SqpStatus};
@@ -43,6 +43,9 @@ pub struct Solver<
     qp: OcpQp<NX, NU>,
     qp_sol: QpSolution<NX, NU>,
     qp_solver: AnyQpSolver<NX, NU>,
+    /// The intervals' last linearisations, reused where the iterate recurs exactly (after a
+    /// converged solve and a shift, all but the last interval).
+    lin_cache: LinearisationCache<NX, NU, NP>,
     /// Merit penalty.
     mu: f64,
     /// RTI: the QP is built at the current iterate and waits for `feedback`.
@@ -100,6 +103,7 @@ where
             qp: OcpQp::new(n),
             qp_sol: QpSolution::new(n),
             qp_solver,
+            lin_cache: LinearisationCache::new(n),
             mu: 0.0,
             prepared: false,
             prepare_time: 0.0,
@@ -308,6 +312,7 @@ where
         if !finite(&self.xs[n]) {
             self.xs[n] = self.xs[n - 1];
         }
+        self.lin_cache.shift();
         // Multipliers and the QP's warm start (with its active-set guess) move with the
         // stages; the last stage keeps its values.
         let (m, q) = (&mut self.mult, &mut self.qp_sol);
@@ -339,12 +344,13 @@ where
         self.prepared = false;
         for it in 0..=self.settings.max_iter {
             let t = Instant::now();
-            let cost = build_qp::<M, NX, NU, NP, NY, NYN>(
+            let cost = build_qp_cached::<M, NX, NU, NP, NY, NYN>(
                 &self.ocp,
                 &self.xs,
                 &self.us,
                 self.dt,
                 self.substeps,
+                &mut self.lin_cache,
                 &mut self.qp,
             );
             self.qp.x0 = self.x0 - self.xs[0];
@@ -398,12 +404,13 @@ where
     /// that does not need the new measurement.
     pub fn prepare(&mut self) {
         let t = Instant::now();
-        build_qp::<M, NX, NU, NP, NY, NYN>(
+        build_qp_cached::<M, NX, NU, NP, NY, NYN>(
             &self.ocp,
             &self.xs,
             &self.us,
             self.dt,
             self.substeps,
+            &mut self.lin_cache,
             &mut self.qp,
         );
         self.prepared = true;
