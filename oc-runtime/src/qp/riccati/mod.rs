@@ -305,6 +305,19 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         }
     }
 
+    /// The residuals of the current iterate into `self.res`, and their norms.
+    fn residuals(&mut self, qp: &OcpQp<NX, NU>, m: usize) -> ResNorms {
+        residuals::compute(
+            qp,
+            &self.data,
+            &self.bx,
+            &self.bu,
+            &self.it,
+            &mut self.res,
+            m,
+        )
+    }
+
     fn converged(&self, nr: &ResNorms) -> bool {
         let s = &self.settings;
         nr.stat <= s.tol_stat
@@ -331,15 +344,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let mut stalled = 0;
         let mut last_reg = 0.0_f64;
         let (status, nr) = loop {
-            let nr = residuals::compute(
-                qp,
-                &self.data,
-                &self.bx,
-                &self.bu,
-                &self.it,
-                &mut self.res,
-                m,
-            );
+            let nr = self.residuals(qp, m);
             if self.converged(&nr) {
                 break (QpStatus::Solved, nr);
             }
@@ -421,16 +426,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         };
         self.last_reg = last_reg;
         self.write_solution(sol);
-        QpInfo {
-            status,
-            iterations,
-            res_stat: nr.stat,
-            res_eq: nr.eq,
-            res_ineq: nr.ineq,
-            res_comp: nr.comp_max,
-            objective: qp.objective(sol),
-            active_set_guess: false,
-        }
+        info(status, iterations, &nr, qp.objective(sol), false)
     }
 
     /// The active set of the warm start in `sol`, held as equalities and corrected by up to
@@ -472,28 +468,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 v.bx.clamp_nonnegative();
                 v.bu.clamp_nonnegative();
             }
-            let nr = residuals::compute(
-                qp,
-                &self.data,
-                &self.bx,
-                &self.bu,
-                &self.it,
-                &mut self.res,
-                m,
-            );
+            let nr = self.residuals(qp, m);
             if self.converged(&nr) {
                 self.last_reg = reg;
                 self.write_solution(sol);
-                return Some(QpInfo {
-                    status: QpStatus::Solved,
-                    iterations: rounds,
-                    res_stat: nr.stat,
-                    res_eq: nr.eq,
-                    res_ineq: nr.ineq,
-                    res_comp: nr.comp_max,
-                    objective: qp.objective(sol),
-                    active_set_guess: true,
-                });
+                return Some(info(QpStatus::Solved, rounds, &nr, qp.objective(sol), true));
             }
             if rounds == GUESS_ROUNDS || !self.update_active_set() {
                 return None;
@@ -631,6 +610,26 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             }
         }
         changed
+    }
+}
+
+/// The statistics of a solve that ended with `status` at residuals `nr`.
+fn info(
+    status: QpStatus,
+    iterations: usize,
+    nr: &ResNorms,
+    objective: f64,
+    active_set_guess: bool,
+) -> QpInfo {
+    QpInfo {
+        status,
+        iterations,
+        res_stat: nr.stat,
+        res_eq: nr.eq,
+        res_ineq: nr.ineq,
+        res_comp: nr.comp_max,
+        objective,
+        active_set_guess,
     }
 }
 
