@@ -163,3 +163,50 @@ fn a_guessed_active_state_bound_is_not_tried() {
     let info = solve_and_check(&qp, &mut sol, &reference);
     assert!(!info.active_set_guess, "{info:?}");
 }
+
+#[test]
+fn a_prepared_solve_is_the_plain_solve_with_the_new_initial_state() {
+    let mut rng = ChaCha8Rng::seed_from_u64(61);
+    let qp = random_qp::<12, 4>(20, 61, INPUT_BOUNDS);
+    let warm = reference(&qp);
+    for scale in [1e-3, 3.0] {
+        // A new initial state after the preparation; the larger one changes the active set
+        // (the guess fails and the interior-point method runs).
+        let mut next = qp.clone();
+        next.x0 += rand_mat::<12, 1>(&mut rng, scale);
+        let (mut plain, mut prepared) = (
+            RiccatiSolver::<12, 4>::new(20, guessing()),
+            RiccatiSolver::<12, 4>::new(20, guessing()),
+        );
+        let (mut sol_plain, mut sol_prepared) = (warm.clone(), warm.clone());
+        let info_plain = plain.solve(&next, &mut sol_plain).expect("valid");
+        prepared.prepare(&qp, &sol_prepared).expect("valid");
+        let info = prepared
+            .solve_prepared(&next, &mut sol_prepared)
+            .expect("valid");
+        assert_eq!(info.status, QpStatus::Solved);
+        assert_eq!(
+            (info.iterations, info.active_set_guess),
+            (info_plain.iterations, info_plain.active_set_guess)
+        );
+        assert_eq!(sol_prepared, sol_plain, "scale {scale}");
+        let k = kkt_residuals(&next, &sol_prepared);
+        assert!(k.max() < 1e-7, "KKT {k:?}");
+    }
+}
+
+#[test]
+fn a_prepared_solver_rejects_a_bad_initial_state_and_keeps_its_preparation() {
+    let qp = random_qp::<12, 4>(20, 71, INPUT_BOUNDS);
+    let warm = reference(&qp);
+    let mut ric = RiccatiSolver::<12, 4>::new(20, guessing());
+    let mut sol = warm.clone();
+    ric.prepare(&qp, &sol).expect("valid");
+    let mut bad = qp.clone();
+    bad.x0[3] = f64::NAN;
+    assert!(ric.solve_prepared(&bad, &mut sol).is_err());
+    assert_eq!(sol, warm, "the rejected call changed the solution");
+    let info = ric.solve_prepared(&qp, &mut sol).expect("valid");
+    assert!(info.active_set_guess && info.iterations == 1, "{info:?}");
+    assert!(primal_diff(&sol, &warm) < 1e-5);
+}

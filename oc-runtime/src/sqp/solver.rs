@@ -368,7 +368,7 @@ where
             if it == self.settings.max_iter {
                 break;
             }
-            match self.qp_step(&mut stats) {
+            match self.qp_step(&mut stats, false) {
                 Ok(()) => {}
                 Err(status) => {
                     stats.status = status;
@@ -400,8 +400,9 @@ where
         stats
     }
 
-    /// RTI preparation: linearise and build the QP at the current (shifted) guess. Everything
-    /// that does not need the new measurement.
+    /// RTI preparation: linearise and build the QP at the current (shifted) guess and, with the
+    /// `riccati` back end and the active-set guess, factorise it on the guessed active set.
+    /// Everything that does not need the new measurement.
     pub fn prepare(&mut self) {
         let t = Instant::now();
         build_qp_cached::<M, NX, NU, NP, NY, NYN>(
@@ -413,6 +414,12 @@ where
             &mut self.lin_cache,
             &mut self.qp,
         );
+        // The QP's own preparation (with the active-set guess: its factorisation); `x0` only
+        // enters in the feedback. Bad data is reported by the feedback's solve.
+        self.sync_qp_settings();
+        if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
+            let _ = s.prepare(&self.qp, &self.qp_sol);
+        }
         self.prepared = true;
         self.prepare_time = t.elapsed().as_secs_f64();
     }
@@ -437,7 +444,7 @@ where
         self.qp.x0 = self.x0 - self.xs[0];
         stats.kkt = self.residuals();
         stats.status = SqpStatus::RtiStep;
-        match self.qp_step(&mut stats) {
+        match self.qp_step(&mut stats, true) {
             Ok(()) => {
                 self.take_step(1.0);
                 stats.iterations = 1;
@@ -469,14 +476,14 @@ where
     }
 
     /// Solves the built QP into `qp_sol`; on failure the iterate is untouched.
-    fn qp_step(&mut self, stats: &mut SolveStats) -> Result<(), SqpStatus> {
+    /// With `prepared`, the QP back end's RTI preparation of this QP (all but `x0`) is used.
+    fn qp_step(&mut self, stats: &mut SolveStats, prepared: bool) -> Result<(), SqpStatus> {
         let t = Instant::now();
-        if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
-            let r = s.settings_mut();
-            r.warm_start = self.settings.qp_warm_start;
-            r.active_set_guess = self.settings.qp_warm_start && self.settings.qp_active_set_guess;
-        }
-        let result = self.qp_solver.solve(&self.qp, &mut self.qp_sol);
+        self.sync_qp_settings();
+        let result = match &mut self.qp_solver {
+            AnyQpSolver::Riccati(s) if prepared => s.solve_prepared(&self.qp, &mut self.qp_sol),
+            other => other.solve(&self.qp, &mut self.qp_sol),
+        };
         stats.time_qp += t.elapsed().as_secs_f64();
         match result {
             Ok(info) => {
@@ -492,6 +499,15 @@ where
             }
             // The QP data was rejected: it is built from the iterate, so the iterate is bad.
             Err(_) => Err(SqpStatus::NonFiniteIterate),
+        }
+    }
+
+    /// The QP back end's warm-start options from the SQP settings.
+    fn sync_qp_settings(&mut self) {
+        if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
+            let r = s.settings_mut();
+            r.warm_start = self.settings.qp_warm_start;
+            r.active_set_guess = self.settings.qp_warm_start && self.settings.qp_active_set_guess;
         }
     }
 

@@ -112,6 +112,17 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     data: Vec<StageData<NX, NU>>,
     fixed: Vec<FixedInputs<NU>>,
     last_reg: f64,
+    /// Set by [`RiccatiSolver::prepare`] for [`RiccatiSolver::solve_prepared`].
+    prepared: Option<Prepared>,
+}
+
+/// What [`RiccatiSolver::prepare`] leaves for [`RiccatiSolver::solve_prepared`].
+#[derive(Debug, Clone, Copy)]
+struct Prepared {
+    /// Number of finite bounds.
+    m: usize,
+    /// The regularisation of the factorisation on the guessed active set, if there is one.
+    factorised: Option<f64>,
 }
 
 impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
@@ -131,6 +142,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             data: vec![StageData::zeros(); n],
             fixed: vec![FixedInputs::none(); n],
             last_reg: 0.0,
+            prepared: None,
         }
     }
 
@@ -147,6 +159,71 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// The largest regularisation of a reduced Hessian in the last factorisation.
     pub fn last_regularisation(&self) -> f64 {
         self.last_reg
+    }
+
+    /// The part of the next solve of `qp` that does not depend on its initial state `qp.x0`
+    /// (the RTI preparation): the bounds and stage data, and with
+    /// [`RiccatiSettings::active_set_guess`] the factorisation on the active set of the warm
+    /// start in `sol`. [`RiccatiSolver::solve_prepared`] then needs only the solve. On `Err`
+    /// (bad input) nothing is prepared.
+    pub fn prepare(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
+        self.prepared = None;
+        self.check(qp, sol)?;
+        let m = self.setup_bounds(qp);
+        factor::setup(qp, &mut self.data);
+        let factorised = if self.settings.active_set_guess && m > 0 && self.guess_active_set(sol) {
+            self.factorize_on_active_set(qp)
+        } else {
+            None
+        };
+        self.prepared = Some(Prepared { m, factorised });
+        Ok(())
+    }
+
+    /// Solves the QP that [`RiccatiSolver::prepare`] was called with, in which only `qp.x0`
+    /// may have changed since; without a preparation it is [`QpSolver::solve`]. If the guessed
+    /// active set does not hold, the interior-point method runs as in `solve`.
+    pub fn solve_prepared(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError> {
+        let Some(p) = self.prepared else {
+            return self.solve(qp, sol);
+        };
+        if qp.horizon() != self.n || !sol.has_horizon(self.n) {
+            return self.solve(qp, sol);
+        }
+        if !crate::finite::all_finite(qp.x0.as_slice()) {
+            return Err(QpError::NonFinite {
+                what: "x0",
+                stage: 0,
+            });
+        }
+        self.prepared = None;
+        if let Some(reg) = p.factorised {
+            if let Some(info) = self.active_set_rounds(qp, sol, p.m, reg) {
+                return Ok(info);
+            }
+        }
+        Ok(self.interior_point(qp, sol, p.m))
+    }
+
+    /// Rejects a QP or a solution of the wrong horizon, and non-finite or inconsistent data.
+    fn check(&self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
+        if qp.horizon() != self.n {
+            return Err(QpError::HorizonMismatch {
+                expected: self.n,
+                got: qp.horizon(),
+            });
+        }
+        if !sol.has_horizon(self.n) {
+            return Err(QpError::HorizonMismatch {
+                expected: self.n,
+                got: sol.horizon(),
+            });
+        }
+        qp.validate()
     }
 
     /// Copies the bounds into the masked form; returns the number of finite bounds.
@@ -339,6 +416,16 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 return info;
             }
         }
+        self.interior_point(qp, sol, m)
+    }
+
+    /// The interior-point loop from the warm start in `sol` (or cold), after the setup.
+    fn interior_point(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+        m: usize,
+    ) -> QpInfo {
         self.initialise(qp, sol);
         let mut iterations = 0;
         let mut stalled = 0;
@@ -429,15 +516,9 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         info(status, iterations, &nr, qp.objective(sol), false)
     }
 
-    /// The active set of the warm start in `sol`, held as equalities and corrected by up to
-    /// [`GUESS_ROUNDS`] − 1 primal–dual active-set updates. Returns the solution's statistics
-    /// if a round satisfies the KKT conditions, else `None` with `sol` untouched.
-    fn solve_on_guessed_active_set(
-        &mut self,
-        qp: &OcpQp<NX, NU>,
-        sol: &mut QpSolution<NX, NU>,
-        m: usize,
-    ) -> Option<QpInfo> {
+    /// Sets `self.fixed` to the active set of the warm start in `sol` (the input bounds with a
+    /// positive multiplier); `false` if the guess holds a state bound (not tried).
+    fn guess_active_set(&mut self, sol: &QpSolution<NX, NU>) -> bool {
         let n = self.n;
         let active = |l: f64| l > ACTIVE_MULTIPLIER;
         for k in 1..=n {
@@ -445,7 +526,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 && (sol.lam_x_lb[k].iter().any(|&l| active(l))
                     || sol.lam_x_ub[k].iter().any(|&l| active(l)))
             {
-                return None;
+                return false;
             }
         }
         for k in 0..n {
@@ -459,10 +540,38 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 }
             }
         }
+        true
+    }
+
+    /// The active set of the warm start in `sol`, held as equalities and corrected by up to
+    /// [`GUESS_ROUNDS`] − 1 primal–dual active-set updates. Returns the solution's statistics
+    /// if a round satisfies the KKT conditions, else `None` with `sol` untouched.
+    fn solve_on_guessed_active_set(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+        m: usize,
+    ) -> Option<QpInfo> {
+        if !self.guess_active_set(sol) {
+            return None;
+        }
+        let reg = self.factorize_on_active_set(qp)?;
+        self.active_set_rounds(qp, sol, m, reg)
+    }
+
+    /// The rounds of [`RiccatiSolver::solve_on_guessed_active_set`] once `self.fixed` is
+    /// factorised (with regularisation `reg`).
+    fn active_set_rounds(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+        m: usize,
+        mut reg: f64,
+    ) -> Option<QpInfo> {
         let mut rounds = 0;
         loop {
             rounds += 1;
-            let reg = self.solve_equality_qp(qp)?;
+            self.solve_on_active_set(qp);
             // Violated bounds and wrong-signed multipliers become residuals the check sees.
             for v in self.it.iter_mut() {
                 v.bx.clamp_nonnegative();
@@ -477,14 +586,34 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             if rounds == GUESS_ROUNDS || !self.update_active_set() {
                 return None;
             }
+            reg = self.factorize_on_active_set(qp)?;
         }
     }
 
-    /// One Riccati factorisation and solve of the QP with the inputs of `self.fixed` held:
-    /// the Newton step from the zero point (where no bound holds any force) solves it exactly.
-    /// Leaves the point in `self.it`: slacks from the primal point, and the held bounds'
-    /// multipliers from stationarity (`stat_u = … + lam_ub − lam_lb`), both unclamped.
-    fn solve_equality_qp(&mut self, qp: &OcpQp<NX, NU>) -> Option<f64> {
+    /// The Riccati factorisation of the QP with the inputs of `self.fixed` held (no bound
+    /// terms: the Hessian at the zero point). It does not depend on `qp.x0`. Returns the
+    /// regularisation used.
+    fn factorize_on_active_set(&mut self, qp: &OcpQp<NX, NU>) -> Option<f64> {
+        for h in self.rhs.iter_mut() {
+            h.dx = nalgebra::SVector::zeros();
+            h.du = nalgebra::SVector::zeros();
+        }
+        factor::factorize(
+            qp,
+            &self.data,
+            &self.rhs,
+            self.settings.reg,
+            Some(&self.fixed),
+            &mut self.fac,
+        )
+        .ok()
+    }
+
+    /// The solve of the factorised equality-constrained QP: the Newton step from the zero
+    /// point (where no bound holds any force) solves it exactly. Leaves the point in
+    /// `self.it`: slacks from the primal point, and the held bounds' multipliers from
+    /// stationarity (`stat_u = … + lam_ub − lam_lb`), both unclamped.
+    fn solve_on_active_set(&mut self, qp: &OcpQp<NX, NU>) {
         let n = self.n;
         for (k, v) in self.it.iter_mut().enumerate() {
             v.x = if k == 0 {
@@ -498,10 +627,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             v.bu = BoxVars::unit();
         }
         // The Newton system at the zero point: the QP's own gradients and dynamics offsets (its
-        // residuals there), no bound terms.
+        // residuals there).
         for (k, h) in self.rhs.iter_mut().enumerate() {
-            h.dx = nalgebra::SVector::zeros();
-            h.du = nalgebra::SVector::zeros();
             if k < n {
                 let st = &qp.stages[k];
                 h.gx = if k == 0 {
@@ -525,15 +652,6 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 h.c = nalgebra::SVector::zeros();
             }
         }
-        let reg = factor::factorize(
-            qp,
-            &self.data,
-            &self.rhs,
-            self.settings.reg,
-            Some(&self.fixed),
-            &mut self.fac,
-        )
-        .ok()?;
         factor::solve(qp, &self.data, &self.rhs, &mut self.fac, &mut self.step);
         for (k, (v, d)) in self.it.iter_mut().zip(&self.step).enumerate() {
             if k > 0 {
@@ -575,7 +693,6 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 }
             }
         }
-        Some(reg)
     }
 
     /// The primal–dual active-set update from the last point, after the clamp and with its
@@ -639,19 +756,8 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for RiccatiSolver<NX, NU
         qp: &OcpQp<NX, NU>,
         sol: &mut QpSolution<NX, NU>,
     ) -> Result<QpInfo, QpError> {
-        if qp.horizon() != self.n {
-            return Err(QpError::HorizonMismatch {
-                expected: self.n,
-                got: qp.horizon(),
-            });
-        }
-        if !sol.has_horizon(self.n) {
-            return Err(QpError::HorizonMismatch {
-                expected: self.n,
-                got: sol.horizon(),
-            });
-        }
-        qp.validate()?;
+        self.check(qp, sol)?;
+        self.prepared = None;
         Ok(self.run(qp, sol))
     }
 
