@@ -83,12 +83,7 @@ where
         let u_lb = SVector::from_column_slice(&M::CONTROL_LOWER);
         let u_ub = SVector::from_column_slice(&M::CONTROL_UPPER);
         let p = SVector::from_column_slice(&M::PARAM_DEFAULTS);
-        let mut qp_solver = AnyQpSolver::new(config.qp, n, config.qp_tol, config.qp_max_iter);
-        if let AnyQpSolver::Riccati(s) = &mut qp_solver {
-            let r = s.settings_mut();
-            r.warm_start = config.sqp.qp_warm_start;
-            r.active_set_guess = config.sqp.qp_warm_start && config.sqp.qp_active_set_guess;
-        }
+        let qp_solver = AnyQpSolver::new(config.qp, n, config.qp_tol, config.qp_max_iter);
         let mut solver = Solver {
             ocp: Ocp::new(n, u_lb, u_ub, p),
             dt: config.dt,
@@ -110,6 +105,7 @@ where
             stats: SolveStats::new(),
             _model: PhantomData,
         };
+        solver.sync_qp_settings();
         solver.cold_start();
         Ok(solver)
     }
