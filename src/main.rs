@@ -26,8 +26,8 @@ enum Command {
     /// Describe a model of `models/`: dimensions, names, bounds, parameter slots and one
     /// linearisation of its RK4 map (with the exact Jacobians).
     Model(commands::model::Args),
-    /// Solve an open-loop OCP given as JSON (the format of
-    /// `shared/reference/bluerov2_open_loop_N20.json`) with the full SQP; prints the solution
+    /// Solve an open-loop OCP given as JSON (the format of docs/problem-format.md, e.g.
+    /// `tests/data/bluerov2_open_loop_N20.json`) with the full SQP; prints the solution
     /// (`status`, `iterations`, `cost`, `U`, `X`, times) as JSON.
     Solve(commands::solve::Args),
     /// Closed-loop timing of the BlueROV2 solver (RTI step, feedback, full SQP; both QP back

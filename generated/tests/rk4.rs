@@ -99,9 +99,10 @@ fn the_reference_solution_is_a_trajectory_of_the_model() {
     use generated::bluerov2::{Model, NP, NU, NX};
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/reference/bluerov2_open_loop_N20.json"
+        "/../tests/data/bluerov2_open_loop_N20.json"
     );
-    let text = std::fs::read_to_string(path).expect("shared/reference is beside the repository");
+    let text = std::fs::read_to_string(path)
+        .expect("tests/data/bluerov2_open_loop_N20.json of the repository");
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let rows = |key: &str| -> Vec<Vec<f64>> {
         json["solution"][key]

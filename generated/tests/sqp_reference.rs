@@ -1,5 +1,5 @@
 //! The full SQP reproduces the independently solved open-loop reference problem
-//! (`../shared/reference/bluerov2_open_loop_N20.json`, KKT residuals below 1e-11 there) with both
+//! (`tests/data/bluerov2_open_loop_N20.json`, KKT residuals below 1e-11 there) with both
 //! QP back ends, from the stated initial guess.
 
 use generated::bluerov2::{Solver, NU, NX, NY, NYN};
@@ -10,10 +10,13 @@ use oc_runtime::sqp::{SolverConfig, SqpStatus};
 fn reference() -> serde_json::Value {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/reference/bluerov2_open_loop_N20.json"
+        "/../tests/data/bluerov2_open_loop_N20.json"
     );
-    serde_json::from_str(&std::fs::read_to_string(path).expect("shared/reference beside the repo"))
-        .unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(path)
+            .expect("tests/data/bluerov2_open_loop_N20.json of the repository"),
+    )
+    .unwrap()
 }
 
 fn floats(v: &serde_json::Value) -> Vec<f64> {

@@ -1,6 +1,6 @@
 //! `oc solve PROBLEM.json`: one open-loop OCP, solved by the full SQP, printed as JSON.
 //!
-//! The input is the format of `shared/reference/bluerov2_open_loop_N20.json` (its `problem`
+//! The input is the format of `docs/problem-format.md`, e.g. `tests/data/bluerov2_open_loop_N20.json` (its `problem`
 //! object, or a file that is only that object): `N`, `dt_s`, `x0`, `control_bounds`, `W_diag`,
 //! `W_N_diag`, `y_ref` (one vector or N), `x_ref_terminal`, optional `params` (slot name → value)
 //! and optional `initial_guess` (`{"X": [...], "U": [...]}`; anything else means x = x0, u = 0).
