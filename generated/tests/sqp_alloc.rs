@@ -2,16 +2,26 @@
 
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
-use oc_runtime::sqp::SolverConfig;
+use oc_runtime::sqp::{Hessian, SolverConfig};
 
 #[path = "common/counting.rs"]
 mod counting;
 use counting::allocations;
 
 #[test]
-fn the_hot_path_does_not_allocate() {
+fn the_hot_path_does_not_allocate_with_either_hessian() {
+    for hessian in [Hessian::Exact, Hessian::GaussNewton] {
+        hot_path(hessian);
+    }
+}
+
+fn hot_path(hessian: Hessian) {
     use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
     let mut s = Solver::new(SolverConfig::new(20, 0.05)).unwrap();
+    let mut settings = *s.settings();
+    settings.hessian = hessian;
+    settings.rti_hessian = hessian;
+    s.set_settings(settings).unwrap();
     let w = SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_element(10.0));
     let wn = SMatrix::<f64, NYN, NYN>::from_diagonal(&SVector::from_element(10.0));
     let mut y = SVector::<f64, NY>::zeros();
@@ -20,7 +30,13 @@ fn the_hot_path_does_not_allocate() {
     s.solve(); // first call outside the count
     let before = allocations();
     for step in 0..20 {
-        y[0] = 0.1 * step as f64;
+        // Far references (saturated inputs, large multipliers) and near ones.
+        y[0] = if step % 2 == 0 {
+            0.1 * step as f64
+        } else {
+            8.0
+        };
+        y[5] = 0.3 * step as f64;
         s.set_reference_all(&y).unwrap();
         s.set_reference(3, &y).unwrap();
         s.set_terminal_reference(&y.fixed_rows::<12>(0).into_owned())
@@ -42,5 +58,9 @@ fn the_hot_path_does_not_allocate() {
         assert!(u.iter().all(|v| v.is_finite()));
     }
     let after = allocations();
-    assert_eq!(after - before, 0, "allocations in the solver's hot path");
+    assert_eq!(
+        after - before,
+        0,
+        "allocations in the solver's hot path ({hessian})"
+    );
 }

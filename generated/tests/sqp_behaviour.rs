@@ -158,7 +158,7 @@ fn cart_pole_sqp_satisfies_first_order_optimality() {
     let dt = 0.05;
     let mut config = SolverConfig::new(n, dt);
     config.sqp = config.sqp.with_tol(1e-9);
-    config.sqp.tol_comp = 1e-8;
+    config.sqp.tol.comp = 1e-8;
     let mut s = Solver::new(config).unwrap();
     let w = SVector::<f64, NY>::from_column_slice(&[10.0, 50.0, 1.0, 1.0, 0.01]);
     s.set_weight_all(&SMatrix::from_diagonal(&w)).unwrap();
@@ -171,6 +171,7 @@ fn cart_pole_sqp_satisfies_first_order_optimality() {
     s.set_x0(&x0).unwrap();
     s.cold_start();
     let stats = s.solve();
+    eprintln!("{stats:?}");
     assert_eq!(stats.status, SqpStatus::Converged, "{stats:?}");
 
     // Independent check: single shooting. J(U) = cost of the simulated trajectory; at a KKT point

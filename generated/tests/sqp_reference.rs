@@ -5,7 +5,7 @@
 use generated::bluerov2::{Solver, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::qp::QpBackend;
-use oc_runtime::sqp::{SolverConfig, SqpStatus};
+use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
 fn reference() -> serde_json::Value {
     let path = concat!(
@@ -27,16 +27,17 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
-fn solve_reference(qp: QpBackend) -> (Solver, serde_json::Value) {
+fn solve_reference(qp: QpBackend, hessian: Hessian) -> (Solver, serde_json::Value) {
     let json = reference();
     let pb = &json["problem"];
     let n = pb["N"].as_u64().unwrap() as usize;
     let dt = pb["dt_s"].as_f64().unwrap();
     let mut config = SolverConfig::new(n, dt).with_qp(qp);
     config.sqp = config.sqp.with_tol(1e-10);
-    config.sqp.tol_stat = 1e-9;
-    config.sqp.tol_comp = 1e-8; // the interior-point QPs stop at complementarity ~1e-10
+    config.sqp.tol.stat = 1e-9;
+    config.sqp.tol.comp = 1e-8; // the interior-point QPs stop at complementarity ~1e-10
     config.qp_tol = 1e-11;
+    config.sqp.hessian = hessian;
     let mut solver = Solver::new(config).unwrap();
     solver.set_x0_slice(&floats(&pb["x0"])).unwrap();
     let w =
@@ -57,12 +58,16 @@ fn solve_reference(qp: QpBackend) -> (Solver, serde_json::Value) {
     solver.set_control_bounds_all(&lb, &ub).unwrap();
     solver.cold_start(); // x = x0 = 0 and u = 0 on every stage, as the file states
     let stats = solver.solve();
-    assert_eq!(stats.status, SqpStatus::Converged, "{qp}: {stats:?}");
+    assert_eq!(
+        stats.status,
+        SqpStatus::Converged,
+        "{qp}, {hessian}: {stats:?}"
+    );
     (solver, json)
 }
 
-fn check(qp: QpBackend) {
-    let (solver, json) = solve_reference(qp);
+fn check(qp: QpBackend, hessian: Hessian) {
+    let (solver, json) = solve_reference(qp, hessian);
     let sol = &json["solution"];
     let tol = &json["suggested_tolerances"];
     let cost_ref = sol["optimal_cost"].as_f64().unwrap();
@@ -87,11 +92,14 @@ fn check(qp: QpBackend) {
 }
 
 #[test]
-fn riccati_reproduces_the_reference_solution() {
-    check(QpBackend::Riccati);
+fn riccati_reproduces_the_reference_solution_with_either_hessian() {
+    check(QpBackend::Riccati, Hessian::Exact);
+    check(QpBackend::Riccati, Hessian::GaussNewton);
 }
 
+/// With clarabel the exact Hessian must be convexified stage by stage (`sqp::regularise`), which
+/// on this problem shifts it by the Hessian's own size; Gauss–Newton is the combination to use.
 #[test]
 fn clarabel_reproduces_the_reference_solution() {
-    check(QpBackend::Clarabel);
+    check(QpBackend::Clarabel, Hessian::GaussNewton);
 }

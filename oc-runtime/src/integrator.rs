@@ -23,6 +23,7 @@
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
 
+use crate::adjoint::{Adj, Tape, WIDTH};
 use crate::model::{lift, Dynamics, LeastSquares, Scalar};
 
 /// One RK4 map over `dt` with `substeps` equal substeps, in any scalar.
@@ -375,4 +376,227 @@ pub fn rk4_linearise_chunked<M, const NX: usize, const NU: usize, const NP: usiz
         }
         start += W;
     }
+}
+
+/// The curvature of a weighted sum of outputs `λᵀF(x, u)` in the blocks of the QP's stage
+/// Hessian: `∂²/∂x²`, `∂²/∂u∂x`, `∂²/∂u²`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Curvature<const NX: usize, const NU: usize> {
+    /// `∂²(λᵀF)/∂x²`.
+    pub xx: SMatrix<f64, NX, NX>,
+    /// `∂²(λᵀF)/∂u∂x`.
+    pub ux: SMatrix<f64, NU, NX>,
+    /// `∂²(λᵀF)/∂u²`.
+    pub uu: SMatrix<f64, NU, NU>,
+}
+
+impl<const NX: usize, const NU: usize> Default for Curvature<NX, NU> {
+    fn default() -> Self {
+        Self {
+            xx: SMatrix::zeros(),
+            ux: SMatrix::zeros(),
+            uu: SMatrix::zeros(),
+        }
+    }
+}
+
+/// Records `f` on `tape` with the inputs `z = (x, u)` seeded for the Hessian columns
+/// `start..start + WIDTH`, runs the reverse sweep from `λᵀ f(z)`, and writes the Jacobian
+/// columns of `f` into `jac(i, j, value)` and the Hessian entries into `hess(j, col, value)`.
+/// Returns `f(z)`.
+#[allow(clippy::too_many_arguments)]
+fn second_order_sweep<const NX: usize, const NU: usize, const NO: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    lambda: &SVector<f64, NO>,
+    start: usize,
+    tape: &mut Tape,
+    f: impl FnOnce(&[Adj; NX], &[Adj; NU]) -> [Adj; NO],
+    mut jac: impl FnMut(usize, usize, f64),
+    mut hess: impl FnMut(usize, usize, f64),
+) -> SVector<f64, NO> {
+    let dir = |i: usize| {
+        if i >= start && i < start + WIDTH {
+            i - start
+        } else {
+            WIDTH
+        }
+    };
+    let (xs, us, out) = tape.record(|| {
+        let xs: [Adj; NX] = core::array::from_fn(|i| Adj::input(x[i], dir(i)));
+        let us: [Adj; NU] = core::array::from_fn(|j| Adj::input(u[j], dir(NX + j)));
+        let out = f(&xs, &us);
+        (xs, us, out)
+    });
+    let nz = NX + NU;
+    let cols = WIDTH.min(nz - start);
+    let mut value = SVector::<f64, NO>::zeros();
+    for (i, o) in out.iter().enumerate() {
+        let t = o.tangent();
+        value[i] = t.re;
+        if let Some(e) = t.eps.0 {
+            for w in 0..cols {
+                jac(i, start + w, e[w]);
+            }
+        } else {
+            for w in 0..cols {
+                jac(i, start + w, 0.0);
+            }
+        }
+    }
+    tape.reverse(out.iter().zip(lambda.iter()).map(|(o, l)| (o, *l)));
+    for j in 0..nz {
+        let a = tape.adjoint(if j < NX { &xs[j] } else { &us[j - NX] });
+        for w in 0..cols {
+            hess(j, start + w, a.eps.0.map_or(0.0, |e| e[w]));
+        }
+    }
+    value
+}
+
+/// The RK4 map, its exact Jacobians `A`, `B` and the exact curvature `∇²_{(x,u)}(λᵀF)` of the
+/// multiplier-weighted map (the dynamics' part of the Lagrangian's Hessian), by
+/// forward-over-reverse differentiation of the RK4 evaluation itself ([`crate::adjoint`]): one
+/// recording per [`WIDTH`] Hessian columns. Allocation free once `tape` has held one
+/// evaluation of this model.
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_hessian<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+    lambda: &SVector<f64, NX>,
+    tape: &mut Tape,
+    lin: &mut Linearisation<NX, NU>,
+    curv: &mut Curvature<NX, NU>,
+) where
+    M: Dynamics<NX, NU, NP>,
+{
+    let mut start = 0;
+    while start < NX + NU {
+        lin.x_next = second_order_sweep::<NX, NU, NX>(
+            x,
+            u,
+            lambda,
+            start,
+            tape,
+            |xs, us| {
+                let ps: [Adj; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
+                rk4::<M, Adj, NX, NU, NP>(xs, us, &ps, dt, substeps)
+            },
+            |i, j, v| {
+                if j < NX {
+                    lin.a[(i, j)] = v;
+                } else {
+                    lin.b[(i, j - NX)] = v;
+                }
+            },
+            |j, col, v| write_hessian(curv, j, col, v),
+        );
+        start += WIDTH;
+    }
+    symmetrise_curvature(curv);
+}
+
+/// The curvature `∇²_{(x,u)}(wᵀ y(x, u, p))` of a weighted stage output (the cost's part of the
+/// Lagrangian's Hessian beyond Gauss–Newton, with `w = dt·W r`). Allocation free once `tape`
+/// has held one evaluation.
+pub fn output_hessian<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    w: &SVector<f64, NY>,
+    tape: &mut Tape,
+    curv: &mut Curvature<NX, NU>,
+) where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    let mut start = 0;
+    while start < NX + NU {
+        second_order_sweep::<NX, NU, NY>(
+            x,
+            u,
+            w,
+            start,
+            tape,
+            |xs, us| {
+                let ps: [Adj; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
+                M::output(xs, us, &ps)
+            },
+            |_, _, _| {},
+            |j, col, v| write_hessian(curv, j, col, v),
+        );
+        start += WIDTH;
+    }
+    symmetrise_curvature(curv);
+}
+
+/// The curvature `∇²_x(wᵀ y_N(x, p))` of a weighted terminal output.
+pub fn terminal_output_hessian<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    x: &SVector<f64, NX>,
+    p: &SVector<f64, NP>,
+    w: &SVector<f64, NYN>,
+    tape: &mut Tape,
+) -> SMatrix<f64, NX, NX>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    let mut h = SMatrix::<f64, NX, NX>::zeros();
+    let none = SVector::<f64, 0>::zeros();
+    let mut start = 0;
+    while start < NX {
+        second_order_sweep::<NX, 0, NYN>(
+            x,
+            &none,
+            w,
+            start,
+            tape,
+            |xs, _| {
+                let ps: [Adj; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
+                M::terminal_output(xs, &ps)
+            },
+            |_, _, _| {},
+            |j, col, v| h[(j, col)] = v,
+        );
+        start += WIDTH;
+    }
+    (h + h.transpose()) * 0.5
+}
+
+/// Entry `(j, col)` of the `(x, u)` Hessian into its block. The mixed block is taken from the
+/// `u` rows; the `x`-row, `u`-column entries are its transpose (equal to rounding) and skipped.
+#[inline]
+fn write_hessian<const NX: usize, const NU: usize>(
+    curv: &mut Curvature<NX, NU>,
+    j: usize,
+    col: usize,
+    v: f64,
+) {
+    match (j < NX, col < NX) {
+        (true, true) => curv.xx[(j, col)] = v,
+        (false, true) => curv.ux[(j - NX, col)] = v,
+        (false, false) => curv.uu[(j - NX, col - NX)] = v,
+        (true, false) => {}
+    }
+}
+
+/// Averages the diagonal blocks with their transposes (the two halves agree to rounding).
+fn symmetrise_curvature<const NX: usize, const NU: usize>(curv: &mut Curvature<NX, NU>) {
+    curv.xx = (curv.xx + curv.xx.transpose()) * 0.5;
+    curv.uu = (curv.uu + curv.uu.transpose()) * 0.5;
 }

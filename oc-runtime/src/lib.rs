@@ -15,6 +15,7 @@
 #![deny(missing_docs)]
 
 pub mod adaptive;
+pub mod adjoint;
 pub mod estimation;
 mod finite;
 pub mod integrator;
@@ -22,6 +23,8 @@ pub mod model;
 pub mod qp;
 pub mod sim;
 pub mod sqp;
+#[cfg(test)]
+mod test_model;
 
 pub use model::Scalar;
 /// The model attribute: `#[oc::model]` with `use oc_runtime as oc;`.

@@ -408,14 +408,7 @@ impl super::ControllerBox for MpcController {
 
 /// A solver status as a snake-case name.
 pub fn status_name(s: SqpStatus) -> &'static str {
-    match s {
-        SqpStatus::Converged => "converged",
-        SqpStatus::RtiStep => "rti_step",
-        SqpStatus::MaxIterations => "max_iterations",
-        SqpStatus::QpFailure(_) => "qp_failure",
-        SqpStatus::LineSearchFailed => "line_search_failed",
-        SqpStatus::NonFiniteIterate => "non_finite_iterate",
-    }
+    s.name()
 }
 
 impl Controller for MpcController {

@@ -49,7 +49,7 @@ pub mod riccati;
 
 pub use self::clarabel::{ClarabelQpSettings, ClarabelQpSolver};
 pub use problem::{OcpQp, QpSolution, QpStage, QpTerminal};
-pub use riccati::{RiccatiSettings, RiccatiSolver};
+pub use riccati::{ReducedHessianCheck, RiccatiSettings, RiccatiSolver};
 
 use std::str::FromStr;
 
@@ -138,6 +138,31 @@ pub trait QpSolver<const NX: usize, const NU: usize>: Send {
         qp: &OcpQp<NX, NU>,
         sol: &mut QpSolution<NX, NU>,
     ) -> Result<QpInfo, QpError>;
+
+    /// The part of the next solve of `qp` that does not depend on its initial state `qp.x0`
+    /// (the RTI preparation), with the warm start in `sol`. A back end without such a split
+    /// prepares nothing. On `Err` (bad input) nothing is prepared.
+    fn prepare(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
+        let _ = (qp, sol);
+        Ok(())
+    }
+
+    /// Solves the QP [`QpSolver::prepare`] was called with, in which only `qp.x0` may have
+    /// changed since; without a preparation it is [`QpSolver::solve`].
+    fn solve_prepared(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError> {
+        self.solve(qp, sol)
+    }
+
+    /// Whether the next solves start from the guess in the solution (`warm_start`) and first
+    /// try its active set (`active_set_guess`); back ends without a warm start ignore it.
+    fn set_warm_start(&mut self, warm_start: bool, active_set_guess: bool) {
+        let _ = (warm_start, active_set_guess);
+    }
+
     /// The horizon `N` the solver was built for.
     fn horizon(&self) -> usize;
 }
@@ -229,6 +254,31 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
         match self {
             Self::Riccati(s) => s.solve(qp, sol),
             Self::Clarabel(s) => s.solve(qp, sol),
+        }
+    }
+
+    fn prepare(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
+        match self {
+            Self::Riccati(s) => s.prepare(qp, sol),
+            Self::Clarabel(s) => s.prepare(qp, sol),
+        }
+    }
+
+    fn solve_prepared(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError> {
+        match self {
+            Self::Riccati(s) => s.solve_prepared(qp, sol),
+            Self::Clarabel(s) => s.solve_prepared(qp, sol),
+        }
+    }
+
+    fn set_warm_start(&mut self, warm_start: bool, active_set_guess: bool) {
+        match self {
+            Self::Riccati(s) => s.set_warm_start(warm_start, active_set_guess),
+            Self::Clarabel(s) => s.set_warm_start(warm_start, active_set_guess),
         }
     }
 

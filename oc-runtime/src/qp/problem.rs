@@ -242,6 +242,22 @@ impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
             && self.lam_x_ub.len() == n + 1
     }
 
+    /// Copies `other` into `self` without allocating (both of the same horizon; entries beyond
+    /// the shorter of the two are left as they are).
+    pub fn copy_from(&mut self, other: &Self) {
+        fn copy<T: Copy>(a: &mut [T], b: &[T]) {
+            let n = a.len().min(b.len());
+            a[..n].copy_from_slice(&b[..n]);
+        }
+        copy(&mut self.x, &other.x);
+        copy(&mut self.u, &other.u);
+        copy(&mut self.pi, &other.pi);
+        copy(&mut self.lam_u_lb, &other.lam_u_lb);
+        copy(&mut self.lam_u_ub, &other.lam_u_ub);
+        copy(&mut self.lam_x_lb, &other.lam_x_lb);
+        copy(&mut self.lam_x_ub, &other.lam_x_ub);
+    }
+
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
         let fin = crate::finite::all_finite;

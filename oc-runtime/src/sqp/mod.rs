@@ -9,9 +9,11 @@
 //! ```
 //!
 //! Each SQP iteration linearises every interval (RK4 map and exact Jacobians by dual numbers,
-//! [`linearise`]), builds the stage-wise QP with the Gauss–Newton Hessian `dt·J'WJ`, solves it with
-//! the configured back end ([`crate::qp`]), and takes a step: full in RTI, with an ℓ1-merit
-//! backtracking line search in SQP ([`globalisation`]). It stops on the KKT residuals
+//! `linearise`), builds the stage-wise QP with the Gauss–Newton Hessian `dt·J'WJ` or the exact
+//! Hessian of the Lagrangian ([`Hessian`]), convexifies the exact one where the Riccati
+//! recursion finds it indefinite ([`regularise`]), solves the QP with the configured back end
+//! ([`crate::qp`]), and takes a step: full in RTI, with an ℓ1-merit line search and a
+//! second-order correction in the SQP ([`globalisation`]). It stops on scaled KKT residuals
 //! ([`termination`]). The real-time iteration splits one iteration into [`Solver::prepare`]
 //! (linearise and build the QP at the current guess) and [`Solver::feedback`] (embed the measured
 //! state, solve the QP, step), as in acados.
@@ -20,17 +22,20 @@
 //! setters do not allocate.
 
 pub mod globalisation;
-pub mod linearise;
+mod linearise;
 mod ocp;
+pub mod regularise;
+mod rti;
 mod settings;
+mod solve;
 mod solver;
 mod statistics;
 pub mod termination;
 
 pub use ocp::Ocp;
-pub use settings::{SolverConfig, SqpSettings};
+pub use settings::{Hessian, SolverConfig, SqpSettings};
 pub use solver::Solver;
-pub use statistics::{KktResiduals, SolveStats, SqpStatus};
+pub use statistics::{KktResiduals, KktTolerances, SolveStats, SqpStatus};
 
 use crate::qp::QpError;
 
@@ -86,6 +91,9 @@ pub enum SqpError {
     /// An impossible configuration (horizon 0, non-positive dt, …).
     #[error("invalid configuration: {0}")]
     Config(&'static str),
+    /// An SQP setting that cannot work (tolerance not positive, no iterations, …).
+    #[error("invalid setting: {0}")]
+    Setting(&'static str),
     /// The QP back end rejected its data.
     #[error("QP: {0}")]
     Qp(#[from] QpError),

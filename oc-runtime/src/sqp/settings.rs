@@ -1,30 +1,74 @@
-//! Construction-time configuration and per-solve options.
+//! Construction-time configuration and per-solve options, validated when they are set.
 
+use super::statistics::KktTolerances;
+use super::SqpError;
 use crate::qp::QpBackend;
 
-/// Options of the SQP iteration; may be changed between calls through [`super::Solver::settings_mut`].
+/// The Hessian of the Lagrangian in the QP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hessian {
+    /// Gauss–Newton `dt·J'WJ`: the cost's curvature only, positive semidefinite by construction,
+    /// no second derivatives. Converges linearly on problems with large residuals.
+    GaussNewton,
+    /// The exact Hessian `∇²f + Σ_k π_k'∇²F_k`, second derivatives by forward-over-reverse
+    /// automatic differentiation ([`crate::adjoint`]), convexified only when the Riccati
+    /// recursion finds the reduced Hessian not positive definite (see [`super::regularise`]).
+    Exact,
+}
+
+impl std::str::FromStr for Hessian {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().replace('_', "-").as_str() {
+            "gauss-newton" | "gn" => Ok(Hessian::GaussNewton),
+            "exact" => Ok(Hessian::Exact),
+            other => Err(format!(
+                "unknown Hessian `{other}` (expected `gauss-newton` or `exact`)"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Hessian {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Hessian::GaussNewton => "gauss-newton",
+            Hessian::Exact => "exact",
+        })
+    }
+}
+
+/// Options of the SQP iteration. Set them with [`super::Solver::set_settings`], which validates
+/// them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SqpSettings {
-    /// Maximum SQP iterations of [`super::Solver::solve`].
+    /// Maximum SQP iterations of [`super::Solver::solve`] (at least 1).
     pub max_iter: usize,
-    /// Tolerance on the stationarity residual (∞-norm of ∇L).
-    pub tol_stat: f64,
-    /// Tolerance on the dynamics residual (∞-norm of `F(x_k, u_k) − x_{k+1}`).
-    pub tol_eq: f64,
-    /// Tolerance on bound violations.
-    pub tol_ineq: f64,
-    /// Tolerance on complementarity (∞-norm of λ·slack).
-    pub tol_comp: f64,
-    /// Backtracking line search on the ℓ1 merit function in `solve` (RTI always takes full steps).
+    /// Tolerances of the scaled KKT residuals for [`super::SqpStatus::Converged`]
+    /// ([`super::termination`] gives the scaling).
+    pub tol: KktTolerances,
+    /// Tolerances below which a solve that reaches the iteration limit is still usable
+    /// ([`super::SqpStatus::Acceptable`]). At least `tol`.
+    pub acceptable_tol: KktTolerances,
+    /// The Hessian of the full SQP ([`super::Solver::solve`]).
+    pub hessian: Hessian,
+    /// The Hessian of the real-time iteration ([`super::Solver::prepare`]).
+    pub rti_hessian: Hessian,
+    /// Line search in `solve` (RTI always takes full steps). Without it, full steps are taken.
     pub line_search: bool,
-    /// Armijo sufficient-decrease constant.
+    /// Armijo sufficient-decrease constant of the merit function.
     pub armijo: f64,
-    /// Smallest step length tried before the step is accepted anyway (and reported).
+    /// Smallest step length the line search tries; below it, `solve` stops with
+    /// [`super::SqpStatus::LineSearchFailed`] and the step is not taken.
     pub min_step: f64,
+    /// Wall-clock budget of one [`super::Solver::solve`] (s), checked before every QP and
+    /// every trial point; `f64::INFINITY` for none.
+    pub max_time: f64,
     /// Warm start the QP from its previous solution (multipliers and primal guess, pushed into
     /// the interior). On by default: in the closed loop of `oc bench` it takes fewer
     /// interior-point iterations than a cold start (`oc bench --qp-cold-start`), with the same
-    /// tracking; every test passes either way.
+    /// tracking.
     pub qp_warm_start: bool,
     /// With the warm start, first try the QP's previous active set (`riccati` back end,
     /// [`crate::qp::RiccatiSettings::active_set_guess`]): when it still holds, one Riccati
@@ -35,15 +79,22 @@ pub struct SqpSettings {
 
 impl Default for SqpSettings {
     fn default() -> Self {
+        let tol = KktTolerances {
+            stat: 1e-6,
+            eq: 1e-8,
+            ineq: 1e-8,
+            comp: 1e-6,
+        };
         SqpSettings {
             max_iter: 50,
-            tol_stat: 1e-6,
-            tol_eq: 1e-8,
-            tol_ineq: 1e-8,
-            tol_comp: 1e-6,
+            tol,
+            acceptable_tol: tol.scaled(100.0),
+            hessian: Hessian::Exact,
+            rti_hessian: Hessian::GaussNewton,
             line_search: true,
             armijo: 1e-4,
-            min_step: 1e-3,
+            min_step: 1e-6,
+            max_time: f64::INFINITY,
             qp_warm_start: true,
             qp_active_set_guess: true,
         }
@@ -51,13 +102,47 @@ impl Default for SqpSettings {
 }
 
 impl SqpSettings {
-    /// All four KKT tolerances set to `tol` (the `oc solve --tol` option).
+    /// All four KKT tolerances set to `tol`, the acceptable ones to `100·tol` (the `oc solve
+    /// --tol` option).
     pub fn with_tol(mut self, tol: f64) -> Self {
-        self.tol_stat = tol;
-        self.tol_eq = tol;
-        self.tol_ineq = tol;
-        self.tol_comp = tol;
+        self.tol = KktTolerances::uniform(tol);
+        self.acceptable_tol = self.tol.scaled(100.0);
         self
+    }
+
+    /// Rejects settings that cannot work: tolerances that are not finite and positive, an
+    /// acceptable level below the tolerance, no iterations, a step constant outside `(0, 1)`,
+    /// a time budget that is NaN or not positive.
+    pub fn validate(&self) -> Result<(), SqpError> {
+        if self.max_iter == 0 {
+            return Err(SqpError::Setting("max_iter must be at least 1"));
+        }
+        if !self.tol.is_valid() {
+            return Err(SqpError::Setting("tolerances must be finite and positive"));
+        }
+        if !self.acceptable_tol.is_valid() {
+            return Err(SqpError::Setting(
+                "acceptable tolerances must be finite and positive",
+            ));
+        }
+        let (t, a) = (&self.tol, &self.acceptable_tol);
+        if a.stat < t.stat || a.eq < t.eq || a.ineq < t.ineq || a.comp < t.comp {
+            return Err(SqpError::Setting(
+                "acceptable tolerances must be at least the tolerances",
+            ));
+        }
+        if !(self.armijo > 0.0 && self.armijo < 1.0) {
+            return Err(SqpError::Setting("armijo must lie in (0, 1)"));
+        }
+        if !(self.min_step > 0.0 && self.min_step <= 1.0) {
+            return Err(SqpError::Setting("min_step must lie in (0, 1]"));
+        }
+        if self.max_time.is_nan() || self.max_time <= 0.0 {
+            return Err(SqpError::Setting(
+                "max_time must be positive (f64::INFINITY for none)",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -74,7 +159,7 @@ pub struct SolverConfig {
     pub qp: QpBackend,
     /// QP tolerance.
     pub qp_tol: f64,
-    /// QP iteration limit.
+    /// QP iteration limit (at least 1).
     pub qp_max_iter: usize,
     /// SQP options.
     pub sqp: SqpSettings,
@@ -98,5 +183,30 @@ impl SolverConfig {
     pub fn with_qp(mut self, qp: QpBackend) -> Self {
         self.qp = qp;
         self
+    }
+
+    /// Rejects a configuration that cannot work (see [`SqpSettings::validate`] for the SQP
+    /// options).
+    pub fn validate(&self) -> Result<(), SqpError> {
+        if self.horizon == 0 {
+            return Err(SqpError::Config("the horizon must be at least 1"));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(SqpError::Config("dt must be positive and finite"));
+        }
+        if self.substeps == Some(0) {
+            return Err(SqpError::Config("substeps must be at least 1"));
+        }
+        if !(self.qp_tol.is_finite() && self.qp_tol > 0.0) {
+            return Err(SqpError::Config(
+                "the QP tolerance must be finite and positive",
+            ));
+        }
+        if self.qp_max_iter == 0 {
+            return Err(SqpError::Config(
+                "the QP iteration limit must be at least 1",
+            ));
+        }
+        self.sqp.validate()
     }
 }

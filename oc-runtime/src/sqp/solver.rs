@@ -1,16 +1,19 @@
-//! The solver a user embeds: `generated::<model>::Solver` is this type for that model.
+//! The solver a user embeds: `generated::<model>::Solver` is this type for that model. This
+//! file holds its memory, the setters, the warm start and the getters; the full SQP is in
+//! `solve.rs`, the real-time iteration in `rti.rs` (as acados keeps `ocp_nlp_sqp` and
+//! `ocp_nlp_sqp_rti` apart).
 
 use std::marker::PhantomData;
 use std::time::Instant;
 
 use nalgebra::{SMatrix, SVector};
 
-use super::globalisation::{directional_terms, update_penalty};
-use super::linearise::{build_qp_cached, cost_and_defects, LinearisationCache};
+use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
-use super::settings::{SolverConfig, SqpSettings};
-use super::statistics::{KktResiduals, SolveStats, SqpStatus};
-use super::termination::kkt_residuals;
+use super::regularise::{Convexity, InertiaCorrection};
+use super::settings::{Hessian, SolverConfig, SqpSettings};
+use super::statistics::{SolveStats, SqpStatus};
+use super::termination::{kkt_residuals, Residuals};
 use super::SqpError;
 use crate::integrator::rk4_step;
 use crate::model::LeastSquares;
@@ -29,30 +32,39 @@ pub struct Solver<
 > where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
-    ocp: Ocp<NX, NU, NP, NY, NYN>,
-    dt: f64,
-    substeps: usize,
-    settings: SqpSettings,
-    x0: SVector<f64, NX>,
-    xs: Vec<SVector<f64, NX>>,
-    us: Vec<SVector<f64, NU>>,
-    xs_trial: Vec<SVector<f64, NX>>,
-    us_trial: Vec<SVector<f64, NU>>,
+    pub(super) ocp: Ocp<NX, NU, NP, NY, NYN>,
+    pub(super) dt: f64,
+    pub(super) substeps: usize,
+    pub(super) settings: SqpSettings,
+    pub(super) x0: SVector<f64, NX>,
+    pub(super) xs: Vec<SVector<f64, NX>>,
+    pub(super) us: Vec<SVector<f64, NU>>,
+    pub(super) xs_trial: Vec<SVector<f64, NX>>,
+    pub(super) us_trial: Vec<SVector<f64, NU>>,
+    /// Dynamics defects at the trial point (the second-order correction's offsets).
+    pub(super) defects_trial: Vec<SVector<f64, NX>>,
     /// The NLP multipliers (π, λ) at the current iterate.
-    mult: QpSolution<NX, NU>,
-    qp: OcpQp<NX, NU>,
-    qp_sol: QpSolution<NX, NU>,
-    qp_solver: AnyQpSolver<NX, NU>,
+    pub(super) mult: QpSolution<NX, NU>,
+    pub(super) qp: OcpQp<NX, NU>,
+    /// The QP step and its multipliers.
+    pub(super) qp_sol: QpSolution<NX, NU>,
+    /// The second-order correction's step.
+    pub(super) soc_sol: QpSolution<NX, NU>,
+    pub(super) qp_solver: AnyQpSolver<NX, NU>,
     /// The intervals' last linearisations, reused where the iterate recurs exactly (after a
-    /// converged solve and a shift, all but the last interval).
-    lin_cache: LinearisationCache<NX, NU, NP>,
+    /// converged solve and a shift, all but the last interval), and the second-order tape.
+    pub(super) lin: LinearisationMemory<NX, NU, NP>,
+    /// The exact Hessian's convexification.
+    pub(super) inertia: InertiaCorrection<NX, NU>,
     /// Merit penalty.
-    mu: f64,
+    pub(super) mu: f64,
     /// RTI: the QP is built at the current iterate and waits for `feedback`.
-    prepared: bool,
-    prepare_time: f64,
-    stats: SolveStats,
-    _model: PhantomData<M>,
+    pub(super) prepared: bool,
+    /// Whether the preparation built a QP the back end accepted.
+    pub(super) prepare_ok: bool,
+    pub(super) prepare_time: f64,
+    pub(super) stats: SolveStats,
+    pub(super) _model: PhantomData<M>,
 }
 
 fn finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
@@ -67,19 +79,9 @@ where
     /// A solver for horizon `config.horizon` and interval `config.dt`, with the model's control
     /// bounds and default parameters, zero references, identity weights and a zero initial guess.
     pub fn new(config: SolverConfig) -> Result<Self, SqpError> {
+        config.validate()?;
         let n = config.horizon;
-        if n == 0 {
-            return Err(SqpError::Config("the horizon must be at least 1"));
-        }
-        if !(config.dt.is_finite() && config.dt > 0.0) {
-            return Err(SqpError::Config("dt must be positive and finite"));
-        }
-        if config.substeps == Some(0) {
-            return Err(SqpError::Config("substeps must be at least 1"));
-        }
-        if !(config.qp_tol.is_finite() && config.qp_tol > 0.0) {
-            return Err(SqpError::Config("the QP tolerance must be positive"));
-        }
+        let substeps = config.substeps.unwrap_or(M::SUBSTEPS);
         let u_lb = SVector::from_column_slice(&M::CONTROL_LOWER);
         let u_ub = SVector::from_column_slice(&M::CONTROL_UPPER);
         let p = SVector::from_column_slice(&M::PARAM_DEFAULTS);
@@ -87,20 +89,24 @@ where
         let mut solver = Solver {
             ocp: Ocp::new(n, u_lb, u_ub, p),
             dt: config.dt,
-            substeps: config.substeps.unwrap_or(M::SUBSTEPS),
+            substeps,
             settings: config.sqp,
             x0: SVector::zeros(),
             xs: vec![SVector::zeros(); n + 1],
             us: vec![SVector::zeros(); n],
             xs_trial: vec![SVector::zeros(); n + 1],
             us_trial: vec![SVector::zeros(); n],
+            defects_trial: vec![SVector::zeros(); n],
             mult: QpSolution::new(n),
             qp: OcpQp::new(n),
             qp_sol: QpSolution::new(n),
+            soc_sol: QpSolution::new(n),
             qp_solver,
-            lin_cache: LinearisationCache::new(n),
+            lin: LinearisationMemory::new::<M>(n, config.dt, substeps),
+            inertia: InertiaCorrection::new(n),
             mu: 0.0,
             prepared: false,
+            prepare_ok: false,
             prepare_time: 0.0,
             stats: SolveStats::new(),
             _model: PhantomData,
@@ -268,9 +274,21 @@ where
         Ok(())
     }
 
-    /// SQP options (tolerances, iteration limit, line search) for the next calls.
-    pub fn settings_mut(&mut self) -> &mut SqpSettings {
-        &mut self.settings
+    /// The SQP options.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.settings
+    }
+
+    /// SQP options (tolerances, iteration limit, Hessian, line search, time budget) for the
+    /// next calls; rejected (and nothing changed) if [`SqpSettings::validate`] fails.
+    pub fn set_settings(&mut self, settings: SqpSettings) -> Result<(), SqpError> {
+        settings.validate()?;
+        if settings.rti_hessian != self.settings.rti_hessian {
+            self.invalidate();
+        }
+        self.settings = settings;
+        self.sync_qp_settings();
+        Ok(())
     }
 
     // ----- warm start -------------------------------------------------------------------------
@@ -288,6 +306,7 @@ where
         zero_solution(&mut self.mult);
         zero_solution(&mut self.qp_sol);
         self.mu = 0.0;
+        self.inertia.reset();
         self.prepared = false;
     }
 
@@ -308,7 +327,7 @@ where
         if !finite(&self.xs[n]) {
             self.xs[n] = self.xs[n - 1];
         }
-        self.lin_cache.shift();
+        self.lin.cache.shift();
         // Multipliers and the QP's warm start (with its active-set guess) move with the
         // stages; the last stage keeps its values.
         let (m, q) = (&mut self.mult, &mut self.qp_sol);
@@ -326,169 +345,63 @@ where
         self.prepared = false;
     }
 
-    fn invalidate(&mut self) {
+    pub(super) fn invalidate(&mut self) {
         self.prepared = false;
     }
 
-    // ----- solve --------------------------------------------------------------------------------
+    // ----- shared by the SQP and the RTI --------------------------------------------------------
 
-    /// Full SQP from the current guess to the KKT tolerances (or the iteration limit), starting
-    /// from `x̂_0` as set by [`Solver::set_x0`].
-    pub fn solve(&mut self) -> SolveStats {
-        let start = Instant::now();
-        let mut stats = SolveStats::new();
-        self.prepared = false;
-        for it in 0..=self.settings.max_iter {
-            let t = Instant::now();
-            let cost = build_qp_cached::<M, NX, NU, NP, NY, NYN>(
-                &self.ocp,
-                &self.xs,
-                &self.us,
-                self.dt,
-                self.substeps,
-                &mut self.lin_cache,
-                &mut self.qp,
-            );
-            self.qp.x0 = self.x0 - self.xs[0];
-            stats.time_linearise += t.elapsed().as_secs_f64();
-            stats.cost = cost;
-            stats.kkt = self.residuals();
-            if !cost.is_finite() {
-                stats.status = SqpStatus::NonFiniteIterate;
-                break;
-            }
-            if self.converged(&stats.kkt) {
-                stats.status = SqpStatus::Converged;
-                break;
-            }
-            if it == self.settings.max_iter {
-                break;
-            }
-            match self.qp_step(&mut stats, false) {
-                Ok(()) => {}
-                Err(status) => {
-                    stats.status = status;
-                    break;
-                }
-            }
-            stats.iterations += 1;
-            let (alpha, sufficient) = if self.settings.line_search {
-                match self.line_search(cost) {
-                    Some(step) => step,
-                    None => {
-                        stats.status = SqpStatus::NonFiniteIterate;
-                        break;
-                    }
-                }
-            } else {
-                (1.0, true)
-            };
-            stats.step = alpha;
-            self.take_step(alpha);
-            stats.status = if sufficient {
-                SqpStatus::MaxIterations
-            } else {
-                SqpStatus::LineSearchFailed
-            };
-        }
-        stats.time_total = start.elapsed().as_secs_f64();
-        self.stats = stats;
-        stats
-    }
-
-    /// RTI preparation: linearise and build the QP at the current (shifted) guess and, with the
-    /// `riccati` back end and the active-set guess, factorise it on the guessed active set.
-    /// Everything that does not need the new measurement.
-    pub fn prepare(&mut self) {
-        let t = Instant::now();
-        build_qp_cached::<M, NX, NU, NP, NY, NYN>(
+    /// Builds the QP at the current iterate with `hessian` (and the initial-state embedding);
+    /// returns the cost there.
+    pub(super) fn build(&mut self, hessian: Hessian) -> f64 {
+        let cost = build_qp::<M, NX, NU, NP, NY, NYN>(
             &self.ocp,
             &self.xs,
             &self.us,
+            &self.mult.pi,
+            hessian,
             self.dt,
             self.substeps,
-            &mut self.lin_cache,
+            &mut self.lin,
             &mut self.qp,
         );
-        // The QP's own preparation (with the active-set guess: its factorisation); `x0` only
-        // enters in the feedback. Bad data is reported by the feedback's solve.
-        self.sync_qp_settings();
-        if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
-            let _ = s.prepare(&self.qp, &self.qp_sol);
-        }
-        self.prepared = true;
-        self.prepare_time = t.elapsed().as_secs_f64();
-    }
-
-    /// RTI feedback: embed the measured state `x0`, solve the prepared QP and take the full step.
-    /// Calls [`Solver::prepare`] first if the problem changed since the last preparation.
-    /// On a rejected `x0` nothing changes.
-    pub fn feedback(&mut self, x0: &SVector<f64, NX>) -> Result<SolveStats, SqpError> {
-        if !finite(x0) {
-            return Err(SqpError::NonFinite {
-                what: "x0",
-                stage: 0,
-            });
-        }
-        let start = Instant::now();
-        let mut stats = SolveStats::new();
-        if !self.prepared {
-            self.prepare();
-        }
-        stats.time_linearise = self.prepare_time;
-        self.x0 = *x0;
         self.qp.x0 = self.x0 - self.xs[0];
-        stats.kkt = self.residuals();
-        stats.status = SqpStatus::RtiStep;
-        match self.qp_step(&mut stats, true) {
-            Ok(()) => {
-                self.take_step(1.0);
-                stats.iterations = 1;
-                stats.step = 1.0;
-            }
-            Err(status) => stats.status = status,
-        }
-        self.prepared = false;
-        stats.time_total = start.elapsed().as_secs_f64() + self.prepare_time;
-        self.prepare_time = 0.0;
-        self.stats = stats;
-        Ok(stats)
+        cost
     }
 
-    fn converged(&self, kkt: &KktResiduals) -> bool {
-        let s = &self.settings;
-        kkt.stat <= s.tol_stat
-            && kkt.eq <= s.tol_eq
-            && kkt.ineq <= s.tol_ineq
-            && kkt.comp <= s.tol_comp
+    /// KKT residuals at the current iterate (the QP must be built there).
+    pub(super) fn residuals(&self) -> Residuals {
+        kkt_residuals(&self.qp, &self.mult)
     }
 
-    /// KKT residuals at the current iterate (the QP must be built there); the initial-state
-    /// embedding counts as a dynamics residual.
-    fn residuals(&self) -> KktResiduals {
-        let mut r = kkt_residuals(&self.qp, &self.mult);
-        r.eq = r.eq.max(self.qp.x0.amax());
-        r
-    }
-
-    /// Solves the built QP into `qp_sol`; on failure the iterate is untouched.
-    /// With `prepared`, the QP back end's RTI preparation of this QP (all but `x0`) is used.
-    fn qp_step(&mut self, stats: &mut SolveStats, prepared: bool) -> Result<(), SqpStatus> {
+    /// Solves the built QP into `out`; on failure the iterate is untouched. With `prepared`,
+    /// the QP back end's RTI preparation of this QP (all but `x0`) is used.
+    pub(super) fn qp_solve(
+        &mut self,
+        stats: &mut SolveStats,
+        prepared: bool,
+        soc: bool,
+    ) -> Result<(), SqpStatus> {
         let t = Instant::now();
-        self.sync_qp_settings();
-        let result = match &mut self.qp_solver {
-            AnyQpSolver::Riccati(s) if prepared => s.solve_prepared(&self.qp, &mut self.qp_sol),
-            other => other.solve(&self.qp, &mut self.qp_sol),
+        let out = if soc {
+            &mut self.soc_sol
+        } else {
+            &mut self.qp_sol
+        };
+        let result = if prepared {
+            self.qp_solver.solve_prepared(&self.qp, out)
+        } else {
+            self.qp_solver.solve(&self.qp, out)
         };
         stats.time_qp += t.elapsed().as_secs_f64();
         match result {
             Ok(info) => {
                 stats.qp_iterations += info.iterations;
                 stats.qp_active_set_hits += usize::from(info.active_set_guess);
-                if info.status != QpStatus::Solved && info.status != QpStatus::MaxIterations {
+                if info.status != QpStatus::Solved {
                     return Err(SqpStatus::QpFailure(info.status));
                 }
-                if !self.qp_sol.is_finite() {
+                if !out.is_finite() {
                     return Err(SqpStatus::NonFiniteIterate);
                 }
                 Ok(())
@@ -499,54 +412,15 @@ where
     }
 
     /// The QP back end's warm-start options from the SQP settings.
-    fn sync_qp_settings(&mut self) {
-        if let AnyQpSolver::Riccati(s) = &mut self.qp_solver {
-            let r = s.settings_mut();
-            r.warm_start = self.settings.qp_warm_start;
-            r.active_set_guess = self.settings.qp_warm_start && self.settings.qp_active_set_guess;
-        }
-    }
-
-    /// Backtracking on the ℓ1 merit function: the accepted step and whether it gave sufficient
-    /// decrease (`false`: the minimum step, taken anyway); `None` when no finite trial point was
-    /// found.
-    fn line_search(&mut self, cost: f64) -> Option<(f64, bool)> {
-        let (grad_d, defects) = directional_terms(&self.qp, &self.qp_sol);
-        self.mu = update_penalty(self.mu, &self.qp_sol.pi);
-        let phi0 = cost + self.mu * defects;
-        let slope = grad_d - self.mu * defects;
-        // Near the solution the decrease is at rounding level: allow for it.
-        let roundoff = 16.0 * f64::EPSILON * phi0.abs();
-        let mut alpha = 1.0;
-        loop {
-            for k in 0..self.xs.len() {
-                self.xs_trial[k] = self.xs[k] + self.qp_sol.x[k] * alpha;
-            }
-            for k in 0..self.us.len() {
-                self.us_trial[k] = self.us[k] + self.qp_sol.u[k] * alpha;
-            }
-            let (c, d) = cost_and_defects::<M, NX, NU, NP, NY, NYN>(
-                &self.ocp,
-                &self.xs_trial,
-                &self.us_trial,
-                self.dt,
-                self.substeps,
-            );
-            let phi = c + self.mu * d;
-            if phi.is_finite()
-                && (slope >= 0.0 || phi <= phi0 + self.settings.armijo * alpha * slope + roundoff)
-            {
-                return Some((alpha, true));
-            }
-            if 0.5 * alpha < self.settings.min_step {
-                return phi.is_finite().then_some((alpha, false));
-            }
-            alpha *= 0.5;
-        }
+    pub(super) fn sync_qp_settings(&mut self) {
+        self.qp_solver.set_warm_start(
+            self.settings.qp_warm_start,
+            self.settings.qp_active_set_guess,
+        );
     }
 
     /// `z += α d`, multipliers `m += α (m_qp − m)`.
-    fn take_step(&mut self, alpha: f64) {
+    pub(super) fn take_step(&mut self, alpha: f64) {
         for (x, dx) in self.xs.iter_mut().zip(&self.qp_sol.x) {
             *x += dx * alpha;
         }
@@ -613,14 +487,26 @@ where
         self.qp_solver.backend()
     }
 
+    /// Inertia correction of the exact-Hessian QP for the back end in use
+    /// ([`super::regularise`]): the shift applied, or `None` if none made it convex.
+    pub(super) fn convexify(&mut self) -> Option<f64> {
+        let convexity = match self.qp_solver.backend() {
+            QpBackend::Riccati => Convexity::Reduced,
+            QpBackend::Clarabel => Convexity::Stagewise,
+        };
+        self.inertia.apply(&mut self.qp, convexity)
+    }
+
     /// The objective at the current iterate.
     pub fn cost(&self) -> f64 {
         cost_and_defects::<M, NX, NU, NP, NY, NYN>(
             &self.ocp,
+            &self.x0,
             &self.xs,
             &self.us,
             self.dt,
             self.substeps,
+            None,
         )
         .0
     }

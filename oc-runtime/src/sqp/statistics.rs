@@ -3,39 +3,102 @@
 use crate::qp::QpStatus;
 
 /// Outcome of a solve / feedback.
+///
+/// Only [`SqpStatus::Converged`], [`SqpStatus::Acceptable`] and [`SqpStatus::RtiStep`] are
+/// usable ([`SqpStatus::is_usable`]); every other status says why the solve stopped, with the
+/// last accepted iterate kept (never a rejected trial point).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SqpStatus {
-    /// KKT residuals below the tolerances.
+    /// Every scaled KKT residual is finite and below [`super::SqpSettings::tol`].
     Converged,
+    /// The iteration limit was reached with every scaled KKT residual below
+    /// [`super::SqpSettings::acceptable_tol`] (as IPOPT's "solved to acceptable level").
+    Acceptable,
     /// One real-time iteration was taken (RTI does not test convergence).
     RtiStep,
-    /// Iteration limit reached; the iterate is the last accepted one.
+    /// The iteration limit was reached with residuals above the acceptable level.
     MaxIterations,
-    /// The QP back end did not solve the subproblem; the iterate is unchanged by that iteration.
+    /// The wall-clock budget [`super::SqpSettings::max_time`] ran out; the iterate is the last
+    /// accepted one.
+    TimeLimit,
+    /// The QP back end did not solve the subproblem (including its own iteration limit); the
+    /// iterate is unchanged by that iteration.
     QpFailure(QpStatus),
-    /// The line search reached its minimum step without sufficient decrease; the step was taken.
+    /// No step length gave sufficient progress; the step was not taken.
     LineSearchFailed,
-    /// A trial iterate was not finite; it was rejected and the last finite iterate kept.
+    /// A model evaluation, a residual or an iterate was not finite; the last finite iterate is
+    /// kept.
     NonFiniteIterate,
 }
 
 impl SqpStatus {
-    /// Whether the solution can be used (converged, an RTI step, or the iteration limit).
+    /// Whether the solution can be used: converged, acceptable, or an RTI step.
     pub fn is_usable(self) -> bool {
         matches!(
             self,
-            SqpStatus::Converged | SqpStatus::RtiStep | SqpStatus::MaxIterations
+            SqpStatus::Converged | SqpStatus::Acceptable | SqpStatus::RtiStep
         )
+    }
+
+    /// The status as its snake-case name (`"converged"`, `"qp_failure"`, …), as in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            SqpStatus::Converged => "converged",
+            SqpStatus::Acceptable => "acceptable",
+            SqpStatus::RtiStep => "rti_step",
+            SqpStatus::MaxIterations => "max_iterations",
+            SqpStatus::TimeLimit => "time_limit",
+            SqpStatus::QpFailure(_) => "qp_failure",
+            SqpStatus::LineSearchFailed => "line_search_failed",
+            SqpStatus::NonFiniteIterate => "non_finite_iterate",
+        }
     }
 }
 
-/// ∞-norms of the KKT conditions of the NLP at the current iterate and multipliers.
+impl std::fmt::Display for SqpStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SqpStatus::QpFailure(q) => write!(f, "qp_failure ({q:?})"),
+            s => f.write_str(s.name()),
+        }
+    }
+}
+
+/// ∞-norms of the KKT conditions of the NLP at an iterate and its multipliers.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct KktResiduals {
     /// Stationarity of the Lagrangian.
     pub stat: f64,
-    /// Dynamics (continuity) residual.
+    /// Dynamics (continuity) residual, with the initial-state embedding.
+    pub eq: f64,
+    /// Bound violation.
+    pub ineq: f64,
+    /// Complementarity (largest `λ_i · slack_i`).
+    pub comp: f64,
+}
+
+impl KktResiduals {
+    /// Whether every residual is finite and at most its tolerance (NaN never is).
+    pub fn within(&self, tol: &KktTolerances) -> bool {
+        self.stat <= tol.stat && self.eq <= tol.eq && self.ineq <= tol.ineq && self.comp <= tol.comp
+    }
+
+    /// Whether every residual is finite.
+    pub fn is_finite(&self) -> bool {
+        self.stat.is_finite()
+            && self.eq.is_finite()
+            && self.ineq.is_finite()
+            && self.comp.is_finite()
+    }
+}
+
+/// Tolerances on the four KKT residuals ([`KktResiduals`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct KktTolerances {
+    /// Stationarity.
+    pub stat: f64,
+    /// Dynamics residual.
     pub eq: f64,
     /// Bound violation.
     pub ineq: f64,
@@ -43,24 +106,61 @@ pub struct KktResiduals {
     pub comp: f64,
 }
 
+impl KktTolerances {
+    /// All four at `tol`.
+    pub const fn uniform(tol: f64) -> Self {
+        Self {
+            stat: tol,
+            eq: tol,
+            ineq: tol,
+            comp: tol,
+        }
+    }
+
+    /// Every tolerance multiplied by `factor`.
+    pub fn scaled(self, factor: f64) -> Self {
+        Self {
+            stat: self.stat * factor,
+            eq: self.eq * factor,
+            ineq: self.ineq * factor,
+            comp: self.comp * factor,
+        }
+    }
+
+    /// Whether every tolerance is finite and positive.
+    pub fn is_valid(&self) -> bool {
+        [self.stat, self.eq, self.ineq, self.comp]
+            .iter()
+            .all(|t| t.is_finite() && *t > 0.0)
+    }
+}
+
 /// Statistics of one call.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SolveStats {
     /// Outcome.
     pub status: SqpStatus,
-    /// SQP iterations (QP solves).
+    /// SQP iterations (QP solves of accepted or rejected steps).
     pub iterations: usize,
     /// QP iterations, summed (a QP solved on its guessed active set counts its Riccati solves).
     pub qp_iterations: usize,
     /// QPs solved on the active set of their warm start
     /// ([`super::SqpSettings::qp_active_set_guess`]).
     pub qp_active_set_hits: usize,
-    /// KKT residuals at the returned iterate (for RTI: before the step).
+    /// Second-order corrections tried by the line search.
+    pub soc_steps: usize,
+    /// KKT residuals at the returned iterate (for RTI: before the step), unscaled.
     pub kkt: KktResiduals,
+    /// The same residuals scaled as the termination test sees them (stationarity and
+    /// complementarity divided by the size of the multipliers and gradients, see
+    /// [`super::termination`]).
+    pub kkt_scaled: KktResiduals,
     /// Objective at the returned iterate.
     pub cost: f64,
     /// Last accepted step length.
     pub step: f64,
+    /// Largest Hessian regularisation added in the call (0 if none).
+    pub regularisation: f64,
     /// Time spent linearising and building QPs (s).
     pub time_linearise: f64,
     /// Time spent in the QP back end (s).
@@ -76,9 +176,12 @@ impl SolveStats {
             iterations: 0,
             qp_iterations: 0,
             qp_active_set_hits: 0,
+            soc_steps: 0,
             kkt: KktResiduals::default(),
+            kkt_scaled: KktResiduals::default(),
             cost: 0.0,
             step: 0.0,
+            regularisation: 0.0,
             time_linearise: 0.0,
             time_qp: 0.0,
             time_total: 0.0,

@@ -1,40 +1,95 @@
-//! KKT residuals of the NLP at an iterate, from the QP data built there (`linearise::build_qp`):
-//! the QP's gradients are the NLP's exact cost gradients, its `c_k` the dynamics defects and its
-//! shifted bounds the slacks. Sign convention as in [`crate::qp`]:
+//! KKT residuals of the NLP at an iterate, and their scaling for the termination test.
+//!
+//! The residuals come from the QP data built at the iterate (`linearise`): the QP's gradients
+//! are the NLP's exact cost gradients, its `c_k` the dynamics defects and its shifted bounds the
+//! slacks. Sign convention as in [`crate::qp`]:
 //!
 //! ```text
 //! ∇_u_k L = r_k + B_k'π_k + λ^u_ub − λ^u_lb
 //! ∇_x_k L = q_k + A_k'π_k − π_{k−1} + λ^x_ub − λ^x_lb      (k = 1..N−1; x_N without A'π)
 //! ```
+//!
+//! # Scaling
+//!
+//! An absolute stationarity tolerance is not reachable when the multipliers are large (a cost
+//! of 1e3–1e4 gives multipliers of that size, and `∇L` sums terms of their size). As IPOPT does
+//! (Wächter & Biegler 2006, eq. 5), the termination test divides
+//!
+//! - stationarity by `s_d = max(s_max, mean |π, λ|) / s_max`, the mean over the dynamics
+//!   multipliers and the multipliers of the finite bounds;
+//! - complementarity by `s_c = max(s_max, mean |λ|) / s_max`;
+//!
+//! with `s_max = 100` ([`S_MAX`]): problems whose multipliers are on average below 100 are tested
+//! on absolute residuals. The dynamics residual and the bound violation stay absolute (state and
+//! input units). Every reduction propagates NaN: a non-finite residual never passes a test.
 
 use nalgebra::SVector;
 
 use super::statistics::KktResiduals;
 use crate::qp::{OcpQp, QpSolution};
 
-/// The residuals for multipliers `m` (π, λ) at the point where `qp` was built.
-pub fn kkt_residuals<const NX: usize, const NU: usize>(
+/// IPOPT's `s_max`: the mean multiplier size from which residuals are scaled.
+pub const S_MAX: f64 = 100.0;
+
+/// `max` that propagates NaN (`f64::max` drops it).
+#[inline]
+pub(crate) fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// ∞-norm that propagates NaN.
+#[inline]
+pub(crate) fn amax<const D: usize>(v: &SVector<f64, D>) -> f64 {
+    v.iter().fold(0.0, |m, x| nan_max(m, x.abs()))
+}
+
+/// The unscaled residuals, and the scaled ones the termination test uses.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Residuals {
+    pub raw: KktResiduals,
+    pub scaled: KktResiduals,
+}
+
+/// The residuals for multipliers `m` (π, λ) at the point where `qp` was built, with the
+/// initial-state embedding `qp.x0` counted as a dynamics residual.
+pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
     m: &QpSolution<NX, NU>,
-) -> KktResiduals {
+) -> Residuals {
     let n = qp.stages.len();
-    let mut res = KktResiduals::default();
-    let bound = |lb: f64, ub: f64, l_lb: f64, l_ub: f64, res: &mut KktResiduals| {
+    let mut res = KktResiduals {
+        eq: amax(&qp.x0),
+        ..KktResiduals::default()
+    };
+    // Sums of |π| and |λ| (finite bounds) and their counts, for the scales.
+    let (mut sum_pi, mut sum_lam, mut n_lam) = (0.0_f64, 0.0_f64, 0usize);
+    let mut bound = |lb: f64, ub: f64, l_lb: f64, l_ub: f64, res: &mut KktResiduals| {
         // lb, ub are the shifted bounds: lb = lower − z ≤ 0 and ub = upper − z ≥ 0 when feasible.
         if lb.is_finite() {
-            res.ineq = res.ineq.max(lb);
-            res.comp = res.comp.max((l_lb * lb).abs());
+            res.ineq = nan_max(res.ineq, lb);
+            res.comp = nan_max(res.comp, (l_lb * lb).abs());
+            sum_lam += l_lb.abs();
+            n_lam += 1;
         }
         if ub.is_finite() {
-            res.ineq = res.ineq.max(-ub);
-            res.comp = res.comp.max((l_ub * ub).abs());
+            res.ineq = nan_max(res.ineq, -ub);
+            res.comp = nan_max(res.comp, (l_ub * ub).abs());
+            sum_lam += l_ub.abs();
+            n_lam += 1;
         }
     };
     for k in 0..n {
         let st = &qp.stages[k];
-        res.eq = res.eq.max(st.c.amax());
-        let gu = st.rv + st.b.tr_mul(&m.pi[k]) + m.lam_u_ub[k] - m.lam_u_lb[k];
-        res.stat = res.stat.max(gu.amax());
+        res.eq = nan_max(res.eq, amax(&st.c));
+        let btpi = st.b.tr_mul(&m.pi[k]);
+        let lam_u = m.lam_u_ub[k] - m.lam_u_lb[k];
+        let gu = st.rv + btpi + lam_u;
+        res.stat = nan_max(res.stat, amax(&gu));
+        sum_pi += m.pi[k].lp_norm(1);
         for i in 0..NU {
             bound(
                 st.u_lb[i],
@@ -45,8 +100,10 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
             );
         }
         if k > 0 {
-            let gx = st.qv + st.a.tr_mul(&m.pi[k]) - m.pi[k - 1] + m.lam_x_ub[k] - m.lam_x_lb[k];
-            res.stat = res.stat.max(gx.amax());
+            let atpi = st.a.tr_mul(&m.pi[k]);
+            let lam_x = m.lam_x_ub[k] - m.lam_x_lb[k];
+            let gx = st.qv + atpi - m.pi[k - 1] + lam_x;
+            res.stat = nan_max(res.stat, amax(&gx));
             for i in 0..NX {
                 bound(
                     st.x_lb[i],
@@ -60,8 +117,9 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
     }
     let t = &qp.terminal;
     let prev = if n > 0 { m.pi[n - 1] } else { SVector::zeros() };
-    let gx = t.qv - prev + m.lam_x_ub[n] - m.lam_x_lb[n];
-    res.stat = res.stat.max(gx.amax());
+    let lam_x = m.lam_x_ub[n] - m.lam_x_lb[n];
+    let gx = t.qv - prev + lam_x;
+    res.stat = nan_max(res.stat, amax(&gx));
     if n > 0 {
         for i in 0..NX {
             bound(
@@ -73,5 +131,41 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
             );
         }
     }
-    res
+    // NaN sums propagate through the divisions below (`f64::max` would drop them).
+    let mean = |sum: f64, count: usize| if count == 0 { 0.0 } else { sum / count as f64 };
+    let scale = |m: f64| {
+        if m.is_nan() {
+            f64::NAN
+        } else {
+            m.max(S_MAX) / S_MAX
+        }
+    };
+    let s_d = scale(mean(sum_pi + sum_lam, n * NX + n_lam));
+    let s_c = scale(mean(sum_lam, n_lam));
+    let scaled = KktResiduals {
+        stat: res.stat / s_d,
+        eq: res.eq,
+        ineq: res.ineq,
+        comp: res.comp / s_c,
+    };
+    Residuals { raw: res, scaled }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nan_is_never_dropped() {
+        assert!(nan_max(1.0, f64::NAN).is_nan());
+        assert!(nan_max(f64::NAN, 1.0).is_nan());
+        assert!(amax(&SVector::<f64, 3>::new(1.0, f64::NAN, -5.0)).is_nan());
+        assert_eq!(amax(&SVector::<f64, 3>::new(1.0, 2.0, -5.0)), 5.0);
+        let mut qp = OcpQp::<2, 1>::new(2);
+        let m = QpSolution::<2, 1>::new(2);
+        qp.stages[1].qv[0] = f64::NAN;
+        let r = kkt_residuals(&qp, &m);
+        assert!(r.raw.stat.is_nan() && r.scaled.stat.is_nan());
+        assert!(!r.scaled.within(&super::super::KktTolerances::uniform(1.0)));
+    }
 }

@@ -180,20 +180,23 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
     }
 }
 
-/// Largest regularisation tried before giving up, relative to the matrix scale.
-const REG_MAX_REL: f64 = 1e-4;
+/// Largest regularisation the interior-point method tries before giving up, relative to the
+/// matrix scale.
+pub(crate) const REG_MAX_REL: f64 = 1e-4;
 
 /// Backward Riccati factorisation. `reg` is added to the diagonal of every `R + B'PB`; if a
-/// Cholesky factorisation still fails, the regularisation is raised (×100 per retry) up to
-/// `1e-4 · (1 + max diag)`. With `fixed`, the inputs it marks are held at its values
-/// ([`FixedInputs`]). Returns the largest regularisation used, or `Err(k)` with the stage
-/// where the reduced Hessian is not positive definite.
+/// Cholesky factorisation still fails, the regularisation is raised (×100 per retry, at most
+/// five retries) up to `reg_max_rel · (1 + max diag)`. With `fixed`, the inputs it marks are
+/// held at its values ([`FixedInputs`]). Returns the largest regularisation used, or `Err(k)`
+/// with the stage where the reduced Hessian is not positive definite or not finite (a pivot
+/// that overflowed from finite data never loops: it fails at once).
 #[inline(never)]
 pub(crate) fn factorize<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
     data: &[StageData<NX, NU>],
     rhs: &[NewtonStage<NX, NU>],
     reg: f64,
+    reg_max_rel: f64,
     fixed: Option<&[FixedInputs<NU>]>,
     fac: &mut [StageFactor<NX, NU>],
 ) -> Result<f64, usize> {
@@ -224,7 +227,11 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
             fix_inputs(f, &mut huu, &mut lxu, cur);
         }
         let scale = 1.0 + (0..NU).fold(0.0_f64, |m, i| m.max(huu[(i, i)].abs()));
+        if !scale.is_finite() {
+            return Err(k);
+        }
         let mut r = reg.max(0.0);
+        let mut retries = 0;
         let luu = loop {
             let mut h = huu;
             for i in 0..NU {
@@ -234,7 +241,8 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
                 break h;
             }
             r = if r <= 0.0 { 1e-12 * scale } else { r * 100.0 };
-            if r.is_nan() || r > REG_MAX_REL * scale {
+            retries += 1;
+            if !r.is_finite() || r > reg_max_rel * scale || retries > 5 {
                 return Err(k);
             }
         };

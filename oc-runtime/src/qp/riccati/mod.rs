@@ -26,11 +26,13 @@
 //! All workspace is sized in [`RiccatiSolver::new`]; [`QpSolver::solve`] does not allocate.
 
 pub(crate) mod factor;
+mod inertia;
 pub(crate) mod kernels;
 pub(crate) mod residuals;
 pub(crate) mod variables;
 
 use self::factor::{FixedInputs, NewtonStage, StageData, StageFactor};
+pub use self::inertia::ReducedHessianCheck;
 use self::residuals::{ResNorms, StageRes};
 use self::variables::{BoxData, BoxVars, StageVars};
 
@@ -166,7 +168,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// [`RiccatiSettings::active_set_guess`] the factorisation on the active set of the warm
     /// start in `sol`. [`RiccatiSolver::solve_prepared`] then needs only the solve. On `Err`
     /// (bad input) nothing is prepared.
-    pub fn prepare(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
+    fn prepare_impl(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &QpSolution<NX, NU>,
+    ) -> Result<(), QpError> {
         self.prepared = None;
         self.check(qp, sol)?;
         let m = self.setup_bounds(qp);
@@ -183,7 +189,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// Solves the QP that [`RiccatiSolver::prepare`] was called with, in which only `qp.x0`
     /// may have changed since; without a preparation it is [`QpSolver::solve`]. If the guessed
     /// active set does not hold, the interior-point method runs as in `solve`.
-    pub fn solve_prepared(
+    fn solve_prepared_impl(
         &mut self,
         qp: &OcpQp<NX, NU>,
         sol: &mut QpSolution<NX, NU>,
@@ -439,7 +445,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 break (QpStatus::NumericalFailure, nr);
             }
             if nr.lam_max > LAM_INFEASIBLE && !self.primal_converged(&nr) {
-                break (QpStatus::PrimalInfeasible, nr);
+                break (self.infeasible_or_failed(qp), nr);
             }
             if nr.z_max > Z_UNBOUNDED {
                 break (QpStatus::DualInfeasible, nr);
@@ -448,7 +454,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 let status = if self.primal_converged(&nr) {
                     QpStatus::NumericalFailure
                 } else {
-                    QpStatus::PrimalInfeasible
+                    self.infeasible_or_failed(qp)
                 };
                 break (status, nr);
             }
@@ -464,6 +470,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 &self.data,
                 &self.rhs,
                 self.settings.reg,
+                factor::REG_MAX_REL,
                 None,
                 &mut self.fac,
             ) {
@@ -514,6 +521,86 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         self.last_reg = last_reg;
         self.write_solution(sol);
         info(status, iterations, &nr, qp.objective(sol), false)
+    }
+
+    /// [`QpStatus::PrimalInfeasible`] if the current multipliers, normalised, certify that the
+    /// constraints are inconsistent; else [`QpStatus::NumericalFailure`].
+    ///
+    /// Farkas: the constraints are infeasible exactly when some `(π, λ ≥ 0)` makes the
+    /// Lagrangian of the constraints alone independent of the free variables,
+    ///
+    /// ```text
+    /// B_k'π_k + λu_ub − λu_lb = 0,   A_k'π_k − π_{k−1} + λx_ub − λx_lb = 0 (x_N: no A'π),
+    /// ```
+    ///
+    /// with a positive value `Σ π_k'c_k + π_0'A_0 x0 + λ_lb'lb − λ_ub'ub > 0` (a ray along which
+    /// the dual is unbounded). Boxes with `lb ≤ ub` on the inputs alone never admit one, so a QP
+    /// whose only inequalities are input boxes is never reported infeasible.
+    fn infeasible_or_failed(&self, qp: &OcpQp<NX, NU>) -> QpStatus {
+        let n = self.n;
+        if !(1..=n).any(|k| self.bx[k].active) {
+            return QpStatus::NumericalFailure;
+        }
+        let mut scale = 0.0_f64;
+        for v in &self.it {
+            for x in
+                v.pi.iter()
+                    .chain(v.bx.lam_lb.iter())
+                    .chain(v.bx.lam_ub.iter())
+            {
+                scale = scale.max(x.abs());
+            }
+            for x in v.bu.lam_lb.iter().chain(v.bu.lam_ub.iter()) {
+                scale = scale.max(x.abs());
+            }
+        }
+        if !(scale.is_finite() && scale > 0.0) {
+            return QpStatus::NumericalFailure;
+        }
+        let (mut stat, mut data_scale, mut value) = (0.0_f64, 1.0_f64, 0.0);
+        let box_value = |b: &BoxData<NX>, v: &BoxVars<NX>| -> f64 {
+            (0..NX)
+                .map(|i| b.m_lb[i] * v.lam_lb[i] * b.lb[i] - b.m_ub[i] * v.lam_ub[i] * b.ub[i])
+                .sum()
+        };
+        let box_value_u = |b: &BoxData<NU>, v: &BoxVars<NU>| -> f64 {
+            (0..NU)
+                .map(|i| b.m_lb[i] * v.lam_lb[i] * b.lb[i] - b.m_ub[i] * v.lam_ub[i] * b.ub[i])
+                .sum()
+        };
+        for k in 0..=n {
+            let v = &self.it[k];
+            let lam_x = v.bx.lam_ub.component_mul(&self.bx[k].m_ub)
+                - v.bx.lam_lb.component_mul(&self.bx[k].m_lb);
+            if k < n {
+                let st = &qp.stages[k];
+                let lam_u = v.bu.lam_ub.component_mul(&self.bu[k].m_ub)
+                    - v.bu.lam_lb.component_mul(&self.bu[k].m_lb);
+                stat = stat.max((st.b.tr_mul(&v.pi) + lam_u).amax());
+                value += v.pi.dot(&st.c) + box_value_u(&self.bu[k], &v.bu);
+                data_scale = data_scale
+                    .max(st.a.amax())
+                    .max(st.b.amax())
+                    .max(st.c.amax());
+                if k == 0 {
+                    value += v.pi.dot(&(st.a * qp.x0));
+                }
+            }
+            if k > 0 {
+                let mut g = lam_x - self.it[k - 1].pi;
+                if k < n {
+                    g += qp.stages[k].a.tr_mul(&v.pi);
+                }
+                stat = stat.max(g.amax());
+                value += box_value(&self.bx[k], &v.bx);
+            }
+        }
+        let (stat, value) = (stat / scale, value / scale);
+        if stat <= 1e-6 * data_scale && value > 1e-6 * data_scale {
+            QpStatus::PrimalInfeasible
+        } else {
+            QpStatus::NumericalFailure
+        }
     }
 
     /// Sets `self.fixed` to the active set of the warm start in `sol` (the input bounds with a
@@ -603,6 +690,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             &self.data,
             &self.rhs,
             self.settings.reg,
+            factor::REG_MAX_REL,
             Some(&self.fixed),
             &mut self.fac,
         )
@@ -759,6 +847,27 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for RiccatiSolver<NX, NU
         self.check(qp, sol)?;
         self.prepared = None;
         Ok(self.run(qp, sol))
+    }
+
+    /// The RTI preparation: the bounds and stage data, and with
+    /// [`RiccatiSettings::active_set_guess`] the factorisation on the active set of the warm
+    /// start in `sol`, so that [`QpSolver::solve_prepared`] needs only the solve.
+    fn prepare(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
+        self.prepare_impl(qp, sol)
+    }
+
+    /// If the guessed active set does not hold, the interior-point method runs as in `solve`.
+    fn solve_prepared(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        sol: &mut QpSolution<NX, NU>,
+    ) -> Result<QpInfo, QpError> {
+        self.solve_prepared_impl(qp, sol)
+    }
+
+    fn set_warm_start(&mut self, warm_start: bool, active_set_guess: bool) {
+        self.settings.warm_start = warm_start;
+        self.settings.active_set_guess = warm_start && active_set_guess;
     }
 
     fn horizon(&self) -> usize {

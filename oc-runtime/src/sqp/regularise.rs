@@ -1,0 +1,159 @@
+//! Convexity of the QP with the exact Hessian: inertia correction on the reduced Hessian.
+//!
+//! The exact Hessian `∇²L` of a stage can be indefinite (the dynamics' curvature weighted by the
+//! multipliers has either sign). The QP is still strictly convex, and its step a descent
+//! direction of the merit function, as long as the Hessian is positive definite on the null
+//! space of the linearised dynamics: with `x_0` fixed, on the controls, which the Riccati
+//! recursion tests pivot by pivot ([`ReducedHessianCheck`]). Only when a pivot fails is the
+//! Hessian shifted, by `δ I` on every stage's `Q_k`, `R_k` and on `Q_N`, with `δ` raised until
+//! the recursion succeeds — IPOPT's inertia correction (Wächter & Biegler 2006, §3.1) on the
+//! Riccati pivots, as fatrop does:
+//!
+//! ```text
+//! δ_0 = max(δ_min, δ_last / 3) if a shift was needed before, else δ_first;   δ ← 8 δ (100 δ
+//! the first time) until the reduced Hessian is positive definite
+//! ```
+//!
+//! A generic conic back end (clarabel) needs more: the whole Hessian positive semidefinite, not
+//! only its reduced form. For it ([`Convexity::Stagewise`]) the test is that every stage block
+//! `[Q S'; S R]` is positive definite (`R ≻ 0` and its Schur complement `Q − S'R⁻¹S ≻ 0`, by
+//! Cholesky) and `Q_N ≻ 0`; the shift is the same.
+//!
+//! `δ` is relative to the size of the Hessian (`1 + max |diag|`). Near a strict local minimum the
+//! exact Hessian's reduced form is positive definite, so no shift is applied there and the SQP
+//! converges quadratically. Per-stage eigenvalue projection (acados' `PROJECT`) would convexify
+//! every stage block even where the whole problem is convex, changing the Newton step exactly
+//! where it should be kept.
+
+use nalgebra::SMatrix;
+
+use crate::qp::{OcpQp, ReducedHessianCheck};
+
+/// Which convexity the QP back end needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Convexity {
+    /// Positive definite on the null space of the dynamics (the Riccati back end).
+    Reduced,
+    /// Every stage block positive definite (generic conic back ends).
+    Stagewise,
+}
+
+/// First shift, relative to the Hessian's size.
+const DELTA_FIRST: f64 = 1e-8;
+/// Smallest shift.
+const DELTA_MIN: f64 = 1e-12;
+/// Largest shift tried before the Hessian is given up on (relative).
+const DELTA_MAX: f64 = 1e6;
+
+/// The inertia correction's state: its workspace and the last shift.
+#[derive(Debug, Clone)]
+pub(crate) struct InertiaCorrection<const NX: usize, const NU: usize> {
+    check: ReducedHessianCheck<NX, NU>,
+    last: f64,
+}
+
+impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
+    /// For horizon `n`.
+    pub fn new(n: usize) -> Self {
+        Self {
+            check: ReducedHessianCheck::new(n),
+            last: 0.0,
+        }
+    }
+
+    /// Forgets the last shift (a new problem).
+    pub fn reset(&mut self) {
+        self.last = 0.0;
+    }
+
+    /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed.
+    /// Returns the absolute shift applied (0 if none), or `None` if no shift up to the largest
+    /// made it positive definite (non-finite data).
+    pub fn apply(&mut self, qp: &mut OcpQp<NX, NU>, convexity: Convexity) -> Option<f64> {
+        let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
+            Convexity::Reduced => self.check.positive_definite(qp),
+            Convexity::Stagewise => stages_positive_definite(qp),
+        };
+        if convex(qp) {
+            self.last = 0.0;
+            return Some(0.0);
+        }
+        let scale = hessian_scale(qp);
+        if !scale.is_finite() {
+            return None;
+        }
+        let mut delta = if self.last > 0.0 {
+            (self.last / 3.0).max(DELTA_MIN * scale)
+        } else {
+            DELTA_FIRST * scale
+        };
+        let growth = if self.last > 0.0 { 8.0 } else { 100.0 };
+        let mut applied = 0.0;
+        loop {
+            shift(qp, delta - applied);
+            applied = delta;
+            if convex(qp) {
+                self.last = delta;
+                return Some(delta);
+            }
+            delta *= growth;
+            if delta > DELTA_MAX * scale {
+                return None;
+            }
+        }
+    }
+}
+
+/// Whether every stage block `[Q S'; S R]` and `Q_N` is positive definite (to a relative margin
+/// of 1e-12 of the Hessian's size).
+fn stages_positive_definite<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> bool {
+    let eps = 1e-12 * hessian_scale(qp);
+    let pd = |mut m: SMatrix<f64, NX, NX>| {
+        for i in 0..NX {
+            m[(i, i)] -= eps;
+        }
+        m.cholesky().is_some()
+    };
+    qp.stages.iter().all(|st| {
+        let mut r = st.r;
+        for i in 0..NU {
+            r[(i, i)] -= eps;
+        }
+        match r.cholesky() {
+            Some(ch) => pd(st.q - st.s.transpose() * ch.solve(&st.s)),
+            None => false,
+        }
+    }) && pd(qp.terminal.q)
+}
+
+/// `1 + max |diagonal entry|` of the stage Hessians.
+fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
+    let mut m = 0.0_f64;
+    for st in &qp.stages {
+        for i in 0..NX {
+            m = m.max(st.q[(i, i)].abs());
+        }
+        for i in 0..NU {
+            m = m.max(st.r[(i, i)].abs());
+        }
+    }
+    for i in 0..NX {
+        m = m.max(qp.terminal.q[(i, i)].abs());
+    }
+    1.0 + m
+}
+
+/// Adds `d` to the diagonals of every `Q_k`, `R_k` and `Q_N`.
+fn shift<const NX: usize, const NU: usize>(qp: &mut OcpQp<NX, NU>, d: f64) {
+    for st in &mut qp.stages {
+        for i in 0..NX {
+            st.q[(i, i)] += d;
+        }
+        for i in 0..NU {
+            st.r[(i, i)] += d;
+        }
+    }
+    for i in 0..NX {
+        qp.terminal.q[(i, i)] += d;
+    }
+}

@@ -1,0 +1,227 @@
+//! The full SQP: iterate linearise → convexify → QP → line search until the scaled KKT
+//! residuals are below tolerance, the iteration limit, or the time budget.
+
+use std::time::Instant;
+
+use super::globalisation::{directional_terms, update_penalty};
+use super::linearise::cost_and_defects;
+use super::settings::Hessian;
+use super::solver::Solver;
+use super::statistics::{SolveStats, SqpStatus};
+use crate::model::LeastSquares;
+use crate::qp::QpStatus;
+
+/// How a line search ended.
+enum Search {
+    /// Sufficient decrease with step length `α` along the QP step (or the corrected step).
+    Accepted { alpha: f64, corrected: bool },
+    /// No step length down to the minimum gave sufficient decrease.
+    Failed,
+    /// The time budget ran out during the search.
+    OutOfTime,
+    /// The second-order correction's QP failed.
+    QpFailed(SqpStatus),
+}
+
+impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>
+    Solver<M, NX, NU, NP, NY, NYN>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    /// Full SQP from the current guess to the KKT tolerances, starting from `x̂_0` as set by
+    /// [`Solver::set_x0`]. Ends with a status that says what the iterate is
+    /// ([`SqpStatus`]); the iterate is always the last accepted one, and finite.
+    pub fn solve(&mut self) -> SolveStats {
+        let start = Instant::now();
+        let mut stats = SolveStats::new();
+        self.prepared = false;
+        self.mu = 0.0;
+        let hessian = self.settings.hessian;
+        let out_of_time =
+            |start: &Instant, max: f64| max.is_finite() && start.elapsed().as_secs_f64() >= max;
+        let mut it = 0;
+        loop {
+            let t = Instant::now();
+            let cost = self.build(hessian);
+            stats.time_linearise += t.elapsed().as_secs_f64();
+            let res = self.residuals();
+            stats.cost = cost;
+            stats.kkt = res.raw;
+            stats.kkt_scaled = res.scaled;
+            if !cost.is_finite() || !res.raw.is_finite() {
+                stats.status = SqpStatus::NonFiniteIterate;
+                break;
+            }
+            if res.scaled.within(&self.settings.tol) {
+                stats.status = SqpStatus::Converged;
+                break;
+            }
+            if it == self.settings.max_iter {
+                stats.status = if res.scaled.within(&self.settings.acceptable_tol) {
+                    SqpStatus::Acceptable
+                } else {
+                    SqpStatus::MaxIterations
+                };
+                break;
+            }
+            if out_of_time(&start, self.settings.max_time) {
+                stats.status = SqpStatus::TimeLimit;
+                break;
+            }
+            if hessian == Hessian::Exact {
+                match self.convexify() {
+                    Some(delta) => stats.regularisation = stats.regularisation.max(delta),
+                    None => {
+                        stats.status = SqpStatus::QpFailure(QpStatus::NumericalFailure);
+                        break;
+                    }
+                }
+            }
+            if let Err(status) = self.qp_solve(&mut stats, false, false) {
+                stats.status = status;
+                break;
+            }
+            stats.iterations += 1;
+            it += 1;
+            let search = if self.settings.line_search {
+                self.line_search(cost, &mut stats, &start)
+            } else {
+                Search::Accepted {
+                    alpha: 1.0,
+                    corrected: false,
+                }
+            };
+            match search {
+                Search::Accepted { alpha, corrected } => {
+                    if corrected {
+                        std::mem::swap(&mut self.qp_sol, &mut self.soc_sol);
+                    }
+                    stats.step = alpha;
+                    self.take_step(alpha);
+                }
+                Search::Failed => {
+                    stats.status = SqpStatus::LineSearchFailed;
+                    break;
+                }
+                Search::OutOfTime => {
+                    stats.status = SqpStatus::TimeLimit;
+                    break;
+                }
+                Search::QpFailed(status) => {
+                    stats.status = status;
+                    break;
+                }
+            }
+        }
+        stats.time_total = start.elapsed().as_secs_f64();
+        self.stats = stats;
+        stats
+    }
+
+    /// The merit function `φ = f + μ ‖c‖₁` at `z + α d` (into the trial buffers), with the
+    /// defects of every interval into `defects_trial`.
+    fn trial_merit(&mut self, alpha: f64, corrected: bool) -> f64 {
+        let d = if corrected {
+            &self.soc_sol
+        } else {
+            &self.qp_sol
+        };
+        for k in 0..self.xs.len() {
+            self.xs_trial[k] = self.xs[k] + d.x[k] * alpha;
+        }
+        for k in 0..self.us.len() {
+            self.us_trial[k] = self.us[k] + d.u[k] * alpha;
+        }
+        let (c, l1) = cost_and_defects::<M, NX, NU, NP, NY, NYN>(
+            &self.ocp,
+            &self.x0,
+            &self.xs_trial,
+            &self.us_trial,
+            self.dt,
+            self.substeps,
+            Some(&mut self.defects_trial),
+        );
+        c + self.mu * l1
+    }
+
+    /// Backtracking on the ℓ1 merit function with one second-order correction at the full step
+    /// ([`super::globalisation`]).
+    fn line_search(&mut self, cost: f64, stats: &mut SolveStats, start: &Instant) -> Search {
+        let (grad_d, defects) = directional_terms(&self.qp, &self.qp_sol);
+        self.mu = update_penalty(self.mu, &self.qp_sol.pi);
+        let phi0 = cost + self.mu * defects;
+        let slope = grad_d - self.mu * defects;
+        // Near the solution the decrease is at rounding level: allow for it.
+        let roundoff = 16.0 * f64::EPSILON * phi0.abs();
+        let accept = |phi: f64, alpha: f64, armijo: f64| {
+            phi.is_finite() && (phi <= phi0 + armijo * alpha * slope.min(0.0) + roundoff)
+        };
+        let max_time = self.settings.max_time;
+        let mut alpha = 1.0;
+        loop {
+            if max_time.is_finite() && start.elapsed().as_secs_f64() >= max_time {
+                return Search::OutOfTime;
+            }
+            let phi = self.trial_merit(alpha, false);
+            if accept(phi, alpha, self.settings.armijo) {
+                return Search::Accepted {
+                    alpha,
+                    corrected: false,
+                };
+            }
+            if alpha == 1.0 && phi.is_finite() && defects + trial_defects(self) > 0.0 {
+                match self.second_order_correction(stats) {
+                    Ok(()) => {
+                        let phi = self.trial_merit(1.0, true);
+                        if accept(phi, 1.0, self.settings.armijo) {
+                            return Search::Accepted {
+                                alpha: 1.0,
+                                corrected: true,
+                            };
+                        }
+                    }
+                    // A failed correction is not a failed iteration: backtrack along `d`.
+                    Err(SqpStatus::QpFailure(_)) => {}
+                    Err(status) => return Search::QpFailed(status),
+                }
+            }
+            alpha *= 0.5;
+            if alpha < self.settings.min_step {
+                return Search::Failed;
+            }
+        }
+    }
+
+    /// Solves the QP again with the dynamics offsets `c_k + c_k(z + d)` (the defects of the
+    /// full step, in `defects_trial`) into `soc_sol`, warm started from the step; the QP's
+    /// offsets are restored afterwards.
+    fn second_order_correction(&mut self, stats: &mut SolveStats) -> Result<(), SqpStatus> {
+        stats.soc_steps += 1;
+        for (st, d) in self.qp.stages.iter_mut().zip(&self.defects_trial) {
+            st.c += d;
+        }
+        self.soc_sol.copy_from(&self.qp_sol);
+        let result = self.qp_solve(stats, false, true);
+        for (st, d) in self.qp.stages.iter_mut().zip(&self.defects_trial) {
+            st.c -= d;
+        }
+        result
+    }
+}
+
+/// ℓ1 norm of the trial point's dynamics defects.
+fn trial_defects<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    s: &Solver<M, NX, NU, NP, NY, NYN>,
+) -> f64
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    s.defects_trial.iter().map(|d| d.lp_norm(1)).sum()
+}
