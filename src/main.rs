@@ -5,6 +5,7 @@
 
 mod commands;
 mod experiments;
+mod problem;
 
 use clap::{Parser, Subcommand};
 
@@ -28,7 +29,8 @@ enum Command {
     Model(commands::model::Args),
     /// Solve an open-loop OCP given as JSON (the format of docs/problem-format.md, e.g.
     /// `tests/data/bluerov2_open_loop_N20.json`) with the full SQP; prints the solution
-    /// (`status`, `iterations`, `cost`, `U`, `X`, times) as JSON.
+    /// (`status`, `iterations`, `cost`, `U`, `X`, times) as JSON. Exit status 0 when the solve
+    /// converged, 3 when it ended otherwise (the JSON says how), 2 for bad input.
     Solve(commands::solve::Args),
     /// Closed-loop timing of the BlueROV2 solver (RTI step, feedback, full SQP; both QP back
     /// ends; N = 20 and 60 by default), repeatable by other tools; `--json` for machine output.
@@ -49,8 +51,18 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Model(args)) => commands::model::run(&args).map_err(|e| e.to_string()),
-        Some(Command::Bench(args)) => commands::bench::run(&args).map_err(|e| e.to_string()),
-        Some(Command::Solve(args)) => commands::solve::run(&args).map_err(|e| e.to_string()),
+        Some(Command::Bench(args)) => match &args.command {
+            Some(commands::bench::BenchCommand::Robustness(r)) => {
+                commands::robustness::run(r).map_err(|e| e.to_string())
+            }
+            None => commands::bench::run(&args).map_err(|e| e.to_string()),
+        },
+        Some(Command::Solve(args)) => match commands::solve::run(&args) {
+            Ok(true) => Ok(()),
+            // Solved, not converged: the output says why.
+            Ok(false) => std::process::exit(3),
+            Err(e) => Err(e.to_string()),
+        },
         Some(Command::Sim(args)) => commands::sim::run(&args),
         // The main job: the lemniscate experiment with every controller.
         None => commands::sim::run(&commands::sim::default_args()),

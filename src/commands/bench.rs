@@ -69,6 +69,19 @@ pub struct Args {
     /// Print the results as JSON on standard output.
     #[arg(long)]
     pub json: bool,
+    /// Another benchmark instead of the closed-loop timing.
+    #[command(subcommand)]
+    pub command: Option<BenchCommand>,
+}
+
+/// The benchmarks besides the closed-loop timing.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum BenchCommand {
+    /// The full SQP on a seeded set of random BlueROV2 problems (far starts, random slots and
+    /// references): converged fractions, iterations and times per Hessian, QP back end and
+    /// start; `--write-problems` for benches/robustness_casadi.py, `--reference` to compare
+    /// its costs.
+    Robustness(super::robustness::Args),
 }
 
 #[derive(Serialize)]

@@ -2,5 +2,6 @@
 
 pub mod bench;
 pub mod model;
+pub mod robustness;
 pub mod sim;
 pub mod solve;

@@ -1,33 +1,51 @@
 //! `oc solve PROBLEM.json`: one open-loop OCP, solved by the full SQP, printed as JSON.
 //!
-//! The input is the format of `docs/problem-format.md`, e.g. `tests/data/bluerov2_open_loop_N20.json` (its `problem`
-//! object, or a file that is only that object): `N`, `dt_s`, `x0`, `control_bounds`, `W_diag`,
-//! `W_N_diag`, `y_ref` (one vector or N), `x_ref_terminal`, optional `params` (slot name → value)
-//! and optional `initial_guess` (`{"X": [...], "U": [...]}`; anything else means x = x0, u = 0).
+//! The input is the format of `docs/problem-format.md` (crate::problem), e.g.
+//! `tests/data/bluerov2_open_loop_N20.json` (its `problem` object, or a file that is only that
+//! object). Exit status: 0 converged, 3 solved but not converged (the JSON is printed and says
+//! why), 2 bad input.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use nalgebra::{SMatrix, SVector};
-use oc_runtime::model::Dynamics;
 use oc_runtime::qp::QpBackend;
-use oc_runtime::sqp::{SolveStats, SolverConfig, SqpError};
-use serde::{Deserialize, Serialize};
+use oc_runtime::sqp::{Hessian, KktResiduals, SolveStats, SolverConfig, SqpError};
+use serde::{Deserialize, Serialize, Serializer};
+
+use crate::problem::{Problem, ProblemError};
 
 /// Options of `oc solve`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// The problem file (JSON).
+    /// The problem file (JSON, docs/problem-format.md).
     pub problem: PathBuf,
     /// QP back end: `riccati` (structure exploiting) or `clarabel` (generic sparse).
     #[arg(long, default_value = "riccati")]
     pub qp: QpBackend,
-    /// KKT tolerance of the SQP (stationarity, dynamics, bounds, complementarity).
-    #[arg(long, default_value_t = 1e-8)]
+    /// Hessian of the SQP: `exact` (Lagrangian with the dynamics' curvature, inertia-corrected)
+    /// or `gauss-newton`.
+    #[arg(long, default_value = "exact")]
+    pub hessian: Hessian,
+    /// KKT tolerance of the SQP (scaled stationarity and complementarity, absolute dynamics and
+    /// bound residuals; docs/solver.md). Finite and > 0.
+    #[arg(long, default_value_t = 1e-8, value_parser = positive_finite)]
     pub tol: f64,
-    /// Maximum SQP iterations.
-    #[arg(long, default_value_t = 100)]
-    pub max_iter: usize,
+    /// Maximum SQP iterations (≥ 1).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_iter: u64,
+    /// Wall-clock budget of the solve in seconds (> 0; default: none). A solve that runs out
+    /// ends with status `time_limit` and the best iterate.
+    #[arg(long, value_parser = positive_finite)]
+    pub max_time: Option<f64>,
+}
+
+/// A finite, positive number (clap value parser).
+pub fn positive_finite(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not a finite positive number"))
+    }
 }
 
 /// Errors of `oc solve`.
@@ -49,20 +67,15 @@ pub enum SolveError {
         /// Cause.
         source: serde_json::Error,
     },
-    /// A vector of the wrong length.
-    #[error("`{what}` has {got} values, expected {expected}")]
-    Length {
-        /// Field.
-        what: String,
-        /// Given.
-        got: usize,
-        /// Expected.
-        expected: usize,
+    /// The problem's data are invalid.
+    #[error("{path}: {source}")]
+    Problem {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: ProblemError,
     },
-    /// A parameter slot that the model does not have.
-    #[error("unknown parameter slot `{0}` (see `oc model bluerov2`)")]
-    UnknownParam(String),
-    /// The solver rejected the data.
+    /// The solver rejected the configuration.
     #[error(transparent)]
     Solver(#[from] SqpError),
 }
@@ -74,66 +87,71 @@ struct File {
     bare: Option<Problem>,
 }
 
-#[derive(Deserialize)]
-#[allow(non_snake_case)]
-struct Problem {
-    N: usize,
-    dt_s: f64,
-    x0: Vec<f64>,
-    control_bounds: Option<Bounds>,
-    W_diag: Vec<f64>,
-    W_N_diag: Vec<f64>,
-    y_ref: serde_json::Value,
-    x_ref_terminal: Vec<f64>,
-    #[serde(default)]
-    params: BTreeMap<String, f64>,
-    #[serde(default)]
-    initial_guess: serde_json::Value,
+/// A number of the output: finite values as JSON numbers, others as the strings `"nan"`,
+/// `"inf"`, `"-inf"` (JSON has no non-finite numbers; `null` would lose which it was).
+#[derive(Debug, Clone, Copy)]
+pub struct Num(pub f64);
+
+impl Serialize for Num {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let v = self.0;
+        if v.is_finite() {
+            s.serialize_f64(v)
+        } else if v.is_nan() {
+            s.serialize_str("nan")
+        } else if v > 0.0 {
+            s.serialize_str("inf")
+        } else {
+            s.serialize_str("-inf")
+        }
+    }
 }
 
-#[derive(Deserialize)]
-struct Bounds {
-    lower: Vec<f64>,
-    upper: Vec<f64>,
+/// KKT residuals with [`Num`] entries.
+#[derive(Serialize)]
+struct Kkt {
+    stat: Num,
+    eq: Num,
+    ineq: Num,
+    comp: Num,
+}
+
+impl From<KktResiduals> for Kkt {
+    fn from(k: KktResiduals) -> Self {
+        Kkt {
+            stat: Num(k.stat),
+            eq: Num(k.eq),
+            ineq: Num(k.ineq),
+            comp: Num(k.comp),
+        }
+    }
 }
 
 #[derive(Serialize)]
 struct Output {
-    status: oc_runtime::sqp::SqpStatus,
+    status: &'static str,
+    /// The QP back end's status when `status` is `qp_failure`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    qp_status: Option<String>,
+    converged: bool,
     iterations: usize,
     qp_iterations: usize,
-    cost: f64,
-    kkt: oc_runtime::sqp::KktResiduals,
+    cost: Num,
+    kkt: Kkt,
+    kkt_scaled: Kkt,
     qp: String,
+    hessian: String,
     solve_time_ms: f64,
     linearise_time_ms: f64,
     qp_time_ms: f64,
     #[serde(rename = "U")]
-    u: Vec<Vec<f64>>,
+    u: Vec<Vec<Num>>,
     #[serde(rename = "X")]
-    x: Vec<Vec<f64>>,
+    x: Vec<Vec<Num>>,
 }
 
-fn vector<const D: usize>(what: &str, v: &[f64]) -> Result<SVector<f64, D>, SolveError> {
-    if v.len() != D {
-        return Err(SolveError::Length {
-            what: what.to_string(),
-            got: v.len(),
-            expected: D,
-        });
-    }
-    Ok(SVector::from_column_slice(v))
-}
-
-fn rows(v: &serde_json::Value) -> Option<Vec<Vec<f64>>> {
-    v.as_array()?
-        .iter()
-        .map(|r| r.as_array()?.iter().map(|x| x.as_f64()).collect())
-        .collect()
-}
-
-/// Runs `oc solve`.
-pub fn run(args: &Args) -> Result<(), SolveError> {
+/// Runs `oc solve`: prints the solution and returns whether the solve converged.
+pub fn run(args: &Args) -> Result<bool, SolveError> {
     let text = std::fs::read_to_string(&args.problem).map_err(|source| SolveError::Read {
         path: args.problem.clone(),
         source,
@@ -154,85 +172,43 @@ pub fn run(args: &Args) -> Result<(), SolveError> {
         "{}",
         serde_json::to_string_pretty(&out).expect("serialisable")
     );
-    Ok(())
+    Ok(out.converged)
 }
 
 fn solve_bluerov2(pb: &Problem, args: &Args) -> Result<Output, SolveError> {
-    use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
+    use generated::bluerov2::Solver;
     let mut config = SolverConfig::new(pb.N, pb.dt_s).with_qp(args.qp);
     config.sqp = config.sqp.with_tol(args.tol);
-    config.sqp.max_iter = args.max_iter;
+    config.sqp.max_iter = usize::try_from(args.max_iter).unwrap_or(usize::MAX);
+    config.sqp.hessian = args.hessian;
+    config.sqp.max_time = args.max_time.unwrap_or(f64::INFINITY);
     let mut s = Solver::new(config)?;
-    s.set_x0(&vector::<NX>("x0", &pb.x0)?)?;
-    if let Some(b) = &pb.control_bounds {
-        s.set_control_bounds_all(
-            &vector::<NU>("lower", &b.lower)?,
-            &vector::<NU>("upper", &b.upper)?,
-        )?;
-    }
-    let w = vector::<NY>("W_diag", &pb.W_diag)?;
-    s.set_weight_all(&SMatrix::from_diagonal(&w))?;
-    let wn = vector::<NYN>("W_N_diag", &pb.W_N_diag)?;
-    s.set_terminal_weight(&SMatrix::from_diagonal(&wn))?;
-    match rows(&pb.y_ref) {
-        Some(r) => {
-            if r.len() != pb.N {
-                return Err(SolveError::Length {
-                    what: "y_ref (stages)".into(),
-                    got: r.len(),
-                    expected: pb.N,
-                });
-            }
-            for (k, y) in r.iter().enumerate() {
-                s.set_reference(k, &vector::<NY>("y_ref", y)?)?;
-            }
-        }
-        None => {
-            let y: Vec<f64> =
-                serde_json::from_value(pb.y_ref.clone()).map_err(|source| SolveError::Parse {
-                    path: args.problem.clone(),
-                    source,
-                })?;
-            s.set_reference_all(&vector::<NY>("y_ref", &y)?)?;
-        }
-    }
-    s.set_terminal_reference(&vector::<NYN>("x_ref_terminal", &pb.x_ref_terminal)?)?;
-    let mut p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
-    for (name, value) in &pb.params {
-        let i = Model::PARAM_NAMES
-            .iter()
-            .position(|n| n == name)
-            .ok_or_else(|| SolveError::UnknownParam(name.clone()))?;
-        p[i] = *value;
-    }
-    s.set_params_all(&p)?;
-    s.cold_start();
-    if let (Some(xs), Some(us)) = (rows(&pb.initial_guess["X"]), rows(&pb.initial_guess["U"])) {
-        for (k, x) in xs.iter().enumerate() {
-            s.set_state_guess(k, &vector::<NX>("initial_guess.X", x)?)?;
-        }
-        for (k, u) in us.iter().enumerate() {
-            s.set_control_guess(k, &vector::<NU>("initial_guess.U", u)?)?;
-        }
-    }
+    let with_path = |source| SolveError::Problem {
+        path: args.problem.clone(),
+        source,
+    };
+    pb.apply(&mut s).map_err(with_path)?;
+    pb.apply_guess(&mut s).map_err(with_path)?;
     let stats: SolveStats = s.solve();
+    let nums = |v: &[f64]| v.iter().map(|&x| Num(x)).collect::<Vec<_>>();
     Ok(Output {
-        status: stats.status,
+        status: stats.status.name(),
+        qp_status: match stats.status {
+            oc_runtime::sqp::SqpStatus::QpFailure(q) => Some(format!("{q:?}")),
+            _ => None,
+        },
+        converged: stats.status == oc_runtime::sqp::SqpStatus::Converged,
         iterations: stats.iterations,
         qp_iterations: stats.qp_iterations,
-        cost: s.cost(),
-        kkt: stats.kkt,
+        cost: Num(s.cost()),
+        kkt: stats.kkt.into(),
+        kkt_scaled: stats.kkt_scaled.into(),
         qp: args.qp.to_string(),
+        hessian: args.hessian.to_string(),
         solve_time_ms: stats.time_total * 1e3,
         linearise_time_ms: stats.time_linearise * 1e3,
         qp_time_ms: stats.time_qp * 1e3,
-        u: s.controls()
-            .iter()
-            .map(|u| u.iter().copied().collect())
-            .collect(),
-        x: s.states()
-            .iter()
-            .map(|x| x.iter().copied().collect())
-            .collect(),
+        u: s.controls().iter().map(|u| nums(u.as_slice())).collect(),
+        x: s.states().iter().map(|x| nums(x.as_slice())).collect(),
     })
 }

@@ -1,27 +1,30 @@
-//! Globalisation of the full SQP: a backtracking line search on the ℓ1 merit function
+//! Globalisation of the full SQP: a filter line search (Fletcher & Leyffer 2002, in the form of
+//! IPOPT, Wächter & Biegler 2006, §2.3–2.4, without the barrier) on the pair
 //!
 //! ```text
-//! φ(z) = f(z) + μ ( ‖x̂_0 − x_0‖₁ + Σ_k ‖F(x_k, u_k) − x_{k+1}‖₁ )
+//! θ(z) = ‖x̂_0 − x_0‖₁ + Σ_k ‖F(x_k, u_k) − x_{k+1}‖₁      (infeasibility; the bounds hold exactly)
+//! f(z) = the cost
 //! ```
 //!
-//! with the Armijo condition `φ(z + α d) ≤ φ(z) + η α D`, where `D = ∇f'd − μ ‖c‖₁` is the
-//! directional derivative along the QP step `d` (which satisfies the linearised constraints).
-//! The penalty is kept above the dynamics multipliers, `μ ≥ 1.1 ‖π‖_∞` (Nocedal & Wright,
-//! Theorem 18.2): with a QP Hessian that is positive definite on the null space of the
-//! linearised dynamics (the exact Hessian after inertia correction, or Gauss–Newton), `d` is then
-//! a descent direction of `φ`.
+//! A trial point `z + α d` along the QP step `d` is acceptable when it is not dominated by an
+//! entry of the filter and
 //!
-//! Near the solution the full Newton step can increase `φ` because the dynamics are nonlinear
-//! (the Maratos effect) and the line search would cut the steps that give fast local
-//! convergence. So when the full step is rejected, a **second-order correction** is tried first
-//! (Nocedal & Wright §18.5, as in IPOPT): the QP is solved again with the dynamics offsets
-//! `c_k + c_k(z + d)`, i.e. with the defect the full step leaves, and `z + d_soc` is tested
-//! against the same Armijo condition. Only if that fails does the search backtrack along `d`.
-//! A step is never taken without sufficient decrease: when `α` falls below
-//! [`super::SqpSettings::min_step`], the solve stops with `LineSearchFailed` at the last
-//! accepted iterate.
-
-use nalgebra::SVector;
+//! - if the step is an *f-step* — `∇f'd < 0`, `α (−∇f'd)^{s_f} > δ θ^{s_θ}` and `θ ≤ θ_min` — it
+//!   satisfies the Armijo condition `f(z + α d) ≤ f(z) + η α ∇f'd` (the filter is not changed);
+//! - otherwise it decreases `θ` or `f` sufficiently: `θ_t ≤ (1 − γ_θ) θ` or
+//!   `f_t ≤ f − γ_f θ`, and the filter is augmented with `((1 − γ_θ) θ, f − γ_f θ)`.
+//!
+//! Points with `θ > θ_max = max(1, θ_0)` are never accepted (see [`THETA_MAX_FACTOR`]). Unlike an ℓ1 merit function, the filter needs no
+//! penalty parameter, whose size (it must exceed the multipliers, which reach 1e3 on the
+//! BlueROV2 problems) made steps that raise the defects slightly by the dynamics' curvature
+//! unacceptable, and the search crawled with steps of 1e-2 far from the solution.
+//!
+//! When the full step is rejected, a **second-order correction** is tried first (Nocedal &
+//! Wright §18.5, IPOPT): the QP is solved again with the dynamics offsets `c_k + c_k(z + d)`, the
+//! defect the full step leaves, and `z + d_soc` is tested by the same rules; so full steps are
+//! accepted near the solution (no Maratos effect). A step is never taken without acceptance:
+//! when `α` falls below [`super::SqpSettings::min_step`], the solve stops with
+//! `LineSearchFailed` at the last accepted iterate.
 
 use crate::qp::{OcpQp, QpSolution};
 
@@ -42,9 +45,104 @@ pub(crate) fn directional_terms<const NX: usize, const NU: usize>(
     (grad_d, defects)
 }
 
-/// The penalty for the new multipliers: never decreasing within a solve, at least
-/// `1.1 ‖π‖_∞`.
-pub(crate) fn update_penalty<const NX: usize>(mu: f64, pi: &[SVector<f64, NX>]) -> f64 {
-    let max_pi = pi.iter().fold(0.0_f64, |m, p| m.max(p.amax()));
-    mu.max(1.1 * max_pi + 1e-8)
+/// IPOPT's constants (Wächter & Biegler 2006, §3.2, and IPOPT's options of the same names).
+const GAMMA_THETA: f64 = 1e-5;
+const GAMMA_F: f64 = 1e-8;
+const DELTA: f64 = 1.0;
+const S_THETA: f64 = 1.1;
+const S_F: f64 = 2.3;
+/// Entries kept; when full, the oldest is dropped (allocation free).
+const CAPACITY: usize = 64;
+/// `θ_max = THETA_MAX_FACTOR · max(1, θ_0)`: no accepted point is more infeasible than the
+/// start (or than 1). IPOPT's 1e4 let the BlueROV2 iterates wander into the region where RK4 is
+/// unstable at dt = 0.05 (yaw rates above ~5 rad/s, issue 12); measured on 300 random problems
+/// (`oc bench robustness --count 300`): 1e4 → 87 %, 10 → 95 %, 1 → 98 %, 0.5 → 52 % converged.
+const THETA_MAX_FACTOR: f64 = 1.0;
+
+/// The filter of one solve: the `(θ, f)` pairs a trial point must not be dominated by.
+#[derive(Debug, Clone)]
+pub(crate) struct Filter {
+    entries: [(f64, f64); CAPACITY],
+    len: usize,
+    next: usize,
+    theta_min: f64,
+    theta_max: f64,
+}
+
+/// The current point and the step's slope, for [`Filter::acceptable`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Current {
+    /// Infeasibility `θ`.
+    pub theta: f64,
+    /// Cost `f`.
+    pub f: f64,
+    /// `∇f'd`.
+    pub slope: f64,
+}
+
+impl Filter {
+    /// An empty filter.
+    pub fn new() -> Self {
+        Self {
+            entries: [(0.0, 0.0); CAPACITY],
+            len: 0,
+            next: 0,
+            theta_min: 0.0,
+            theta_max: f64::INFINITY,
+        }
+    }
+
+    /// Empties the filter for a solve starting at infeasibility `theta0`:
+    /// `θ_min = 1e-4 max(1, θ_0)`, `θ_max = 1e4 max(1, θ_0)` (IPOPT).
+    pub fn reset(&mut self, theta0: f64) {
+        self.len = 0;
+        self.next = 0;
+        self.theta_min = 1e-4 * theta0.max(1.0);
+        self.theta_max = THETA_MAX_FACTOR * theta0.max(1.0);
+    }
+
+    fn dominated(&self, theta: f64, f: f64) -> bool {
+        self.entries[..self.len]
+            .iter()
+            .any(|&(t, g)| theta >= t && f >= g)
+    }
+
+    fn push(&mut self, theta: f64, f: f64) {
+        self.entries[self.next] = (theta, f);
+        self.next = (self.next + 1) % CAPACITY;
+        self.len = (self.len + 1).min(CAPACITY);
+    }
+
+    /// Whether the trial point `(theta_t, f_t)` at step length `alpha` is accepted; augments the
+    /// filter when the rules say so. `roundoff` is the cost change below rounding, which counts
+    /// as no change.
+    pub fn acceptable(
+        &mut self,
+        c: Current,
+        alpha: f64,
+        theta_t: f64,
+        f_t: f64,
+        armijo: f64,
+        roundoff: f64,
+    ) -> bool {
+        if !(theta_t.is_finite() && f_t.is_finite()) || theta_t > self.theta_max {
+            return false;
+        }
+        if self.dominated(theta_t, f_t - roundoff) {
+            return false;
+        }
+        let f_step = c.slope < 0.0
+            && alpha * (-c.slope).powf(S_F) > DELTA * c.theta.powf(S_THETA)
+            && c.theta <= self.theta_min;
+        if f_step {
+            f_t <= c.f + armijo * alpha * c.slope + roundoff
+        } else {
+            let ok = theta_t <= (1.0 - GAMMA_THETA) * c.theta
+                || f_t <= c.f - GAMMA_F * c.theta + roundoff;
+            if ok {
+                self.push((1.0 - GAMMA_THETA) * c.theta, c.f - GAMMA_F * c.theta);
+            }
+            ok
+        }
+    }
 }

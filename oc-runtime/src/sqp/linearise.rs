@@ -176,7 +176,9 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
         e.u = *u;
         e.p = *p;
         e.valid = true;
-        (&e.lin, e.has_curv.then_some(&e.curv))
+        // The curvature only when it was asked for (a Gauss–Newton build after an exact one
+        // must not pick up the cached curvature).
+        (&e.lin, (lam.is_some() && e.has_curv).then_some(&e.curv))
     }
 }
 

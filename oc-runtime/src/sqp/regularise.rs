@@ -19,6 +19,18 @@
 //! `[Q S'; S R]` is positive definite (`R ≻ 0` and its Schur complement `Q − S'R⁻¹S ≻ 0`, by
 //! Cholesky) and `Q_N ≻ 0`; the shift is the same.
 //!
+//! # Inputs at their bounds
+//!
+//! A minimum with saturated inputs often has negative curvature along them (the cost would
+//! keep decreasing beyond the bound), and second-order sufficiency asks for positive curvature
+//! only on the directions the active bounds leave free. A shift of the whole Hessian large
+//! enough to hide that curvature would slow the SQP to a crawl exactly on the saturated problems.
+//! So the correction first shifts only the diagonal of `R_k` at the inputs that sit at one of
+//! their bounds at the linearisation point (within [`ACTIVE_TOL`] of the bound's width): while
+//! such an input stays at its bound its step is 0 and the shift does not change the QP's
+//! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
+//! convex is the whole Hessian shifted.
+//!
 //! `δ` is relative to the size of the Hessian (`1 + max |diag|`). Near a strict local minimum the
 //! exact Hessian's reduced form is positive definite, so no shift is applied there and the SQP
 //! converges quadratically. Per-stage eigenvalue projection (acados' `PROJECT`) would convexify
@@ -44,6 +56,8 @@ const DELTA_FIRST: f64 = 1e-8;
 const DELTA_MIN: f64 = 1e-12;
 /// Largest shift tried before the Hessian is given up on (relative).
 const DELTA_MAX: f64 = 1e6;
+/// An input within `ACTIVE_TOL · max(1, ub − lb)` of a bound counts as at the bound.
+pub(crate) const ACTIVE_TOL: f64 = 1e-6;
 
 /// The inertia correction's state: its workspace and the last shift.
 #[derive(Debug, Clone)]
@@ -66,10 +80,16 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         self.last = 0.0;
     }
 
-    /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed.
-    /// Returns the absolute shift applied (0 if none), or `None` if no shift up to the largest
-    /// made it positive definite (non-finite data).
-    pub fn apply(&mut self, qp: &mut OcpQp<NX, NU>, convexity: Convexity) -> Option<f64> {
+    /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed: first at
+    /// the inputs at their bounds, then (if `global`) the whole Hessian. Returns the absolute
+    /// shift applied (0 if none), or `None` if no shift made it positive definite (non-finite
+    /// data, or a whole-Hessian shift needed but not allowed).
+    pub fn apply(
+        &mut self,
+        qp: &mut OcpQp<NX, NU>,
+        convexity: Convexity,
+        global: bool,
+    ) -> Option<f64> {
         let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
             Convexity::Reduced => self.check.positive_definite(qp),
             Convexity::Stagewise => stages_positive_definite(qp),
@@ -82,6 +102,24 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         if !scale.is_finite() {
             return None;
         }
+        // Phase 1: the inputs at their bounds only.
+        if any_pinned(qp) {
+            let mut delta = DELTA_FIRST * scale;
+            let mut applied = 0.0;
+            while delta <= DELTA_MAX * scale {
+                shift_pinned(qp, delta - applied);
+                applied = delta;
+                if convex(qp) {
+                    return Some(delta);
+                }
+                delta *= 100.0;
+            }
+            shift_pinned(qp, -applied);
+        }
+        if !global {
+            return None;
+        }
+        // Phase 2: the whole Hessian.
         let mut delta = if self.last > 0.0 {
             (self.last / 3.0).max(DELTA_MIN * scale)
         } else {
@@ -141,6 +179,30 @@ fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
         m = m.max(qp.terminal.q[(i, i)].abs());
     }
     1.0 + m
+}
+
+/// Whether input `i` of a stage with shifted bounds `lb = lower − u`, `ub = upper − u` sits at
+/// one of its bounds.
+fn pinned(lb: f64, ub: f64) -> bool {
+    let tol = ACTIVE_TOL * (ub - lb).min(1e300).max(1.0);
+    lb >= -tol || ub <= tol
+}
+
+fn any_pinned<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> bool {
+    qp.stages
+        .iter()
+        .any(|st| (0..NU).any(|i| pinned(st.u_lb[i], st.u_ub[i])))
+}
+
+/// Adds `d` to the diagonal of `R_k` at every input that sits at one of its bounds.
+fn shift_pinned<const NX: usize, const NU: usize>(qp: &mut OcpQp<NX, NU>, d: f64) {
+    for st in &mut qp.stages {
+        for i in 0..NU {
+            if pinned(st.u_lb[i], st.u_ub[i]) {
+                st.r[(i, i)] += d;
+            }
+        }
+    }
 }
 
 /// Adds `d` to the diagonals of every `Q_k`, `R_k` and `Q_N`.

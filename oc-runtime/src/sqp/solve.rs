@@ -3,13 +3,12 @@
 
 use std::time::Instant;
 
-use super::globalisation::{directional_terms, update_penalty};
+use super::globalisation::{directional_terms, Current};
 use super::linearise::cost_and_defects;
 use super::settings::Hessian;
 use super::solver::Solver;
 use super::statistics::{SolveStats, SqpStatus};
 use crate::model::LeastSquares;
-use crate::qp::QpStatus;
 
 /// How a line search ended.
 enum Search {
@@ -35,11 +34,11 @@ where
         let start = Instant::now();
         let mut stats = SolveStats::new();
         self.prepared = false;
-        self.mu = 0.0;
         let hessian = self.settings.hessian;
         let out_of_time =
             |start: &Instant, max: f64| max.is_finite() && start.elapsed().as_secs_f64() >= max;
         let mut it = 0;
+        self.back_alpha = 0.0;
         loop {
             let t = Instant::now();
             let cost = self.build(hessian);
@@ -48,6 +47,10 @@ where
             stats.cost = cost;
             stats.kkt = res.raw;
             stats.kkt_scaled = res.scaled;
+            if it == 0 {
+                self.filter
+                    .reset(directional_terms(&self.qp, &self.qp_sol).1);
+            }
             if !cost.is_finite() || !res.raw.is_finite() {
                 stats.status = SqpStatus::NonFiniteIterate;
                 break;
@@ -69,17 +72,36 @@ where
                 break;
             }
             if hessian == Hessian::Exact {
-                match self.convexify() {
+                match self.convexify(false) {
                     Some(delta) => stats.regularisation = stats.regularisation.max(delta),
+                    // Not convex with the inputs at their bounds shifted: this iteration takes
+                    // the Gauss–Newton Hessian (positive semidefinite by construction).
                     None => {
-                        stats.status = SqpStatus::QpFailure(QpStatus::NumericalFailure);
-                        break;
+                        stats.gauss_newton_steps += 1;
+                        self.build(Hessian::GaussNewton);
                     }
                 }
             }
             if let Err(status) = self.qp_solve(&mut stats, false, false) {
-                stats.status = status;
-                break;
+                // The exact Hessian's QP failed: try the iteration once more with Gauss–Newton.
+                let retried =
+                    hessian == Hessian::Exact && matches!(status, SqpStatus::QpFailure(_)) && {
+                        stats.gauss_newton_steps += 1;
+                        self.build(Hessian::GaussNewton);
+                        self.qp_solve(&mut stats, false, false).is_ok()
+                    };
+                if !retried {
+                    // The QP fails at this iterate: the last step went too far (e.g. into the
+                    // region where RK4 is unstable). Step back to a quarter of it.
+                    if matches!(status, SqpStatus::QpFailure(_)) && self.step_back() {
+                        stats.step_backs += 1;
+                        stats.iterations += 1;
+                        it += 1;
+                        continue;
+                    }
+                    stats.status = status;
+                    break;
+                }
             }
             stats.iterations += 1;
             it += 1;
@@ -97,6 +119,7 @@ where
                         std::mem::swap(&mut self.qp_sol, &mut self.soc_sol);
                     }
                     stats.step = alpha;
+                    self.remember(alpha);
                     self.take_step(alpha);
                 }
                 Search::Failed => {
@@ -118,9 +141,9 @@ where
         stats
     }
 
-    /// The merit function `φ = f + μ ‖c‖₁` at `z + α d` (into the trial buffers), with the
+    /// The cost and the infeasibility `θ` at `z + α d` (into the trial buffers), with the
     /// defects of every interval into `defects_trial`.
-    fn trial_merit(&mut self, alpha: f64, corrected: bool) -> f64 {
+    fn trial_point(&mut self, alpha: f64, corrected: bool) -> (f64, f64) {
         let d = if corrected {
             &self.soc_sol
         } else {
@@ -132,7 +155,7 @@ where
         for k in 0..self.us.len() {
             self.us_trial[k] = self.us[k] + d.u[k] * alpha;
         }
-        let (c, l1) = cost_and_defects::<M, NX, NU, NP, NY, NYN>(
+        cost_and_defects::<M, NX, NU, NP, NY, NYN>(
             &self.ocp,
             &self.x0,
             &self.xs_trial,
@@ -140,40 +163,45 @@ where
             self.dt,
             self.substeps,
             Some(&mut self.defects_trial),
-        );
-        c + self.mu * l1
+        )
     }
 
-    /// Backtracking on the ℓ1 merit function with one second-order correction at the full step
+    /// Backtracking filter line search with one second-order correction at the full step
     /// ([`super::globalisation`]).
     fn line_search(&mut self, cost: f64, stats: &mut SolveStats, start: &Instant) -> Search {
-        let (grad_d, defects) = directional_terms(&self.qp, &self.qp_sol);
-        self.mu = update_penalty(self.mu, &self.qp_sol.pi);
-        let phi0 = cost + self.mu * defects;
-        let slope = grad_d - self.mu * defects;
-        // Near the solution the decrease is at rounding level: allow for it.
-        let roundoff = 16.0 * f64::EPSILON * phi0.abs();
-        let accept = |phi: f64, alpha: f64, armijo: f64| {
-            phi.is_finite() && (phi <= phi0 + armijo * alpha * slope.min(0.0) + roundoff)
+        let (slope, theta) = directional_terms(&self.qp, &self.qp_sol);
+        let current = Current {
+            theta,
+            f: cost,
+            slope,
         };
-        let max_time = self.settings.max_time;
+        // Near the solution the decrease is at rounding level: allow for it.
+        let roundoff = 16.0 * f64::EPSILON * cost.abs();
+        let (armijo, max_time) = (self.settings.armijo, self.settings.max_time);
         let mut alpha = 1.0;
         loop {
             if max_time.is_finite() && start.elapsed().as_secs_f64() >= max_time {
                 return Search::OutOfTime;
             }
-            let phi = self.trial_merit(alpha, false);
-            if accept(phi, alpha, self.settings.armijo) {
+            let (f_t, theta_t) = self.trial_point(alpha, false);
+            if self
+                .filter
+                .acceptable(current, alpha, theta_t, f_t, armijo, roundoff)
+            {
                 return Search::Accepted {
                     alpha,
                     corrected: false,
                 };
             }
-            if alpha == 1.0 && phi.is_finite() && defects + trial_defects(self) > 0.0 {
+            // The full step raised the infeasibility: correct it before backtracking.
+            if alpha == 1.0 && theta_t.is_finite() && theta_t >= theta && theta_t > 0.0 {
                 match self.second_order_correction(stats) {
                     Ok(()) => {
-                        let phi = self.trial_merit(1.0, true);
-                        if accept(phi, 1.0, self.settings.armijo) {
+                        let (f_c, theta_c) = self.trial_point(1.0, true);
+                        if self
+                            .filter
+                            .acceptable(current, 1.0, theta_c, f_c, armijo, roundoff)
+                        {
                             return Search::Accepted {
                                 alpha: 1.0,
                                 corrected: true,
@@ -207,21 +235,4 @@ where
         }
         result
     }
-}
-
-/// ℓ1 norm of the trial point's dynamics defects.
-fn trial_defects<
-    M,
-    const NX: usize,
-    const NU: usize,
-    const NP: usize,
-    const NY: usize,
-    const NYN: usize,
->(
-    s: &Solver<M, NX, NU, NP, NY, NYN>,
-) -> f64
-where
-    M: LeastSquares<NX, NU, NP, NY, NYN>,
-{
-    s.defects_trial.iter().map(|d| d.lp_norm(1)).sum()
 }

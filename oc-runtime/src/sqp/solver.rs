@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use nalgebra::{SMatrix, SVector};
 
+use super::globalisation::Filter;
 use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
 use super::regularise::{Convexity, InertiaCorrection};
@@ -50,14 +51,21 @@ pub struct Solver<
     pub(super) qp_sol: QpSolution<NX, NU>,
     /// The second-order correction's step.
     pub(super) soc_sol: QpSolution<NX, NU>,
+    /// The iterate before the last step, the step and its length: where the full SQP steps
+    /// back to when the QP at the new iterate fails ([`Solver::step_back`]).
+    pub(super) back_xs: Vec<SVector<f64, NX>>,
+    pub(super) back_us: Vec<SVector<f64, NU>>,
+    pub(super) back_mult: QpSolution<NX, NU>,
+    pub(super) back_step: QpSolution<NX, NU>,
+    pub(super) back_alpha: f64,
     pub(super) qp_solver: AnyQpSolver<NX, NU>,
     /// The intervals' last linearisations, reused where the iterate recurs exactly (after a
     /// converged solve and a shift, all but the last interval), and the second-order tape.
     pub(super) lin: LinearisationMemory<NX, NU, NP>,
     /// The exact Hessian's convexification.
     pub(super) inertia: InertiaCorrection<NX, NU>,
-    /// Merit penalty.
-    pub(super) mu: f64,
+    /// The filter of the line search.
+    pub(super) filter: Filter,
     /// RTI: the QP is built at the current iterate and waits for `feedback`.
     pub(super) prepared: bool,
     /// Whether the preparation built a QP the back end accepted.
@@ -101,10 +109,15 @@ where
             qp: OcpQp::new(n),
             qp_sol: QpSolution::new(n),
             soc_sol: QpSolution::new(n),
+            back_xs: vec![SVector::zeros(); n + 1],
+            back_us: vec![SVector::zeros(); n],
+            back_mult: QpSolution::new(n),
+            back_step: QpSolution::new(n),
+            back_alpha: 0.0,
             qp_solver,
             lin: LinearisationMemory::new::<M>(n, config.dt, substeps),
             inertia: InertiaCorrection::new(n),
-            mu: 0.0,
+            filter: Filter::new(),
             prepared: false,
             prepare_ok: false,
             prepare_time: 0.0,
@@ -305,7 +318,6 @@ where
         }
         zero_solution(&mut self.mult);
         zero_solution(&mut self.qp_sol);
-        self.mu = 0.0;
         self.inertia.reset();
         self.prepared = false;
     }
@@ -420,6 +432,31 @@ where
     }
 
     /// `z += α d`, multipliers `m += α (m_qp − m)`.
+    /// Remembers the iterate, the step and its length before [`Solver::take_step`].
+    pub(super) fn remember(&mut self, alpha: f64) {
+        self.back_xs.copy_from_slice(&self.xs);
+        self.back_us.copy_from_slice(&self.us);
+        self.back_mult.copy_from(&self.mult);
+        self.back_step.copy_from(&self.qp_sol);
+        self.back_alpha = alpha;
+    }
+
+    /// Replaces the last step by a quarter of it, from the iterate before it; `false` (nothing
+    /// changed) if there is no last step or a quarter of it is below the minimum step.
+    pub(super) fn step_back(&mut self) -> bool {
+        let alpha = 0.25 * self.back_alpha;
+        if alpha < self.settings.min_step {
+            return false;
+        }
+        self.xs.copy_from_slice(&self.back_xs);
+        self.us.copy_from_slice(&self.back_us);
+        self.mult.copy_from(&self.back_mult);
+        self.qp_sol.copy_from(&self.back_step);
+        self.take_step(alpha);
+        self.back_alpha = alpha;
+        true
+    }
+
     pub(super) fn take_step(&mut self, alpha: f64) {
         for (x, dx) in self.xs.iter_mut().zip(&self.qp_sol.x) {
             *x += dx * alpha;
@@ -489,12 +526,12 @@ where
 
     /// Inertia correction of the exact-Hessian QP for the back end in use
     /// ([`super::regularise`]): the shift applied, or `None` if none made it convex.
-    pub(super) fn convexify(&mut self) -> Option<f64> {
+    pub(super) fn convexify(&mut self, global: bool) -> Option<f64> {
         let convexity = match self.qp_solver.backend() {
             QpBackend::Riccati => Convexity::Reduced,
             QpBackend::Clarabel => Convexity::Stagewise,
         };
-        self.inertia.apply(&mut self.qp, convexity)
+        self.inertia.apply(&mut self.qp, convexity, global)
     }
 
     /// The objective at the current iterate.

@@ -149,6 +149,11 @@ pub struct SolveStats {
     pub qp_active_set_hits: usize,
     /// Second-order corrections tried by the line search.
     pub soc_steps: usize,
+    /// Iterations of an exact-Hessian solve that took the Gauss–Newton Hessian because the
+    /// exact one was not convex enough ([`super::regularise`]).
+    pub gauss_newton_steps: usize,
+    /// Steps replaced by a quarter of themselves because the QP at their end failed.
+    pub step_backs: usize,
     /// KKT residuals at the returned iterate (for RTI: before the step), unscaled.
     pub kkt: KktResiduals,
     /// The same residuals scaled as the termination test sees them (stationarity and
@@ -177,6 +182,8 @@ impl SolveStats {
             qp_iterations: 0,
             qp_active_set_hits: 0,
             soc_steps: 0,
+            gauss_newton_steps: 0,
+            step_backs: 0,
             kkt: KktResiduals::default(),
             kkt_scaled: KktResiduals::default(),
             cost: 0.0,

@@ -1,0 +1,531 @@
+//! `oc bench robustness`: the full SQP on a seeded set of random BlueROV2 problems, per Hessian,
+//! QP back end and start (cold, or the shifted solution of the previous problem), with the
+//! fraction that converged, iterations and solve times; beside it `benches/robustness_casadi.py`
+//! solves the same problems (`--write-problems`) with IPOPT and fatrop, and `--reference`
+//! compares the costs problem by problem.
+//!
+//! The set (issue 12 of the project's history): N, dt, weights and bounds of
+//! `tests/data/bluerov2_open_loop_N20.json`; x0 position uniform ±5 m, roll and pitch ±0.3 rad,
+//! yaw ±π, linear velocities ±2 m/s, angular rates ±1 rad/s; the external-force slots uniform
+//! ±10 N (N m), every other slot its default × (1 + U(−0.5, 0.5)); a constant reference with
+//! position ±5 m and yaw ±π, everything else 0.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use generated::bluerov2::{Model, Solver, NX, NY};
+use oc_runtime::model::Dynamics;
+use oc_runtime::qp::{QpBackend, QpStatus};
+use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::solve::positive_finite;
+use crate::problem::{Bounds, Problem, Reference};
+
+/// The reference problem whose horizon, step, weights and bounds every random problem takes.
+const REFERENCE_FILE: &str = include_str!("../../tests/data/bluerov2_open_loop_N20.json");
+
+/// How each problem is started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// `x_k = x0`, `u_k = 0`, zero multipliers.
+    Cold,
+    /// The previous problem's solution shifted by one stage, with the new problem's data, as
+    /// an MPC starts; after a solve that did not end usable (`SqpStatus::is_usable`), the cold
+    /// start, as an MPC would not keep a failed plan either.
+    Warm,
+}
+
+/// Options of `oc bench robustness`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Number of random problems.
+    #[arg(long, default_value_t = 10_000)]
+    pub count: usize,
+    /// Number of problems for the clarabel back end (about 10× slower; at most --count).
+    #[arg(long, default_value_t = 1_000)]
+    pub clarabel_count: usize,
+    /// Seed of the problem generator (ChaCha8).
+    #[arg(long, default_value_t = 12)]
+    pub seed: u64,
+    /// QP back ends.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
+    pub qp: Vec<QpBackend>,
+    /// Hessians (`exact`, `gauss-newton`).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![Hessian::Exact, Hessian::GaussNewton])]
+    pub hessian: Vec<Hessian>,
+    /// Starts.
+    #[arg(long, value_delimiter = ',', value_enum, default_values_t = vec![Start::Cold, Start::Warm])]
+    pub start: Vec<Start>,
+    /// KKT tolerance (scaled as in docs/solver.md).
+    #[arg(long, default_value_t = 1e-6, value_parser = positive_finite)]
+    pub tol: f64,
+    /// SQP iteration limit.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_iter: u64,
+    /// Wall-clock budget per solve (s); solves that end past it are counted.
+    #[arg(long, default_value_t = 1.0, value_parser = positive_finite)]
+    pub max_time: f64,
+    /// Write the problem set to FILE (the input of benches/robustness_casadi.py).
+    #[arg(long, value_name = "FILE")]
+    pub write_problems: Option<PathBuf>,
+    /// Results of benches/robustness_casadi.py on the same set (its `--json` output): the
+    /// cold-start costs are compared problem by problem with the best of its solvers.
+    #[arg(long, value_name = "FILE")]
+    pub reference: Option<PathBuf>,
+    /// Write the summary and every result as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// Errors of the benchmark.
+#[derive(Debug, thiserror::Error)]
+pub enum RobustnessError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A file is not what it should be.
+    #[error("{path}: {source}")]
+    Json {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: serde_json::Error,
+    },
+    /// The solver or a problem was rejected.
+    #[error("{0}")]
+    Solver(String),
+}
+
+#[derive(Deserialize)]
+struct ReferenceFile {
+    problem: Problem,
+}
+
+/// The seeded problem set.
+pub fn problems(count: usize, seed: u64) -> Vec<Problem> {
+    let base: ReferenceFile =
+        serde_json::from_str(REFERENCE_FILE).expect("the reference problem parses");
+    let base = base.problem;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let pi = std::f64::consts::PI;
+    (0..count)
+        .map(|_| {
+            let mut x0 = vec![0.0; NX];
+            let ranges = [5.0, 5.0, 5.0, 0.3, 0.3, pi, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0];
+            for (x, r) in x0.iter_mut().zip(ranges) {
+                *x = rng.random_range(-r..r);
+            }
+            let params: BTreeMap<String, f64> = Model::PARAM_NAMES
+                .iter()
+                .zip(Model::PARAM_DEFAULTS)
+                .map(|(name, d)| {
+                    let v = if name.ends_with("_ext") {
+                        rng.random_range(-10.0..10.0)
+                    } else {
+                        d * (1.0 + rng.random_range(-0.5..0.5))
+                    };
+                    (name.to_string(), v)
+                })
+                .collect();
+            let mut y = vec![0.0; NY];
+            for v in y.iter_mut().take(3) {
+                *v = rng.random_range(-5.0..5.0);
+            }
+            y[5] = rng.random_range(-pi..pi);
+            Problem {
+                x0,
+                params,
+                x_ref_terminal: y[..NX].to_vec(),
+                y_ref: Reference::Constant(y),
+                control_bounds: base.control_bounds.clone().or(Some(Bounds {
+                    lower: Model::CONTROL_LOWER.to_vec(),
+                    upper: Model::CONTROL_UPPER.to_vec(),
+                })),
+                initial_guess: None,
+                ..base.clone()
+            }
+        })
+        .collect()
+}
+
+#[derive(Serialize)]
+struct ProblemSet<'a> {
+    generator: String,
+    seed: u64,
+    model: &'static str,
+    problems: Vec<Numbered<'a>>,
+}
+
+#[derive(Serialize)]
+struct Numbered<'a> {
+    id: usize,
+    #[serde(flatten)]
+    problem: &'a Problem,
+}
+
+/// One solve.
+#[derive(Serialize, Clone)]
+struct Outcome {
+    id: usize,
+    status: String,
+    iterations: usize,
+    cost: f64,
+    time_ms: f64,
+    kkt_stat_scaled: f64,
+    kkt_eq: f64,
+}
+
+/// Figures of one configuration.
+#[derive(Serialize)]
+struct Summary {
+    qp: String,
+    hessian: String,
+    start: Start,
+    problems: usize,
+    converged: usize,
+    acceptable: usize,
+    failed: usize,
+    converged_fraction: f64,
+    statuses: BTreeMap<String, usize>,
+    false_infeasible: usize,
+    past_max_time: usize,
+    iterations_median: f64,
+    iterations_p99: f64,
+    iterations_max: f64,
+    time_ms_median: f64,
+    time_ms_p99: f64,
+    time_ms_max: f64,
+    /// Against the reference solvers (cold start only, with `--reference`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    versus_reference: Option<Versus>,
+}
+
+/// Cost comparison with the reference solvers on the problems both solved.
+#[derive(Serialize, Clone, Copy)]
+struct Versus {
+    /// Problems some reference solver solved.
+    reference_solved: usize,
+    /// Of those, converged here too.
+    both_solved: usize,
+    /// Of those, cost within 1e-6 (relative) of the best reference cost or lower.
+    same_or_lower_cost: usize,
+    /// Of those, cost higher by more than 1e-6 (relative): another local minimum.
+    higher_cost: usize,
+    /// Largest relative excess over the best reference cost.
+    worst_relative_excess: f64,
+}
+
+#[derive(Deserialize)]
+struct CasadiResults {
+    results: Vec<CasadiResult>,
+}
+
+#[derive(Deserialize)]
+struct CasadiResult {
+    id: usize,
+    success: bool,
+    cost: Option<f64>,
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Runs `oc bench robustness`.
+pub fn run(args: &Args) -> Result<(), RobustnessError> {
+    let set = problems(args.count, args.seed);
+    if let Some(path) = &args.write_problems {
+        let file = ProblemSet {
+            generator: format!(
+                "oc bench robustness --seed {} --count {}",
+                args.seed, args.count
+            ),
+            seed: args.seed,
+            model: Model::NAME,
+            problems: set
+                .iter()
+                .enumerate()
+                .map(|(id, problem)| Numbered { id, problem })
+                .collect(),
+        };
+        let text = serde_json::to_string(&file).expect("serialisable");
+        std::fs::write(path, text).map_err(|source| RobustnessError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        eprintln!("wrote {} problems to {}", set.len(), path.display());
+    }
+    let best_reference = match &args.reference {
+        Some(path) => Some(read_reference(path)?),
+        None => None,
+    };
+    let mut summaries = Vec::new();
+    let mut all = Vec::new();
+    for &qp in &args.qp {
+        for &hessian in &args.hessian {
+            for &start in &args.start {
+                let count = if qp == QpBackend::Clarabel {
+                    args.clarabel_count.min(set.len())
+                } else {
+                    set.len()
+                };
+                let outcomes = solve_set(&set[..count], qp, hessian, start, args)?;
+                let versus = match (&best_reference, start) {
+                    (Some(best), Start::Cold) => Some(compare(&outcomes, best)),
+                    _ => None,
+                };
+                let s = summarise(&outcomes, qp, hessian, start, args.max_time, versus);
+                print_summary(&s);
+                summaries.push(s);
+                all.push((qp.to_string(), hessian.to_string(), start, outcomes));
+            }
+        }
+    }
+    if let Some(path) = &args.json {
+        #[derive(Serialize)]
+        struct Run {
+            qp: String,
+            hessian: String,
+            start: Start,
+            results: Vec<Outcome>,
+        }
+        #[derive(Serialize)]
+        struct Report {
+            seed: u64,
+            count: usize,
+            tol: f64,
+            max_iter: u64,
+            max_time_s: f64,
+            summary: Vec<Summary>,
+            runs: Vec<Run>,
+        }
+        let report = Report {
+            seed: args.seed,
+            count: args.count,
+            tol: args.tol,
+            max_iter: args.max_iter,
+            max_time_s: args.max_time,
+            summary: summaries,
+            runs: all
+                .into_iter()
+                .map(|(qp, hessian, start, results)| Run {
+                    qp,
+                    hessian,
+                    start,
+                    results,
+                })
+                .collect(),
+        };
+        // Non-finite costs of failed solves have no JSON number: write them as null here
+        // (serde_json does), documented in docs/solver.md.
+        let text = serde_json::to_string(&report).expect("serialisable");
+        std::fs::write(path, text).map_err(|source| RobustnessError::Io {
+            path: path.clone(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+fn read_reference(path: &PathBuf) -> Result<BTreeMap<usize, f64>, RobustnessError> {
+    let text = std::fs::read_to_string(path).map_err(|source| RobustnessError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let r: CasadiResults = serde_json::from_str(&text).map_err(|source| RobustnessError::Json {
+        path: path.clone(),
+        source,
+    })?;
+    let mut best = BTreeMap::new();
+    for res in r.results {
+        if let (true, Some(c)) = (res.success, res.cost) {
+            let e = best.entry(res.id).or_insert(f64::INFINITY);
+            *e = c.min(*e);
+        }
+    }
+    Ok(best)
+}
+
+fn solve_set(
+    set: &[Problem],
+    qp: QpBackend,
+    hessian: Hessian,
+    start: Start,
+    args: &Args,
+) -> Result<Vec<Outcome>, RobustnessError> {
+    let first = &set[0];
+    let mut config = SolverConfig::new(first.N, first.dt_s).with_qp(qp);
+    config.sqp = config.sqp.with_tol(args.tol);
+    config.sqp.max_iter = usize::try_from(args.max_iter).unwrap_or(usize::MAX);
+    config.sqp.hessian = hessian;
+    config.sqp.max_time = args.max_time;
+    let mut s = Solver::new(config).map_err(|e| RobustnessError::Solver(e.to_string()))?;
+    let t0 = Instant::now();
+    let mut out = Vec::with_capacity(set.len());
+    let mut usable = false;
+    for (id, pb) in set.iter().enumerate() {
+        pb.apply(&mut s)
+            .map_err(|e| RobustnessError::Solver(format!("problem {id}: {e}")))?;
+        if start == Start::Cold || !usable {
+            s.cold_start();
+        } else {
+            s.shift();
+        }
+        let stats = s.solve();
+        usable = stats.status.is_usable();
+        out.push(Outcome {
+            id,
+            status: match stats.status {
+                SqpStatus::QpFailure(q) => format!("qp_failure_{q:?}").to_lowercase(),
+                other => other.name().to_string(),
+            },
+            iterations: stats.iterations,
+            cost: stats.cost,
+            time_ms: stats.time_total * 1e3,
+            kkt_stat_scaled: stats.kkt_scaled.stat,
+            kkt_eq: stats.kkt.eq,
+        });
+        if matches!(
+            stats.status,
+            SqpStatus::QpFailure(QpStatus::PrimalInfeasible)
+        ) {
+            // Input boxes only: every QP is feasible, so this is a false report.
+            out.last_mut().expect("pushed").status = "false_infeasible".into();
+        }
+        if (id + 1) % 1000 == 0 {
+            eprintln!(
+                "  {qp}, {hessian}, {start:?}: {}/{} problems, {:.1} s",
+                id + 1,
+                set.len(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+    Ok(out)
+}
+
+fn compare(outcomes: &[Outcome], best: &BTreeMap<usize, f64>) -> Versus {
+    let mut v = Versus {
+        reference_solved: 0,
+        both_solved: 0,
+        same_or_lower_cost: 0,
+        higher_cost: 0,
+        worst_relative_excess: 0.0,
+    };
+    for o in outcomes {
+        let Some(&c) = best.get(&o.id) else { continue };
+        v.reference_solved += 1;
+        if o.status != "converged" {
+            continue;
+        }
+        v.both_solved += 1;
+        let excess = (o.cost - c) / c.abs().max(1e-12);
+        v.worst_relative_excess = v.worst_relative_excess.max(excess);
+        if excess <= 1e-6 {
+            v.same_or_lower_cost += 1;
+        } else {
+            v.higher_cost += 1;
+        }
+    }
+    v
+}
+
+fn summarise(
+    outcomes: &[Outcome],
+    qp: QpBackend,
+    hessian: Hessian,
+    start: Start,
+    max_time: f64,
+    versus_reference: Option<Versus>,
+) -> Summary {
+    let mut statuses = BTreeMap::new();
+    for o in outcomes {
+        *statuses.entry(o.status.to_string()).or_insert(0) += 1;
+    }
+    let count = |name: &str| statuses.get(name).copied().unwrap_or(0);
+    let (converged, acceptable) = (count("converged"), count("acceptable"));
+    let mut it: Vec<f64> = outcomes.iter().map(|o| o.iterations as f64).collect();
+    let mut t: Vec<f64> = outcomes.iter().map(|o| o.time_ms).collect();
+    Summary {
+        qp: qp.to_string(),
+        hessian: hessian.to_string(),
+        start,
+        problems: outcomes.len(),
+        converged,
+        acceptable,
+        failed: outcomes.len() - converged - acceptable,
+        converged_fraction: converged as f64 / outcomes.len().max(1) as f64,
+        false_infeasible: count("false_infeasible"),
+        past_max_time: outcomes
+            .iter()
+            .filter(|o| o.time_ms > max_time * 1e3)
+            .count(),
+        statuses,
+        iterations_median: percentile(&mut it, 0.5),
+        iterations_p99: percentile(&mut it, 0.99),
+        iterations_max: percentile(&mut it, 1.0),
+        time_ms_median: percentile(&mut t, 0.5),
+        time_ms_p99: percentile(&mut t, 0.99),
+        time_ms_max: percentile(&mut t, 1.0),
+        versus_reference,
+    }
+}
+
+fn print_summary(s: &Summary) {
+    println!(
+        "{:>8} {:>12} {:>5}: {:>6} problems, converged {:>7.3}% ({}), acceptable {}, failed {}, \
+         iterations {}/{}/{} (median/p99/max), time {:.2}/{:.2}/{:.2} ms, past max_time {}, \
+         false infeasible {}",
+        s.qp,
+        s.hessian,
+        format!("{:?}", s.start).to_lowercase(),
+        s.problems,
+        100.0 * s.converged_fraction,
+        s.converged,
+        s.acceptable,
+        s.failed,
+        s.iterations_median,
+        s.iterations_p99,
+        s.iterations_max,
+        s.time_ms_median,
+        s.time_ms_p99,
+        s.time_ms_max,
+        s.past_max_time,
+        s.false_infeasible
+    );
+    let failures: Vec<String> = s
+        .statuses
+        .iter()
+        .filter(|(k, _)| k.as_str() != "converged")
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    if !failures.is_empty() {
+        println!("{:>28} not converged: {}", "", failures.join(", "));
+    }
+    if let Some(v) = s.versus_reference {
+        println!(
+            "{:>28} vs reference: {} solved by it, {} by both, {} at its cost or lower, {} higher \
+             (worst +{:.2e} relative)",
+            "",
+            v.reference_solved,
+            v.both_solved,
+            v.same_or_lower_cost,
+            v.higher_cost,
+            v.worst_relative_excess
+        );
+    }
+}
