@@ -101,6 +101,12 @@ impl Filter {
         self.theta_max = THETA_MAX_FACTOR * theta0.max(1.0);
     }
 
+    /// Forgets the entries, keeping `θ_min` and `θ_max` (after a step back).
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.next = 0;
+    }
+
     fn dominated(&self, theta: f64, f: f64) -> bool {
         self.entries[..self.len]
             .iter()

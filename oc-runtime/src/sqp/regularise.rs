@@ -29,7 +29,13 @@
 //! their bounds at the linearisation point (within [`ACTIVE_TOL`] of the bound's width): while
 //! such an input stays at its bound its step is 0 and the shift does not change the QP's
 //! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
-//! convex is the whole Hessian shifted.
+//! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
+//! The full SQP instead takes the Gauss–Newton Hessian for that iteration (positive
+//! semidefinite by construction) and keeps the exact one for the iterations where it is convex,
+//! which near a strict local minimum is all of them. Measured on 300 random BlueROV2 problems
+//! (`oc bench robustness --count 300 --hessian exact`, cold start): Gauss–Newton fallback 99.0 %
+//! converged, a whole-Hessian shift of at most 1e-4 (relative) 98.3 %, at most 1e-2 84.3 %
+//! (the shifted steps are short and the SQP runs into its iteration limit).
 //!
 //! `δ` is relative to the size of the Hessian (`1 + max |diag|`). Near a strict local minimum the
 //! exact Hessian's reduced form is positive definite, so no shift is applied there and the SQP
@@ -55,7 +61,7 @@ const DELTA_FIRST: f64 = 1e-8;
 /// Smallest shift.
 const DELTA_MIN: f64 = 1e-12;
 /// Largest shift tried before the Hessian is given up on (relative).
-const DELTA_MAX: f64 = 1e6;
+pub(crate) const DELTA_MAX: f64 = 1e6;
 /// An input within `ACTIVE_TOL · max(1, ub − lb)` of a bound counts as at the bound.
 pub(crate) const ACTIVE_TOL: f64 = 1e-6;
 
@@ -81,14 +87,14 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
     }
 
     /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed: first at
-    /// the inputs at their bounds, then (if `global`) the whole Hessian. Returns the absolute
-    /// shift applied (0 if none), or `None` if no shift made it positive definite (non-finite
-    /// data, or a whole-Hessian shift needed but not allowed).
+    /// the inputs at their bounds, then the whole Hessian by at most `max_global` (relative to
+    /// its size). Returns the absolute shift applied (0 if none), or `None` (and the Hessian as
+    /// it was) if no allowed shift made it positive definite.
     pub fn apply(
         &mut self,
         qp: &mut OcpQp<NX, NU>,
         convexity: Convexity,
-        global: bool,
+        max_global: f64,
     ) -> Option<f64> {
         let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
             Convexity::Reduced => self.check.positive_definite(qp),
@@ -116,10 +122,10 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             }
             shift_pinned(qp, -applied);
         }
-        if !global {
+        if max_global <= 0.0 {
             return None;
         }
-        // Phase 2: the whole Hessian.
+        // Phase 2: the whole Hessian, up to `max_global` (relative).
         let mut delta = if self.last > 0.0 {
             (self.last / 3.0).max(DELTA_MIN * scale)
         } else {
@@ -135,7 +141,8 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                 return Some(delta);
             }
             delta *= growth;
-            if delta > DELTA_MAX * scale {
+            if delta > max_global.min(DELTA_MAX) * scale {
+                shift(qp, -applied);
                 return None;
             }
         }

@@ -27,7 +27,7 @@ where
         let hessian = self.settings.rti_hessian;
         self.build(hessian);
         self.prepare_ok = true;
-        if hessian == Hessian::Exact && self.convexify(true).is_none() {
+        if hessian == Hessian::Exact && self.convexify(super::regularise::DELTA_MAX).is_none() {
             self.prepare_ok = false;
         }
         // `x0` only enters in the feedback.

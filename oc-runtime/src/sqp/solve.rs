@@ -72,7 +72,7 @@ where
                 break;
             }
             if hessian == Hessian::Exact {
-                match self.convexify(false) {
+                match self.convexify(0.0) {
                     Some(delta) => stats.regularisation = stats.regularisation.max(delta),
                     // Not convex with the inputs at their bounds shifted: this iteration takes
                     // the Gauss–Newton Hessian (positive semidefinite by construction).
@@ -105,7 +105,7 @@ where
             }
             stats.iterations += 1;
             it += 1;
-            let search = if self.settings.line_search {
+            let mut search = if self.settings.line_search {
                 self.line_search(cost, &mut stats, &start)
             } else {
                 Search::Accepted {
@@ -113,6 +113,15 @@ where
                     corrected: false,
                 }
             };
+            if matches!(search, Search::Failed) && hessian == Hessian::Exact {
+                // No acceptable point along the exact-Hessian step: try the Gauss–Newton one.
+                stats.gauss_newton_steps += 1;
+                self.build(Hessian::GaussNewton);
+                search = match self.qp_solve(&mut stats, false, false) {
+                    Ok(()) => self.line_search(cost, &mut stats, &start),
+                    Err(_) => Search::Failed,
+                };
+            }
             match search {
                 Search::Accepted { alpha, corrected } => {
                     if corrected {
@@ -123,6 +132,14 @@ where
                     self.take_step(alpha);
                 }
                 Search::Failed => {
+                    // Nothing acceptable from here: the last step led somewhere the local
+                    // models do not help (typically where RK4 is unstable). Step back to a
+                    // quarter of it and start the filter afresh (a minimal restoration).
+                    if self.step_back() {
+                        stats.step_backs += 1;
+                        self.filter.clear();
+                        continue;
+                    }
                     stats.status = SqpStatus::LineSearchFailed;
                     break;
                 }

@@ -526,12 +526,12 @@ where
 
     /// Inertia correction of the exact-Hessian QP for the back end in use
     /// ([`super::regularise`]): the shift applied, or `None` if none made it convex.
-    pub(super) fn convexify(&mut self, global: bool) -> Option<f64> {
+    pub(super) fn convexify(&mut self, max_global: f64) -> Option<f64> {
         let convexity = match self.qp_solver.backend() {
             QpBackend::Riccati => Convexity::Reduced,
             QpBackend::Clarabel => Convexity::Stagewise,
         };
-        self.inertia.apply(&mut self.qp, convexity, global)
+        self.inertia.apply(&mut self.qp, convexity, max_global)
     }
 
     /// The objective at the current iterate.
