@@ -1,20 +1,22 @@
 /// The simulated BlueROV2 ("truth" plant of `oc sim`): the full 6-DOF Fossen model of the standard
-/// (six-thruster) vehicle as simulated in the paper's Gazebo setup (uuv_simulator style),
-/// deliberately richer than the controller model `bluerov2`:
+/// (six-thruster) vehicle as simulated in the paper's Gazebo setup (uuv_simulator BlueROV2
+/// description), deliberately richer than the controller model `bluerov2`:
 ///
 /// ```text
 /// M ν̇ + C_RB(ν) ν + C_A(ν_r) ν_r + D(ν_r) ν_r + g(η) = τ + τ_ext,      η̇ = J(η) ν
 /// ```
 ///
-/// - `M = M_RB + M_A`, with `M_RB` including the coupling terms of the centre of gravity at
-///   `r_g = [0, 0, zg]` (surge–pitch and sway–roll); `M` is constant, and its inverse is written
-///   out below as the closed-form inverses of its 2×2 blocks (`(u, q)`, `(v, p)`) and diagonal
-///   entries (`w`, `r`).
+/// - `M = M_RB + M_A`, both diagonal: the centre of gravity is the body origin (`r_g = 0`, as in
+///   the description), so `M_RB = diag(m, m, m, I_x, I_y, I_z)` has no `m z_g` couplings, and
+///   `ν̇ = M⁻¹ f` is a division per DOF.
 /// - `C_RB` and `C_A` are the Coriolis–centripetal matrices of Fossen's Theorem 3.2 for `M_RB`
 ///   and `M_A`; `C_A` (with the Munk moments) and the damping act on the velocity relative to the
 ///   water `ν_r = ν − [ν_c; 0]` (irrotational current `ν_c` given in the body frame).
 /// - `D(ν_r) = −diag(X_u, …, N_r) − diag(X_u|u|, …, N_r|r|) |ν_r|`, linear and quadratic.
-/// - `g(η)` from the weight `W = m g` at `r_g` and the buoyancy `B = W + 0.66 N` at the origin.
+/// - `g(η)` (Fossen 2011, eq. 4.6) from the weight `W = m g` at the origin and the buoyancy
+///   `B = ρ V g` at `r_b = [0, 0, −Z_B]` (FRD: `Z_B` above the origin):
+///   `g = [(W − B) sθ, −(W − B) cθ sφ, −(W − B) cθ cφ, Z_B B cθ sφ, Z_B B sθ, 0]`. The restoring
+///   stiffness of roll and pitch is [`RESTORING_STIFFNESS`] `= Z_B B` = 43.2 N m/rad.
 ///
 /// States `[x, y, z, phi, theta, psi, u, v, w, p, q, r]` as in `bluerov2` (NED position, Z-Y-X
 /// Euler angles, FRD body velocities). Controls: the full body wrench `[X, Y, Z, K, M, N]` (named
@@ -22,15 +24,16 @@
 /// body-frame wrench (disturbances enter here) and the body-frame current velocity, all zero by
 /// default.
 ///
-/// Truth values (uuv_simulator BlueROV2 description): m = 11.26 kg, net buoyancy 0.66 N, zg =
-/// 0.02 m, inertia about the centre of gravity Ix, Iy, Iz = 0.30, 0.63, 0.58 kg m² (the
-/// parallel-axis term m zg² is added for the body origin). Coefficients in Fossen's convention
-/// (negative numbers; conventions.md). FLU → FRD: the Gazebo description is in FLU; the
-/// transformation `T = diag(1, −1, −1, 1, −1, −1)` leaves every diagonal matrix (added mass,
+/// Truth values (uuv_simulator's BlueROV2 description, as used by the paper's Gazebo setup):
+/// m = 11.26 kg, inertia about the centre of gravity (= origin) I_x, I_y, I_z = 0.30, 0.63,
+/// 0.58 kg m², ρ = 1028 kg/m³, V = 0.011054 m³, g = 9.81 m/s² (B = 111.48 N, W = 110.46 N: the
+/// vehicle is 1.015 N buoyant), centre of buoyancy 0.3872 m above the origin. Coefficients in
+/// Fossen's convention (negative numbers; conventions.md). FLU → FRD: the description is in FLU;
+/// the transformation `T = diag(1, −1, −1, 1, −1, −1)` leaves every diagonal matrix (added mass,
 /// damping, inertia) unchanged (`T D T = D`), so the diagonal coefficients carry over as they
-/// are; what changes sign is the z axis: the centre of gravity 0.02 m *below* the centre of
-/// buoyancy is `zg = +0.02` in FRD, the buoyancy acts along `−z`, and the thruster allocation
-/// is given in FRD (`oc_runtime::sim::thrusters`).
+/// are; what changes sign is the z axis: the centre of buoyancy at `z = +0.3872` m in FLU is
+/// `z = −0.3872` m in FRD, and the thruster allocation is given in FRD
+/// (`oc_runtime::sim::thrusters`).
 #[oc::model]
 pub mod bluerov2_plant {
     use oc::Scalar;
@@ -39,16 +42,24 @@ pub mod bluerov2_plant {
     pub const M: f64 = 11.26;
     /// Gravitational acceleration (m/s²).
     pub const G: f64 = 9.81;
-    /// Weight `m g` (N).
+    /// Density of the water (kg/m³).
+    pub const RHO: f64 = 1028.0;
+    /// Displaced volume (m³).
+    pub const VOLUME: f64 = 0.011054;
+    /// Weight `m g` (N): 110.46.
     pub const W: f64 = M * G;
-    /// Buoyancy (N): `W + 0.66`, the vehicle is 0.66 N buoyant.
-    pub const B: f64 = W + 0.66;
-    /// Centre of gravity below the body origin (= centre of buoyancy), FRD (m).
-    pub const ZG: f64 = 0.02;
-    /// Roll inertia about the body origin (kg m²): 0.30 about the centre of gravity + m zg².
-    pub const IX: f64 = 0.30 + M * ZG * ZG;
-    /// Pitch inertia about the body origin (kg m²): 0.63 + m zg².
-    pub const IY: f64 = 0.63 + M * ZG * ZG;
+    /// Buoyancy `ρ V g` (N): 111.48, so the vehicle is 1.015 N buoyant.
+    pub const B: f64 = RHO * VOLUME * G;
+    /// Height of the centre of buoyancy above the body origin (= centre of gravity) (m); in FRD
+    /// the centre of buoyancy is `r_b = [0, 0, −Z_B]`.
+    pub const Z_B: f64 = 0.3872;
+    /// Roll and pitch restoring stiffness `Z_B B` (N m/rad): the moment `−Z_B B sin θ` about the
+    /// centre of gravity.
+    pub const RESTORING_STIFFNESS: f64 = Z_B * B;
+    /// Roll inertia about the body origin = centre of gravity (kg m²).
+    pub const IX: f64 = 0.30;
+    /// Pitch inertia (kg m²).
+    pub const IY: f64 = 0.63;
     /// Yaw inertia (kg m²).
     pub const IZ: f64 = 0.58;
 
@@ -70,26 +81,15 @@ pub mod bluerov2_plant {
     /// Quadratic damping `X_u|u|, …, N_r|r|` (N s²/m², N m s²).
     pub const D_QUAD: [f64; 6] = [-18.18, -21.66, -36.99, -1.55, -1.55, -1.55];
 
-    /// Diagonal of `M` in surge (kg).
-    pub const M_UU: f64 = M - X_UDOT;
-    /// Diagonal of `M` in sway (kg).
-    pub const M_VV: f64 = M - Y_VDOT;
-    /// Diagonal of `M` in heave (kg).
-    pub const M_WW: f64 = M - Z_WDOT;
-    /// Diagonal of `M` in roll (kg m²).
-    pub const M_PP: f64 = IX - K_PDOT;
-    /// Diagonal of `M` in pitch (kg m²).
-    pub const M_QQ: f64 = IY - M_QDOT;
-    /// Diagonal of `M` in yaw (kg m²).
-    pub const M_RR: f64 = IZ - N_RDOT;
-    /// Coupling `M[u, q] = M[q, u] = m zg` (kg m).
-    pub const M_UQ: f64 = M * ZG;
-    /// Coupling `M[v, p] = M[p, v] = −m zg` (kg m).
-    pub const M_VP: f64 = -M * ZG;
-    /// Determinant of the `(u, q)` block of `M`.
-    pub const DET_UQ: f64 = M_UU * M_QQ - M_UQ * M_UQ;
-    /// Determinant of the `(v, p)` block of `M`.
-    pub const DET_VP: f64 = M_VV * M_PP - M_VP * M_VP;
+    /// Diagonal of `M` (kg, kg m²): `M_RB + M_A`.
+    pub const M_DIAG: [f64; 6] = [
+        M - X_UDOT,
+        M - Y_VDOT,
+        M - Z_WDOT,
+        IX - K_PDOT,
+        IY - M_QDOT,
+        IZ - N_RDOT,
+    ];
 
     /// Pose `eta` in NED and body velocity `nu` in FRD.
     #[states]
@@ -200,24 +200,11 @@ pub mod bluerov2_plant {
         let theta_dot = cphi * qq - sphi * rr;
         let psi_dot = (sphi * qq + cphi * rr) / cth;
 
-        let nu1 = [uu, vv, ww];
         let nu2 = [pp, qq, rr];
-        // Rigid body, Theorem 3.2 with M_RB: a1 = m (ν1 + ν2 × r_g), a2 = m r_g × ν1 + I_o ν2.
-        let rg = [S::from(0.0), S::from(0.0), S::from(ZG)];
-        let nu2_rg = cross(nu2, rg);
-        let a1 = [
-            (uu + nu2_rg[0]) * M,
-            (vv + nu2_rg[1]) * M,
-            (ww + nu2_rg[2]) * M,
-        ];
-        let rg_nu1 = cross(rg, nu1);
-        let a2 = [
-            rg_nu1[0] * M + pp * IX,
-            rg_nu1[1] * M + qq * IY,
-            rg_nu1[2] * M + rr * IZ,
-        ];
+        // Rigid body, Theorem 3.2 with r_g = 0: a1 = m ν1, a2 = I_o ν2.
+        let a1 = [uu * M, vv * M, ww * M];
+        let a2 = [pp * IX, qq * IY, rr * IZ];
         let c_rb_f = cross(nu2, a1);
-        let c_rb_m1 = cross(nu1, a1);
         let c_rb_m2 = cross(nu2, a2);
 
         // Added mass on the relative velocity: a1 = M_A11 ν_r1, a2 = M_A22 ν2.
@@ -232,14 +219,14 @@ pub mod bluerov2_plant {
         let vr = [nr[0], nr[1], nr[2], pp, qq, rr];
         let damp: [S; 6] = core::array::from_fn(|i| vr[i] * (vr[i].abs() * D_QUAD[i] + D_LIN[i]));
 
-        // Restoring forces −g(η): weight at r_g, buoyancy at the origin.
+        // Restoring forces −g(η): weight at the origin, buoyancy at r_b = [0, 0, −Z_B].
         let wb = W - B;
         let g_rhs = [
             -sth * wb,
             cth * sphi * wb,
             cth * cphi * wb,
-            -cth * sphi * (ZG * W),
-            -sth * (ZG * W),
+            -cth * sphi * RESTORING_STIFFNESS,
+            -sth * RESTORING_STIFFNESS,
             S::from(0.0),
         ];
 
@@ -249,20 +236,16 @@ pub mod bluerov2_plant {
             c_rb_f[0] + c_a_f[0],
             c_rb_f[1] + c_a_f[1],
             c_rb_f[2] + c_a_f[2],
-            c_rb_m1[0] + c_rb_m2[0] + c_a_m1[0] + c_a_m2[0],
-            c_rb_m1[1] + c_rb_m2[1] + c_a_m1[1] + c_a_m2[1],
-            c_rb_m1[2] + c_rb_m2[2] + c_a_m1[2] + c_a_m2[2],
+            c_rb_m2[0] + c_a_m1[0] + c_a_m2[0],
+            c_rb_m2[1] + c_a_m1[1] + c_a_m2[1],
+            c_rb_m2[2] + c_a_m1[2] + c_a_m2[2],
         ];
         // C ν enters as −S(a) b = b × a on the left-hand side, hence − on the right.
         let f: [S; 6] = core::array::from_fn(|i| tau[i] + ext[i] - cor[i] + damp[i] + g_rhs[i]);
 
-        // ν̇ = M⁻¹ f with the closed-form block inverses.
-        let u_dot = (f[0] * M_QQ - f[4] * M_UQ) / DET_UQ;
-        let q_dot = (f[4] * M_UU - f[0] * M_UQ) / DET_UQ;
-        let v_dot = (f[1] * M_PP - f[3] * M_VP) / DET_VP;
-        let p_dot = (f[3] * M_VV - f[1] * M_VP) / DET_VP;
-        let w_dot = f[2] / M_WW;
-        let r_dot = f[5] / M_RR;
+        // ν̇ = M⁻¹ f, M diagonal.
+        let [u_dot, v_dot, w_dot, p_dot, q_dot, r_dot]: [S; 6] =
+            core::array::from_fn(|i| f[i] / M_DIAG[i]);
 
         State {
             x: x_dot,

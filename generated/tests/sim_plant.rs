@@ -1,7 +1,10 @@
 //! Open-loop responses of the simulated BlueROV2 (`models/bluerov2_plant.rs`) against values
 //! computed by hand from its parameters: steady speeds where thrust equals damping
 //! (`−X_u u − X_u|u| u² = F`), time constants `(m − X_udot)/|X_u|` for small forces, the rise
-//! speed of the net buoyancy, drift with a current, and an inertial force in the body frame.
+//! speed of the net buoyancy, drift with a current, an inertial force in the body frame, and the
+//! restoring moment of the buoyancy 0.3872 m above the centre of gravity: the stiffness
+//! `Z_B ρ V g`, the pitch time constant of `J θ̈ + |M_q| θ̇ + Z_B B θ = M`, and the steady pitch
+//! `asin(M_thr / (Z_B B))` under the pitch moment the thrusters' surge force carries.
 
 use generated::bluerov2_plant::{self as plant_model, Model};
 use oc_runtime::sim::{
@@ -96,10 +99,13 @@ fn heave_settles_and_rises_with_the_net_buoyancy() {
     println!("heave time constant {tau:.4} s, analytic {expected:.4} s");
     assert!((tau - expected).abs() / expected < 0.01);
 
-    // No input: the vehicle rises (−z) at the speed where damping equals the 0.66 N.
+    // No input: the vehicle rises (−z) at the speed where damping equals the net buoyancy
+    // ρ V g − m g = 1028 · 0.011054 · 9.81 − 11.26 · 9.81 = 1.0155 N.
+    let net_buoyancy: f64 = 1028.0 * 0.011054 * 9.81 - 11.26 * 9.81;
+    assert!((net_buoyancy - 1.0155).abs() < 1e-4);
     let series = response([0.0; 6], 20.0, 0.05, 8);
     let w = *series.last().unwrap();
-    let expected = -steady_speed(31.8678, 36.99, 0.66);
+    let expected = -steady_speed(31.8678, 36.99, net_buoyancy);
     println!("free rise: w = {w:.7} m/s, analytic {expected:.7}");
     assert!((w - expected).abs() < 1e-6, "{w} vs {expected}");
 }
@@ -141,9 +147,8 @@ fn a_current_carries_the_vehicle_at_its_speed() {
             ..DisturbanceConfig::none()
         },
     );
-    // 120 s: the pitch mode excited by the surge–pitch coupling of M decays with
-    // |M_q| / (zg W) ≈ 20 s.
-    for _ in 0..2400 {
+    // 30 s: many surge time constants (1.1 s).
+    for _ in 0..600 {
         p.step_wrench(&[0.0, 0.0, BUOYANCY, 0.0, 0.0, 0.0]).unwrap();
     }
     let x = p.state();
@@ -180,25 +185,93 @@ fn an_inertial_force_acts_in_the_body_frame_of_the_current_attitude() {
     assert!((x[5] - x0[5]).abs() < 1e-6);
 }
 
+/// Restoring stiffness of roll and pitch by hand: the buoyancy `ρ V g` (N) times the height of
+/// the centre of buoyancy above the centre of gravity, 0.3872 m.
+const STIFFNESS: f64 = 0.3872 * 1028.0 * 0.011054 * 9.81;
+
 #[test]
-fn the_thrusters_drive_the_plant_through_the_allocation_and_lag() {
-    // 10 N surge through the allocator and the 0.2 s lag. The horizontal thrusters sit below
-    // the origin: the allocated wrench carries a pitch moment M_thr, balanced by the restoring
-    // moment zg W sin θ, and the tilted weight/buoyancy adds (B − W) sin θ to the surge force.
-    let alloc = oc_runtime::sim::Allocator::bluerov2();
-    let a = alloc.allocate4(&[10.0, 0.0, BUOYANCY, 0.0]).unwrap();
-    assert!(!a.saturated);
-    let mut p = plant(0.05, DisturbanceConfig::none());
-    for _ in 0..2400 {
-        p.step(&a.thrust).unwrap();
+fn a_constant_pitch_or_roll_moment_tilts_the_plant_by_its_restoring_stiffness() {
+    assert!((STIFFNESS - 43.164).abs() < 1e-3, "{STIFFNESS}");
+    for (moment, index, row) in [(2.0, 4, 4), (-5.0, 4, 4), (3.0, 3, 3)] {
+        let mut tau = [0.0, 0.0, BUOYANCY, 0.0, 0.0, 0.0];
+        tau[row] = moment;
+        let series = response(tau, 20.0, 0.05, index);
+        let angle = *series.last().unwrap();
+        // Roll: φ is measured about x, the moment −Z_B B cos θ sin φ; pitch: −Z_B B sin θ.
+        let stiffness = moment / angle.sin();
+        println!(
+            "moment {moment} N m on state {index}: angle {:.4}°, stiffness {stiffness:.4} N m/rad (by hand {STIFFNESS:.4})",
+            angle.to_degrees()
+        );
+        assert!(
+            (stiffness - STIFFNESS).abs() < 1e-3 * STIFFNESS,
+            "{stiffness} vs {STIFFNESS}"
+        );
     }
-    let (u, theta) = (p.state()[6], p.state()[4]);
-    let theta_expected = (a.wrench[4] / (plant_model::ZG * plant_model::W)).asin();
-    let u_expected = steady_speed(11.7391, 18.18, 10.0 + BUOYANCY * theta_expected.sin());
-    println!(
-        "surge 10 N via thrusters: pitch moment {:.4} N m, pitch {theta:.4} rad (analytic {theta_expected:.4}), u = {u:.6} m/s (analytic {u_expected:.6})",
-        a.wrench[4]
+}
+
+#[test]
+fn pitch_returns_with_the_slow_time_constant_of_its_damped_restoring() {
+    // Small angles: (I_y − M_qdot) θ̈ + |M_q| θ̇ + Z_B B θ = 0 (the quadratic damping changes
+    // |M_q| by 1.55 |q| < 0.03 N m s here), overdamped; after the fast mode has gone, θ decays
+    // as e^{−t/τ} with 1/τ the smaller root of J s² − |M_q| s + Z_B B.
+    let inertia = 0.63 + 1.2481;
+    let damping = 44.9085;
+    let slow = (damping - (damping * damping - 4.0 * inertia * STIFFNESS).sqrt()) / (2.0 * inertia);
+    let tau_expected = 1.0 / slow;
+    let mut x0 = [0.0; PLANT_NX];
+    x0[4] = 1f64.to_radians();
+    let config = PlantConfig {
+        control_dt: 0.01,
+        ..PlantConfig::default()
+    };
+    let mut p = Plant::<Model>::new(config, &x0).unwrap();
+    let mut theta = Vec::new();
+    for _ in 0..400 {
+        p.step_wrench(&[0.0, 0.0, BUOYANCY, 0.0, 0.0, 0.0]).unwrap();
+        theta.push(p.state()[4]);
+    }
+    // θ at 2 s and 4 s (the fast mode, 1/22.9 s, is e^{−45} smaller by then).
+    let (a, b) = (theta[199], theta[399]);
+    let tau = 2.0 / (a / b).ln();
+    println!("pitch time constant {tau:.4} s, analytic {tau_expected:.4} s");
+    assert!((tau_expected - 0.9968).abs() < 1e-3, "{tau_expected}");
+    assert!(
+        (tau - tau_expected).abs() < 0.005 * tau_expected,
+        "{tau} vs {tau_expected}"
     );
-    assert!((theta - theta_expected).abs() < 0.01 * theta_expected);
-    assert!((u - u_expected).abs() < 1e-3, "{u} vs {u_expected}");
+}
+
+#[test]
+fn constant_surge_forces_through_the_thrusters_pitch_the_plant_as_the_restoring_allows() {
+    // The horizontal thrusters sit below the origin: the allocated wrench carries a pitch moment
+    // M_thr (the allocation matrix's M row), balanced by the restoring moment Z_B B sin θ; the
+    // tilted net buoyancy adds (B − W) sin θ to the surge force. (The Munk moment
+    // u w (Z_wdot − X_udot) is below 1e-4 N m: w stays below 1e-5 m/s.) 10 N pitches by about 1°.
+    let alloc = oc_runtime::sim::Allocator::bluerov2();
+    for surge in [10.0, 20.0, 40.0] {
+        let a = alloc.allocate4(&[surge, 0.0, BUOYANCY, 0.0]).unwrap();
+        assert!(!a.saturated);
+        let mut p = plant(0.05, DisturbanceConfig::none());
+        for _ in 0..600 {
+            p.step(&a.thrust).unwrap();
+        }
+        let (u, theta) = (p.state()[6], p.state()[4]);
+        let theta_expected = (a.wrench[4] / STIFFNESS).asin();
+        let u_expected = steady_speed(11.7391, 18.18, surge + BUOYANCY * theta_expected.sin());
+        println!(
+            "surge {surge} N via thrusters: pitch moment {:.4} N m, pitch {:.4}° (analytic {:.4}°), u = {u:.6} m/s (analytic {u_expected:.6})",
+            a.wrench[4],
+            theta.to_degrees(),
+            theta_expected.to_degrees()
+        );
+        assert!((theta - theta_expected).abs() < 1e-3 * theta_expected.abs());
+        assert!((u - u_expected).abs() < 1e-4, "{u} vs {u_expected}");
+    }
+    // The 10 N case by hand: four horizontal thrusters of 10 / (4 · 0.7071) N at 0.0513 m lever,
+    // the vertical ones holding the 1.0155 N of buoyancy at 0.0025 m.
+    let m_thr = 4.0 * 0.0513 * 10.0 / (4.0 * 0.7071) - 0.0025 * BUOYANCY;
+    let theta_10 = (m_thr / STIFFNESS).asin().to_degrees();
+    println!("10 N by hand: pitch moment {m_thr:.4} N m, pitch {theta_10:.3}°");
+    assert!((theta_10 - 0.957).abs() < 0.01, "{theta_10}");
 }

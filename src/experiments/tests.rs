@@ -11,7 +11,8 @@ use super::truth;
 const F_NED: [f64; 3] = [10.0, -7.0, 6.0];
 
 /// The controller model with the truth slots, and the plant with the same disturbance, at the
-/// state `x` under the wrench `tau = [X, Y, Z, N]`, plus the plant's roll and pitch moments.
+/// state `x` under the wrench `tau = [X, Y, Z, N]`, plus the plant's roll and pitch moments
+/// `k`, `m`.
 fn both(x: &[f64; 12], tau: [f64; 4], k: f64, m: f64) -> ([f64; 12], [f64; 12]) {
     let slots: [f64; bluerov2::NP] = truth::slots(x, &F_NED).into();
     let ctrl = bluerov2::Model::rhs(x, &tau, &slots);
@@ -34,31 +35,31 @@ fn state(dof: usize, speed: f64) -> [f64; 12] {
 #[test]
 fn the_truth_slots_make_the_controller_model_accelerate_like_the_plant() {
     let tau = [12.0, -9.0, 5.0, 1.5];
-    // Heave and yaw have no coupling in the plant's mass matrix: equal accelerations.
-    for (dof, speed) in [(8, 0.35), (8, -0.5), (11, 0.4), (11, -0.9)] {
-        let (c, p) = both(&state(dof, speed), tau, 0.0, 0.0);
-        assert!(
-            (c[dof] - p[dof]).abs() < 1e-9 * p[dof].abs().max(1.0),
-            "state {dof} at {speed}: controller {} plant {}",
-            c[dof],
-            p[dof]
-        );
-    }
-    // Surge and sway are coupled to pitch and roll through the centre of gravity (m zg). The
-    // moment that keeps q̇ (ṗ) at zero is `M_uq u̇` (`M_vp v̇`); with it the plant's u̇ (v̇)
-    // must equal the controller's if the mapping of mass, damping, buoyancy and disturbance
+    // Both mass matrices are diagonal (the plant's centre of gravity is its origin), so in every
+    // actuated DOF the controller model with the truth slots must accelerate as the plant does,
+    // at any speed, heading and tilt, if the mapping of mass, damping, buoyancy and disturbance
     // is right.
-    for speed in [0.6, -0.3] {
-        let x = state(6, speed);
-        let (c, _) = both(&x, tau, 0.0, 0.0);
-        let (_, p) = both(&x, tau, 0.0, plant::M_UQ * c[6]);
-        assert!((c[6] - p[6]).abs() < 1e-9, "surge {} vs {}", c[6], p[6]);
-        assert!(p[10].abs() < 1e-9, "pitch acceleration {}", p[10]);
-        let x = state(7, speed);
-        let (c, _) = both(&x, tau, 0.0, 0.0);
-        let (_, p) = both(&x, tau, plant::M_VP * c[7], 0.0);
-        assert!((c[7] - p[7]).abs() < 1e-9, "sway {} vs {}", c[7], p[7]);
-        assert!(p[9].abs() < 1e-9, "roll acceleration {}", p[9]);
+    for (dof, speed) in [
+        (6, 0.6),
+        (6, -0.3),
+        (7, 0.5),
+        (7, -0.8),
+        (8, 0.35),
+        (8, -0.5),
+        (11, 0.4),
+        (11, -0.9),
+    ] {
+        for (phi, theta) in [(0.0, 0.0), (0.05, -0.08)] {
+            let mut x = state(dof, speed);
+            (x[3], x[4]) = (phi, theta);
+            let (c, p) = both(&x, tau, 0.0, 0.0);
+            assert!(
+                (c[dof] - p[dof]).abs() < 1e-9 * p[dof].abs().max(1.0),
+                "state {dof} at {speed}, tilt ({phi}, {theta}): controller {} plant {}",
+                c[dof],
+                p[dof]
+            );
+        }
     }
 }
 

@@ -14,8 +14,10 @@
 //!   restoring force, `((W − B)_plant − (W − B)_ctrl) · [−sin θ, cos θ sin φ, cos θ cos φ]`.
 //!
 //! What no slot can express stays a mismatch for every controller, the oracle included: the
-//! centre-of-gravity couplings of the plant's mass matrix, its added-mass Coriolis terms, the
-//! thrusters' lag and their pitch moment.
+//! plant's added-mass Coriolis terms, its roll and pitch dynamics (the controller model has its
+//! own, with the prior's small restoring moment), the thrusters' lag and their pitch moment.
+//! Both models have the centre of gravity on the body's z axis and diagonal mass matrices, so at
+//! level attitude with no roll or pitch rate the mapping is exact in every actuated DOF.
 
 use generated::{bluerov2, bluerov2_plant as plant};
 use nalgebra::SVector;
