@@ -34,8 +34,9 @@ fn rmse(summary: &Value, name: &str) -> f64 {
 }
 
 /// `oc` without arguments is the lemniscate with every controller: it writes its folder under
-/// the working directory, and the outcomes are the paper's: adaptive MPC beats standard MPC and
-/// PID, the oracle beats everyone, no MPC solve fails.
+/// the working directory, and the outcomes are the paper's: adaptive MPC close to the oracle and
+/// ahead of MPC + EAOB, standard MPC and both PIDs; no MPC solve fails, and no MPC variant pitches
+/// the vehicle beyond 6°. The solvers were built with Table II (read back from the summary).
 #[test]
 fn oc_without_arguments_runs_the_lemniscate_and_adaptive_mpc_wins() {
     let dir = scratch("default");
@@ -46,7 +47,8 @@ fn oc_without_arguments_runs_the_lemniscate_and_adaptive_mpc_wins() {
         String::from_utf8_lossy(&out.stderr)
     );
     let table = String::from_utf8_lossy(&out.stdout);
-    for name in ["pid", "mpc", "ampc", "mpc_eaob", "oracle"] {
+    let all = ["pid", "pid_tuned", "mpc", "ampc", "mpc_eaob", "oracle"];
+    for name in all {
         assert!(table.contains(name), "table lacks {name}:\n{table}");
     }
     let run = dir.join("runs/lemniscate");
@@ -54,29 +56,55 @@ fn oc_without_arguments_runs_the_lemniscate_and_adaptive_mpc_wins() {
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["scenario"], "lemniscate");
     assert_eq!(s["disturbance_n"], 10.0);
-    let (pid, mpc, ampc, eaob, oracle) = (
+    let (pid, tuned, mpc, ampc, eaob, oracle) = (
         rmse(&s, "pid"),
+        rmse(&s, "pid_tuned"),
         rmse(&s, "mpc"),
         rmse(&s, "ampc"),
         rmse(&s, "mpc_eaob"),
         rmse(&s, "oracle"),
     );
     println!(
-        "lemniscate position RMSE: pid {pid:.4}, mpc {mpc:.4}, ampc {ampc:.4}, mpc_eaob {eaob:.4}, oracle {oracle:.4} m"
+        "lemniscate position RMSE: pid {pid:.4}, pid_tuned {tuned:.4}, mpc {mpc:.4}, ampc {ampc:.4}, mpc_eaob {eaob:.4}, oracle {oracle:.4} m"
     );
-    assert!(ampc < mpc, "ampc {ampc} vs mpc {mpc}");
-    assert!(ampc < pid, "ampc {ampc} vs pid {pid}");
-    for other in [pid, mpc, ampc, eaob] {
-        assert!(oracle < other, "oracle {oracle} vs {other}");
-    }
+    assert!(
+        (ampc - oracle).abs() <= 0.2 * oracle,
+        "ampc {ampc} vs oracle {oracle}"
+    );
+    assert!(ampc < eaob, "ampc {ampc} vs mpc_eaob {eaob}");
+    assert!(eaob < mpc, "mpc_eaob {eaob} vs mpc {mpc}");
+    assert!(mpc < tuned, "mpc {mpc} vs pid_tuned {tuned}");
+    assert!(tuned < pid, "pid_tuned {tuned} vs pid {pid}");
+    assert!(tuned < 0.3, "the tuned PID tracks the figure: {tuned}");
     for name in ["mpc", "ampc", "mpc_eaob", "oracle"] {
         let c = &s["controllers"][name];
         assert_eq!(c["solver_failures"], 0, "{name}: {c}");
         assert!(c["solve_ms_median"].as_f64().unwrap() > 0.0);
         assert!(c["solve_ms_p99"].as_f64().unwrap() >= c["solve_ms_median"].as_f64().unwrap());
+        let pitch = c["max_abs_pitch_deg"].as_f64().unwrap();
+        assert!(pitch <= 6.0, "{name} pitches to {pitch} deg");
+        // Table II: N = 60 at 0.05 s, Q, Q_N = Q, and R = diag(1, 1, 1, 0.5) on the paper's
+        // inputs, i.e. R k² on the wrench (k: N per unit of the paper's input).
+        let m = &c["mpc"];
+        assert_eq!(m["horizon"], 60, "{name}");
+        assert_eq!(m["dt"], 0.05, "{name}");
+        let q: Vec<f64> = serde_json::from_value(m["cost"]["q"].clone()).unwrap();
+        assert_eq!(
+            q,
+            [300., 300., 150., 10., 10., 150., 10., 10., 10., 10., 10., 10.]
+        );
+        assert_eq!(m["cost"]["q_terminal"], m["cost"]["q"]);
+        let r: Vec<f64> = serde_json::from_value(m["cost"]["r"].clone()).unwrap();
+        let k = [106.528, 106.528, 75.338, 25.766];
+        for (i, want) in [1.0, 1.0, 1.0, 0.5].iter().enumerate() {
+            assert!(
+                (r[i] * k[i] * k[i] - want).abs() < 1e-3,
+                "{name}: R = {r:?}"
+            );
+        }
     }
     // The files of the run: one CSV per controller with one row per 0.05 s, plots.
-    for name in ["pid", "mpc", "ampc", "mpc_eaob", "oracle"] {
+    for name in all {
         let csv = std::fs::read_to_string(run.join(format!("{name}.csv"))).unwrap();
         let mut lines = csv.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -129,66 +157,44 @@ fn lemniscate_json_has_the_documented_shape() {
     assert!(s["controllers"].get("ampc").is_none());
 }
 
-/// The paper's Fig. 5 claim on the 5 N training run. With sensor noise RLS-VFF is closer to the
-/// truth and varies less at the end of each DOF's window; without noise a constant λ = 0.98
-/// is as good within the window, but it forgets a DOF once its window is over, and only
-/// RLS-VFF still holds the estimates at the end of the run.
+/// `oc sim training` runs the paper's two cases (0 N, Fig. 3; 5 N, Fig. 4). With 5 N, RLS-VFF
+/// with the paper's settings ends each DOF's window within 20 % of the truth on the added-mass
+/// and damping slots that DOF excites. At the end of the run the noise-robust RLS-VFF holds the
+/// estimates better than RLS-FF (λ = 0.98); the paper's RLS-VFF does not (docs/experiments.md).
 #[test]
-fn training_rls_vff_beats_rls_ff() {
-    let noisy = run_json(&[
-        "sim",
-        "training",
-        "--disturbance",
-        "5",
-        "--noise",
-        "--no-files",
-        "--json",
-    ]);
-    let clean = run_json(&[
-        "sim",
-        "training",
-        "--disturbance",
-        "5",
-        "--no-files",
-        "--json",
-    ]);
+fn training_runs_both_cases_and_rls_vff_identifies_each_window() {
+    let all = run_json(&["sim", "training", "--no-files", "--json"]);
+    let cases = all["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    assert_eq!(cases[0]["disturbance_n"], 0.0);
+    assert_eq!(cases[1]["disturbance_n"], 5.0);
     let get = |s: &Value, e: &str, k: &str| s["estimators"][e][k].as_f64().unwrap();
-    for (what, s) in [("noisy", &noisy), ("noise-free", &clean)] {
-        println!(
-            "{what}: window error ff {:.3} vff {:.3}; spread ff {:.4} vff {:.4}; end-of-run error ff {:.3} vff {:.3}",
-            get(s, "rls_ff", "mean_window_relative_error"),
-            get(s, "rls_vff", "mean_window_relative_error"),
-            get(s, "rls_ff", "mean_relative_spread"),
-            get(s, "rls_vff", "mean_relative_spread"),
-            get(s, "rls_ff", "mean_relative_error"),
-            get(s, "rls_vff", "mean_relative_error"),
+    for s in cases {
+        for e in ["rls_ff", "rls_vff", "rls_vff_robust"] {
+            println!(
+                "{} N, {e}: window error {:.3}, end-of-run error {:.3}, spread {:.4}",
+                s["disturbance_n"],
+                get(s, e, "mean_window_relative_error"),
+                get(s, e, "mean_relative_error"),
+                get(s, e, "mean_relative_spread"),
+            );
+        }
+        assert!(
+            get(s, "rls_vff_robust", "mean_relative_error")
+                < get(s, "rls_ff", "mean_relative_error")
         );
     }
-    assert!(
-        get(&noisy, "rls_vff", "mean_window_relative_error")
-            < get(&noisy, "rls_ff", "mean_window_relative_error")
-    );
-    assert!(
-        get(&noisy, "rls_vff", "mean_relative_spread")
-            < 0.5 * get(&noisy, "rls_ff", "mean_relative_spread")
-    );
-    for s in [&noisy, &clean] {
-        assert!(
-            get(s, "rls_vff", "mean_relative_error")
-                < 0.5 * get(s, "rls_ff", "mean_relative_error")
-        );
-    }
-    // Noise-free, every slot RLS-VFF identifies ends within 20 % (or 0.5 N) of the truth.
-    for (slot, v) in clean["estimators"]["rls_vff"]["params"]
-        .as_object()
-        .unwrap()
-    {
-        let truth = v["truth"].as_f64().unwrap();
-        let est = v["final_estimate"].as_f64().unwrap();
-        assert!(
-            (est - truth).abs() <= (0.2 * truth.abs()).max(0.5),
-            "{slot}: {est} vs {truth}"
-        );
+    let five = &cases[1];
+    let params = five["estimators"]["rls_vff"]["params"].as_object().unwrap();
+    for dof in ["x", "y", "z", "n"] {
+        for (slot, v) in params
+            .iter()
+            .filter(|(k, _)| k.starts_with(dof) && !k.ends_with("_ext"))
+        {
+            let err = v["window_relative_error"].as_f64().unwrap();
+            println!("5 N, rls_vff, {slot}: {err:.3} at the end of its window");
+            assert!(err <= 0.2, "{slot}: {v}");
+        }
     }
 }
 

@@ -1,9 +1,8 @@
 //! `oc bench`: closed-loop timing of the BlueROV2 solver that other tools can repeat.
 //!
 //! 800 steps of 0.05 s from rest at the origin; reference `x = 2 sin(ωt)`, `y = 2 sin(ωt) cos(ωt)`,
-//! `z = 1`, `ψ = 0`, `ω = 2π/40`, with the matching velocity feed-forward; weights
-//! `Q = diag(300, 300, 150, 10, 10, 150, 10, …)`, `R = diag(0.01, 0.01, 0.01, 0.005)`, terminal
-//! weight `Q`; plant = the same model (RK4, 4 substeps) with a 10 N force along inertial x, y and z
+//! `z = 1`, `ψ = 0`, `ω = 2π/40`, with the matching velocity feed-forward; the cost, horizons and
+//! interval of [`BENCH_PROBLEM`] (not the experiments' Table II); plant = the same model (RK4, 4 substeps) with a 10 N force along inertial x, y and z
 //! that the controller does not know. Per horizon and QP back end: one RTI step (prepare +
 //! feedback) and feedback alone, and one full SQP solve from the warm (shifted) start to KKT
 //! tolerance 1e-6 — medians, p99 and allocation counts per step.
@@ -18,7 +17,7 @@ use oc_runtime::model::Dynamics;
 use oc_runtime::qp::QpBackend;
 use oc_runtime::sim::{ned_to_body, rotation};
 
-use crate::experiments::controllers::set_table2_weights;
+use crate::experiments::cost::BENCH_PROBLEM;
 use oc_runtime::sqp::{SolverConfig, SqpError};
 use serde::Serialize;
 
@@ -46,7 +45,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
     /// Horizons to measure.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![20, 60])]
+    #[arg(long, value_delimiter = ',', default_values_t = BENCH_PROBLEM.horizons.to_vec())]
     pub horizons: Vec<usize>,
     /// QP back ends to measure (`riccati`, `clarabel`).
     #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
@@ -182,7 +181,7 @@ fn closed_loop(
     qp_active_set_guess: bool,
 ) -> Result<Run, SqpError> {
     use generated::bluerov2::{Model, Solver, NP, NX, NY};
-    let dt = 0.05;
+    let dt = BENCH_PROBLEM.dt;
     let make = || -> Result<Solver, SqpError> {
         let mut config = SolverConfig::new(n, dt).with_qp(qp);
         config.sqp = config.sqp.with_tol(1e-6);
@@ -190,7 +189,7 @@ fn closed_loop(
         config.sqp.qp_warm_start = qp_warm_start;
         config.sqp.qp_active_set_guess = qp_active_set_guess;
         let mut s = Solver::new(config)?;
-        set_table2_weights(&mut s)?;
+        BENCH_PROBLEM.cost.apply(&mut s)?;
         Ok(s)
     };
     let (mut rti, mut sqp) = (make()?, make()?);

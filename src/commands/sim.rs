@@ -10,14 +10,16 @@ use std::path::PathBuf;
 use oc_runtime::adaptive::SolveMode;
 use oc_runtime::qp::QpBackend;
 
-use crate::experiments::controllers::{Acceleration, Kind, MpcSettings};
+use crate::experiments::controllers::{Acceleration, AmpcStart, Estimator, Kind, MpcSettings};
+use crate::experiments::cost::{table_ii_cost, InputUnits, TABLE_II_HORIZON};
 use crate::experiments::{lemniscate, logs, training, Frame, Scenario};
 
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Common {
     /// Constant disturbance force along each of NED x, y and z (N). Default: 10 for the
-    /// lemniscate (the paper's), 0 for training (`--disturbance 5` is the paper's second case).
+    /// lemniscate (the paper's); for training both of the paper's cases, 0 N (Fig. 3) and 5 N
+    /// (Fig. 4), one after the other.
     #[arg(long)]
     pub disturbance: Option<f64>,
     /// Amplitude of an added periodic force along each of NED x, y and z (N): period 10 s,
@@ -35,9 +37,22 @@ pub struct Common {
     /// Seed of the sensor noise and the current.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// MPC horizon (stages of 0.05 s).
-    #[arg(long, default_value_t = 20)]
+    /// MPC horizon (stages of 0.05 s); default Table II's 60.
+    #[arg(long, default_value_t = TABLE_II_HORIZON)]
     pub horizon: usize,
+    /// What Table II's input weights R = diag(1, 1, 1, 0.5) weigh: the paper's inputs u
+    /// (`paper`: R / k² on the wrench, k = 106.5 N, 106.5 N, 75.3 N, 25.8 N m per unit of u, from
+    /// the authors' model) or newtons as they are (`newton`).
+    #[arg(long, value_enum, default_value_t = InputUnits::Paper)]
+    pub r_units: InputUnits,
+    /// The adaptive MPC's estimator: RLS-VFF with the paper's settings (`rls_vff`), the
+    /// noise-robust RLS-VFF (`rls_vff_robust`) or RLS-FF with λ = 0.98 (`rls_ff`).
+    #[arg(long, value_enum, default_value_t = Estimator::RlsVff)]
+    pub estimator: Estimator,
+    /// Where the adaptive MPC's identification starts: from the 40 s training run in the same
+    /// scenario (`trained`, the paper's procedure) or from zero (`cold`).
+    #[arg(long, value_enum, default_value_t = AmpcStart::Trained)]
+    pub ampc_start: AmpcStart,
     /// Per control period: one real-time iteration (`rti`) or a full SQP (`sqp`).
     #[arg(long, value_enum, default_value_t = Mode::Rti)]
     pub solver: Mode,
@@ -83,7 +98,7 @@ pub enum Mode {
 pub enum Experiment {
     /// The lemniscate x = 2 cos(0.5 t), y = sin t, z = 1 m, ψ = 0 for 60 s with a 10 N force
     /// along NED x, y and z: position/yaw RMSE, maximum error, solve times and solver statuses
-    /// of every controller (Figs. 3–4).
+    /// of every controller (Fig. 5).
     Lemniscate {
         /// Controllers to run, in order.
         #[arg(long, value_enum, value_delimiter = ',', default_values_t = Kind::ALL.to_vec())]
@@ -92,9 +107,10 @@ pub enum Experiment {
         common: Common,
     },
     /// The 40 s training trajectory (surge, sway, heave, yaw excited in turn) tracked by standard
-    /// MPC, identified by RLS-FF (λ = 0.98) and RLS-VFF side by side: estimates against the
-    /// truth, λ over time, final errors and spreads (Fig. 5). `--disturbance 5` for the paper's
-    /// 5 N case.
+    /// MPC, identified by RLS-FF (λ = 0.98), RLS-VFF with the paper's settings and the
+    /// noise-robust RLS-VFF side by side: estimates against the truth, λ over time, errors at the
+    /// end of each DOF's window and of the run (Figs. 3–4). Runs the paper's two cases, 0 and
+    /// 5 N, into `<out>/0n` and `<out>/5n` (`--disturbance D`: only `<out>/Dn`).
     Training {
         #[command(flatten)]
         common: Common,
@@ -109,7 +125,7 @@ pub struct Args {
 }
 
 impl Common {
-    fn scenario(&self, default_disturbance: f64) -> Result<Scenario, String> {
+    pub(crate) fn scenario(&self, default_disturbance: f64) -> Result<Scenario, String> {
         let disturbance = self.disturbance.unwrap_or(default_disturbance);
         if !disturbance.is_finite() {
             return Err("--disturbance must be finite".into());
@@ -139,6 +155,9 @@ impl Common {
                 },
                 qp: self.qp,
                 acceleration: self.acceleration,
+                cost: table_ii_cost(self.r_units),
+                estimator: self.estimator,
+                ampc_start: self.ampc_start,
                 ..MpcSettings::default()
             },
             duration: self.duration,
@@ -158,7 +177,10 @@ pub fn default_args() -> Args {
                 current: false,
                 noise: false,
                 seed: 1,
-                horizon: 20,
+                horizon: TABLE_II_HORIZON,
+                r_units: InputUnits::Paper,
+                estimator: Estimator::RlsVff,
+                ampc_start: AmpcStart::Trained,
                 solver: Mode::Rti,
                 qp: QpBackend::Riccati,
                 frame: Frame::Standard,
@@ -235,20 +257,53 @@ fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
 }
 
 fn training(common: &Common) -> Result<(), String> {
-    let scenario = common.scenario(0.0)?;
-    eprintln!(
-        "training trajectory, {}: MPC tracking, RLS-FF and RLS-VFF",
-        scenario.setup().describe()
-    );
-    let (summary, run) = training::run(&scenario).map_err(|e| e.to_string())?;
-    eprintln!(
-        "  {:.1} s simulated in {:.1} s: tracking RMSE {:.3} m",
-        run.run.run.log.len() as f64 * scenario.mpc.dt,
-        run.wall_s,
-        run.run.run.metrics.rmse_position_m
-    );
-    let table = logs::training_table(&summary);
-    report(common, "runs/training", &summary, table, |dir| {
-        logs::write_training(dir, &summary, &run)
-    })
+    // The paper's two cases (Figs. 3 and 4) unless one disturbance is asked for.
+    let disturbances = match common.disturbance {
+        Some(d) => vec![d],
+        None => vec![0.0, 5.0],
+    };
+    let mut summaries = Vec::with_capacity(disturbances.len());
+    let mut table = String::new();
+    let root = common
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/training"));
+    for d in disturbances {
+        let scenario = common.scenario(d)?;
+        let scenario = Scenario {
+            disturbance: d,
+            ..scenario
+        };
+        eprintln!(
+            "training trajectory, {}: MPC tracking, {}",
+            scenario.setup().describe(),
+            Estimator::ALL.map(Estimator::label).join(", ")
+        );
+        let (summary, run) = training::run(&scenario).map_err(|e| e.to_string())?;
+        eprintln!(
+            "  {:.1} s simulated in {:.1} s: tracking RMSE {:.3} m",
+            run.run.run.log.len() as f64 * scenario.mpc.dt,
+            run.wall_s,
+            run.run.run.metrics.rmse_position_m
+        );
+        table += &logs::training_table(&summary);
+        if !common.no_files {
+            let out = root.join(training::case_folder(d));
+            logs::write_training(&out, &summary, &run)
+                .map_err(|e| format!("writing {}: {e}", out.display()))?;
+            eprintln!("wrote {}", out.display());
+        }
+        summaries.push(summary);
+    }
+    let all = training::Cases {
+        scenario: "training",
+        cases: summaries,
+    };
+    if common.json {
+        let json = serde_json::to_string_pretty(&all).map_err(|e| e.to_string())?;
+        println!("{json}");
+    } else {
+        print!("{table}");
+    }
+    Ok(())
 }

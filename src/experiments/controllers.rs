@@ -8,9 +8,9 @@
 //! | `mpc_eaob` | the prior, plus the EAOB's lumped disturbance (the authors' earlier method) | disturbance only |
 //! | `oracle` | the plant's truth mapped into the slots ([`super::truth`]) | exact, every period |
 //!
-//! All share Table II's cost: `Q = diag(300, 300, 150, 10, 10, 150, 10, …)`,
-//! `R = diag(0.01, 0.01, 0.01, 0.005)`, terminal weight `Q`, `dt = 0.05 s`; stage `k`'s
-//! reference is the trajectory's state at `t + k dt` (pose and velocity feed-forward) and zero
+//! All share Table II's cost, horizon and interval ([`super::cost`]: `Q = diag(300, 300, 150,
+//! 10, 10, 150, 10, …)`, `R = diag(1, 1, 1, 0.5)` on the paper's inputs, `Q_N = Q`, `N = 60`,
+//! `dt = 0.05 s`); stage `k`'s reference is the trajectory's state at `t + k dt` (pose and velocity feed-forward) and zero
 //! wrench. The first period runs a full SQP from rest (every controller starts from a converged
 //! plan); after that either one real-time iteration per period (default: feedback, shift, set the
 //! next period's references and slots, prepare) or a full SQP warm started by the shift.
@@ -30,8 +30,9 @@ use oc_runtime::qp::QpBackend;
 use oc_runtime::sim::{
     ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
 };
-use oc_runtime::sqp::{SolveStats, SolverConfig, SqpError, SqpStatus};
+use oc_runtime::sqp::{SolveStats, SolverConfig, SqpStatus};
 
+use super::cost::{table_ii_cost, InputUnits, MpcCost, TABLE_II_DT, TABLE_II_HORIZON};
 use super::truth;
 
 /// The adaptive controller's type: observer on `[x; w]` (4 disturbance states, all 12 states
@@ -40,19 +41,15 @@ pub type Ampc = AdaptiveMpc<Model, NX, NU, NP, NY, NYN, 4, 16, NX, 4>;
 /// The observer of the adaptive controller and of the training run.
 pub type Observer = Eaob<Model, NX, NU, NP, 4, 16, NX>;
 
-/// State weights `Q` (Table II).
-pub const Q: [f64; 12] = [
-    300.0, 300.0, 150.0, 10.0, 10.0, 150.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0,
-];
-/// Input weights `R` (Table II).
-pub const R: [f64; 4] = [0.01, 0.01, 0.01, 0.005];
-
 /// The controllers of the experiments, by the names used in options and JSON.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
 #[value(rename_all = "snake_case")]
 pub enum Kind {
-    /// The paper's PID (Table III), with anti-windup.
+    /// The paper's PID: Table III's gains as printed (SI units), with anti-windup.
     Pid,
+    /// The same PID structure with gains from pole placement on the prior model
+    /// ([`super::tuned_pid_config`]).
+    PidTuned,
     /// Standard MPC: the prior model, no estimate.
     Mpc,
     /// Adaptive MPC: EAOB + RLS-VFF → the slots (Algorithm 1).
@@ -65,18 +62,25 @@ pub enum Kind {
 
 impl Kind {
     /// Every controller, in the order of tables.
-    pub const ALL: [Kind; 5] = [
+    pub const ALL: [Kind; 6] = [
         Kind::Pid,
+        Kind::PidTuned,
         Kind::Mpc,
         Kind::Ampc,
         Kind::MpcEaob,
         Kind::Oracle,
     ];
 
+    /// One of the PIDs.
+    pub fn is_pid(self) -> bool {
+        matches!(self, Kind::Pid | Kind::PidTuned)
+    }
+
     /// The name used in options, files and JSON.
     pub fn name(self) -> &'static str {
         match self {
             Kind::Pid => "pid",
+            Kind::PidTuned => "pid_tuned",
             Kind::Mpc => "mpc",
             Kind::Ampc => "ampc",
             Kind::MpcEaob => "mpc_eaob",
@@ -98,6 +102,23 @@ pub struct MpcSettings {
     pub qp: QpBackend,
     /// Where the regressions of the adaptive controller take the acceleration from.
     pub acceleration: Acceleration,
+    /// The cost on the controller model's states and inputs.
+    pub cost: MpcCost,
+    /// The adaptive MPC's estimator.
+    pub estimator: Estimator,
+    /// Whether the adaptive MPC starts from a training run's identification.
+    pub ampc_start: AmpcStart,
+}
+
+/// How the adaptive MPC's identification starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AmpcStart {
+    /// From what the paper's 40 s training run identified in the same scenario (the paper
+    /// trains "before executing other trajectory tracking tasks", Section IV).
+    Trained,
+    /// From `Θ₀ = 0` at the start of the run.
+    Cold,
 }
 
 /// The acceleration regressor of eq. 21.
@@ -130,34 +151,27 @@ impl Acceleration {
 }
 
 impl Default for MpcSettings {
-    /// N = 20, dt = 0.05 s, RTI, Riccati, the model's acceleration.
+    /// Table II: its cost (`R` on the paper's inputs), N = 60 and dt = 0.05 s; RTI, Riccati,
+    /// the model's acceleration.
     fn default() -> Self {
         Self {
-            horizon: 20,
-            dt: 0.05,
+            horizon: TABLE_II_HORIZON,
+            dt: TABLE_II_DT,
             mode: SolveMode::Rti,
             qp: QpBackend::Riccati,
             acceleration: Acceleration::Model,
+            cost: table_ii_cost(InputUnits::Paper),
+            estimator: Estimator::RlsVff,
+            ampc_start: AmpcStart::Trained,
         }
     }
 }
 
-/// Sets Table II's weights on `s`: `W = diag(Q, R)` on every stage, `W_N = Q`.
-pub fn set_table2_weights(s: &mut Solver) -> Result<(), SqpError> {
-    let mut w = SVector::<f64, NY>::zeros();
-    w.fixed_rows_mut::<12>(0).copy_from_slice(&Q);
-    w.fixed_rows_mut::<4>(12).copy_from_slice(&R);
-    s.set_weight_all(&SMatrix::from_diagonal(&w))?;
-    s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
-        &SVector::from_column_slice(&Q),
-    ))
-}
-
-/// The solver with Table II's weights.
+/// The solver of `settings`: its horizon, interval, QP back end and cost.
 pub fn solver(settings: &MpcSettings) -> Result<Solver, SimError> {
     let config = SolverConfig::new(settings.horizon, settings.dt).with_qp(settings.qp);
     let mut s = Solver::new(config).map_err(config_error)?;
-    set_table2_weights(&mut s).map_err(config_error)?;
+    settings.cost.apply(&mut s).map_err(config_error)?;
     Ok(s)
 }
 
@@ -190,16 +204,17 @@ pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
     Observer::new(cfg).map_err(config_error)
 }
 
-/// One identifier per DOF group with RLS `settings`, `Θ₀ = 0`, `P₀ = 10³ I`, the acceleration
+/// One identifier per DOF group with RLS `settings`, `Θ₀ = 0` and `P₀ = p0 I`, the acceleration
 /// from `source`.
 pub fn identifiers(
     settings: RlsSettings,
+    p0: f64,
     source: AccelerationSource,
 ) -> Result<[Identifier<4>; 4], SimError> {
     let groups = bluerov2_groups::<Model, NX, NU, NP>().map_err(config_error)?;
     let mut out = Vec::with_capacity(4);
     for g in groups {
-        let rls = Rls::<4>::with_initial(settings, SVector::zeros(), SMatrix::identity() * 1e3)
+        let rls = Rls::<4>::with_initial(settings, SVector::zeros(), SMatrix::identity() * p0)
             .map_err(config_error)?;
         out.push(Identifier::new(g, rls, source).map_err(config_error)?);
     }
@@ -207,17 +222,120 @@ pub fn identifiers(
         .map_err(|_| SimError::Config("four identification groups".into()))
 }
 
-/// Prediction-error variance (N², N² m²) below which the F test sees nothing: errors of
+/// The estimators of the experiments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[value(rename_all = "snake_case")]
+pub enum Estimator {
+    /// RLS-FF, the paper's baseline: constant `λ = 0.98`, `Θ₀ = 0`, `P₀ = I/λ` (eq. 28).
+    RlsFf,
+    /// RLS-VFF with the paper's settings (`VffSettings::default`): `n = 10`, `d = 50`,
+    /// `γ = 0.8`, `Δλ = 0.01` both ways, `λ ∈ [0.5, 1]`, `λ₀ = 0.98`, `Θ₀ = 0`, `P₀ = I/λ₀`.
+    RlsVff,
+    /// RLS-VFF made robust to noisy prediction errors: the paper's windows with `γ = 3`,
+    /// `Δλ` up 0.01 / down 0.1, `λ ≤ 0.999` (`VffSettings::noise_robust`), a variance floor of
+    /// [`VFF_VARIANCE_FLOOR`], and `P₀ = 10³ I`.
+    RlsVffRobust,
+}
+
+/// Forgetting factor of RLS-FF (the paper's).
+pub const FF_LAMBDA: f64 = 0.98;
+
+/// Prediction-error variance (N², N² m²) below which the robust F test sees nothing: errors of
 /// 0.1 N RMS are the level of the model's own mismatch, not a change of the parameters.
 pub const VFF_VARIANCE_FLOOR: f64 = 1e-2;
 
-/// The RLS-VFF settings of the adaptive controller and the training run: the paper's windows,
-/// the noise-robust F test, and [`VFF_VARIANCE_FLOOR`].
-pub fn vff_settings() -> RlsSettings {
-    RlsSettings::variable(VffSettings {
-        variance_floor: VFF_VARIANCE_FLOOR,
-        ..VffSettings::noise_robust()
-    })
+impl Estimator {
+    /// Every estimator, in the order of tables.
+    pub const ALL: [Estimator; 3] = [Estimator::RlsFf, Estimator::RlsVff, Estimator::RlsVffRobust];
+
+    /// The name used in options, files and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::RlsFf => "rls_ff",
+            Estimator::RlsVff => "rls_vff",
+            Estimator::RlsVffRobust => "rls_vff_robust",
+        }
+    }
+
+    /// A label for figures.
+    pub fn label(self) -> &'static str {
+        match self {
+            Estimator::RlsFf => "RLS-FF (λ = 0.98)",
+            Estimator::RlsVff => "RLS-VFF (paper)",
+            Estimator::RlsVffRobust => "RLS-VFF (robust)",
+        }
+    }
+
+    /// The RLS settings and the initial covariance scale `P₀ = p0 I`.
+    pub fn settings(self) -> (RlsSettings, f64) {
+        match self {
+            Estimator::RlsFf => (RlsSettings::constant(FF_LAMBDA), 1.0 / FF_LAMBDA),
+            Estimator::RlsVff => {
+                let vff = VffSettings::default();
+                (RlsSettings::variable(vff), 1.0 / vff.lambda_initial)
+            }
+            Estimator::RlsVffRobust => (
+                RlsSettings::variable(VffSettings {
+                    variance_floor: VFF_VARIANCE_FLOOR,
+                    ..VffSettings::noise_robust()
+                }),
+                1e3,
+            ),
+        }
+    }
+
+    /// One identifier per DOF group with these settings.
+    pub fn identifiers(self, source: AccelerationSource) -> Result<[Identifier<4>; 4], SimError> {
+        let (settings, p0) = self.settings();
+        identifiers(settings, p0, source)
+    }
+}
+
+/// Total inertia the identification may give a DOF, as multiples of the controller model's
+/// rigid-body mass (yaw: inertia): from `MIN` (an added mass of the wrong sign only as large as
+/// an error of the model's weighed mass) to `MAX`.
+pub const INERTIA_RANGE: (f64, f64) = (0.9, 10.0);
+
+/// Speed (m/s, rad/s) that every DOF must reach with its input bound: no damping term alone may
+/// take more than the whole input there.
+pub const REACHABLE_SPEED: f64 = 0.5;
+
+/// Physically possible range of each slot, from the controller model and physics alone (not from
+/// the plant's truth). Per DOF with rigid-body inertia `m` (the model's mass, or its yaw inertia)
+/// and input bound `τ_max` (40 N, 10 N m):
+///
+/// - added mass `X_u̇`: the modelled inertia `m − X_u̇` lies in [`INERTIA_RANGE`] `× m`, so
+///   `X_u̇ ∈ [−9 m, 0.1 m]`; the slot also absorbs the error of the model's own mass, hence the
+///   small positive margin (the plant's effective sway value is +0.24 kg: it has no sway added
+///   mass and is 0.24 kg lighter than the model);
+/// - damping `X_u`, `X_u|u|`: never of the wrong sign (`≤ 0`), and no term alone larger than
+///   the input bound at [`REACHABLE_SPEED`]: `X_u ≥ −τ_max / 0.5`, `X_u|u| ≥ −τ_max / 0.25`;
+/// - external force or moment: within the input bound (a larger one could not be held anyway).
+pub fn slot_limits() -> SlotLimits<NP> {
+    let bound = Model::CONTROL_UPPER;
+    let rigid = [
+        generated::bluerov2::M,
+        generated::bluerov2::M,
+        generated::bluerov2::M,
+        generated::bluerov2::IZ,
+    ];
+    let (lo, hi) = INERTIA_RANGE;
+    let mut lower = [0.0; NP];
+    let mut upper = [0.0; NP];
+    for g in 0..4 {
+        let (m, t) = (rigid[g], bound[g]);
+        let v = REACHABLE_SPEED;
+        let slots = [
+            (m - hi * m, m - lo * m),
+            (-t / v, 0.0),
+            (-t / (v * v), 0.0),
+            (-t, t),
+        ];
+        for (j, (l, u)) in slots.into_iter().enumerate() {
+            (lower[4 * g + j], upper[4 * g + j]) = (l, u);
+        }
+    }
+    SlotLimits { lower, upper }
 }
 
 /// The prior: the controller model's defaults.
@@ -299,25 +417,46 @@ impl MpcController {
         disturbance: &DisturbanceConfig,
         duration: f64,
     ) -> Result<Self, SimError> {
+        Self::with_identifiers(kind, settings, disturbance, duration, None)
+    }
+
+    /// As [`MpcController::new`]; the adaptive MPC starts from `trained` identifiers (what a
+    /// training run identified, [`super::training::train`]) instead of fresh ones.
+    pub fn with_identifiers(
+        kind: Kind,
+        settings: MpcSettings,
+        disturbance: &DisturbanceConfig,
+        duration: f64,
+        trained: Option<[Identifier<4>; 4]>,
+    ) -> Result<Self, SimError> {
         let solver = solver(&settings)?;
         let engine = match kind {
-            Kind::Pid => return Err(SimError::Config("the PID is not an MPC".into())),
+            k if k.is_pid() => return Err(SimError::Config("a PID is not an MPC".into())),
             Kind::Mpc | Kind::Oracle => Engine::Plain(Box::new(solver)),
-            Kind::Ampc | Kind::MpcEaob => {
+            _ => {
                 let injection = if kind == Kind::Ampc {
                     Injection::Identified
                 } else {
                     Injection::DisturbanceOnly
                 };
-                let limits = SlotLimits::from_defaults(&Model::PARAM_DEFAULTS, 5.0, 50.0);
+                let limits = slot_limits();
                 let model = if kind == Kind::Ampc {
                     ObserverModel::RigidBody
                 } else {
                     ObserverModel::Prior
                 };
+                let ids = match trained {
+                    Some(mut ids) if kind == Kind::Ampc => {
+                        ids.iter_mut().for_each(Identifier::restart);
+                        ids
+                    }
+                    _ => settings
+                        .estimator
+                        .identifiers(settings.acceleration.source(settings.dt))?,
+                };
                 let a = Ampc::new(
                     observer(settings.dt, model)?,
-                    identifiers(vff_settings(), settings.acceleration.source(settings.dt))?,
+                    ids,
                     solver,
                     prior(),
                     limits,
@@ -403,6 +542,10 @@ impl super::ControllerBox for MpcController {
             std::mem::take(&mut self.status_counts),
             std::mem::take(&mut self.estimates),
         )
+    }
+
+    fn mpc_settings(&self) -> Option<&MpcSettings> {
+        Some(&self.settings)
     }
 }
 

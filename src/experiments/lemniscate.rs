@@ -23,6 +23,20 @@ pub struct ControllerSummary {
     pub max_abs_pitch_deg: f64,
     /// Wall time of the simulation (s).
     pub wall_s: f64,
+    /// What the MPC variants' solvers were built with (absent for the PIDs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc: Option<MpcBuilt>,
+}
+
+/// The horizon, interval and cost an MPC's solver was built with, read from the controller.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MpcBuilt {
+    /// Horizon (stages).
+    pub horizon: usize,
+    /// Shooting interval (s).
+    pub dt: f64,
+    /// Weights on the controller model's states and inputs (N, N m).
+    pub cost: super::cost::MpcCost,
 }
 
 /// The summary of `oc sim lemniscate` (`summary.json`, `--json`).
@@ -85,6 +99,11 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
                     solver_status: r.status_counts.clone(),
                     max_abs_pitch_deg: max_pitch.to_degrees(),
                     wall_s: r.wall_s,
+                    mpc: r.settings.map(|s| MpcBuilt {
+                        horizon: s.horizon,
+                        dt: s.dt,
+                        cost: s.cost,
+                    }),
                 },
             )
         })

@@ -18,8 +18,9 @@ use oc_runtime::model::Dynamics;
 use oc_runtime::sim::SimLog;
 
 use super::controllers::EstimateLog;
+use super::controllers::Estimator;
 use super::svg::{oblique, Figure, Panel, Series, PALETTE};
-use super::training::{IdentificationLog, TrainingRun, ESTIMATORS};
+use super::training::{IdentificationLog, TrainingRun};
 use super::{lemniscate, training, ControllerRun};
 
 const STATE: [&str; 12] = [
@@ -328,7 +329,7 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
 /// The identification CSV: time, both estimators' slots, λ per DOF, the truth and `ŵ`.
 pub fn identification_csv(log: &IdentificationLog) -> String {
     let mut h: Vec<String> = vec!["t".into()];
-    for e in ESTIMATORS {
+    for e in Estimator::ALL.map(Estimator::name) {
         h.extend(Model::PARAM_NAMES.iter().map(|s| format!("{e}.{s}")));
         h.extend(DOF.iter().map(|d| format!("{e}.lambda_{d}")));
     }
@@ -338,7 +339,7 @@ pub fn identification_csv(log: &IdentificationLog) -> String {
     out.push('\n');
     for k in 0..log.t.len() {
         let mut row = vec![log.t[k]];
-        for e in 0..2 {
+        for e in 0..Estimator::ALL.len() {
             row.extend(log.theta[e][k]);
             row.extend(log.lambda[e][k]);
         }
@@ -375,7 +376,7 @@ pub fn training_figures(run: &TrainingRun) -> Vec<(&'static str, Figure)> {
     let series = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
         (0..log.t.len()).map(|k| (log.t[k], f(k))).collect()
     };
-    let names = ["RLS-FF (λ = 0.98)", "RLS-VFF"];
+    let names = Estimator::ALL.map(Estimator::label);
     let mut est = Figure::new(
         "Training: estimates (surge 0–10 s, sway 10–20 s, heave 20–30 s, yaw 30–40 s)",
         4,
@@ -450,55 +451,52 @@ pub fn training_figures(run: &TrainingRun) -> Vec<(&'static str, Figure)> {
     ]
 }
 
-/// The training table: per slot, the truth, both estimators at the end of the slot's window
-/// with their spreads, and at the end of the run.
+/// The training table: per slot, the truth and each estimator's estimate at the end of the
+/// slot's window, and at the end of the run; then the mean errors and spreads.
 pub fn training_table(s: &training::Summary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\ntraining, {}, {:.0} s; estimates at the end of each DOF's window, spread over its last {} s | at the end of the run",
+        "\ntraining, {}, {:.0} s: estimates at the end of each DOF's window | at the end of the run",
         s.setup.describe(),
         s.duration_s,
-        s.spread_window_s
     );
-    let _ = writeln!(
-        out,
-        "{:<8} {:>9} {:>9} {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9}",
-        "slot", "truth", "ff", "vff", "ff_sprd", "vff_sprd", "truth", "ff", "vff"
-    );
-    let (Some(ff), Some(vff)) = (s.estimators.get("rls_ff"), s.estimators.get("rls_vff")) else {
-        return out;
-    };
-    for name in Model::PARAM_NAMES {
-        if let (Some(a), Some(b)) = (ff.params.get(name), vff.params.get(name)) {
-            let _ = writeln!(
-                out,
-                "{:<8} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3} | {:>9.3} {:>9.3} {:>9.3}",
-                name,
-                a.window_truth,
-                a.window_estimate,
-                b.window_estimate,
-                a.spread,
-                b.spread,
-                a.truth,
-                a.final_estimate,
-                b.final_estimate
-            );
-        }
+    let ests: Vec<(&str, &training::EstimatorSummary)> = Estimator::ALL
+        .iter()
+        .filter_map(|e| s.estimators.get(e.name()).map(|v| (e.name(), v)))
+        .collect();
+    let mut head = format!("{:<8} {:>8}", "slot", "truth");
+    for (n, _) in &ests {
+        head += &format!(" {n:>14}");
     }
-    let _ = writeln!(
-        out,
-        "mean relative error at the end of each window: RLS-FF {:.3}, RLS-VFF {:.3}; mean relative spread: RLS-FF {:.4}, RLS-VFF {:.4}",
-        ff.mean_window_relative_error,
-        vff.mean_window_relative_error,
-        ff.mean_relative_spread,
-        vff.mean_relative_spread
-    );
-    let _ = writeln!(
-        out,
-        "mean relative error at the end of the run: RLS-FF {:.3}, RLS-VFF {:.3}",
-        ff.mean_relative_error, vff.mean_relative_error
-    );
+    head += " |";
+    for (n, _) in &ests {
+        head += &format!(" {n:>14}");
+    }
+    let _ = writeln!(out, "{head}");
+    for name in Model::PARAM_NAMES {
+        let Some(first) = ests.first().and_then(|(_, v)| v.params.get(name)) else {
+            continue;
+        };
+        let mut line = format!("{:<8} {:>8.3}", name, first.window_truth);
+        for (_, v) in &ests {
+            let p = &v.params[name];
+            line += &format!(" {:>14.3}", p.window_estimate);
+        }
+        line += " |";
+        for (_, v) in &ests {
+            let p = &v.params[name];
+            line += &format!(" {:>14.3}", p.final_estimate);
+        }
+        let _ = writeln!(out, "{line}");
+    }
+    for (n, v) in &ests {
+        let _ = writeln!(
+            out,
+            "{n:<15} mean relative error: end of the windows {:.3}, end of the run {:.3}; mean relative spread {:.4}; λ at the end of the windows {:.2?}",
+            v.mean_window_relative_error, v.mean_relative_error, v.mean_relative_spread, v.final_lambda
+        );
+    }
     let _ = writeln!(
         out,
         "tracking position RMSE {:.4} m",

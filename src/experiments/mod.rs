@@ -8,6 +8,7 @@
 //! standard MPC has a real model mismatch.
 
 pub mod controllers;
+pub mod cost;
 pub mod lemniscate;
 pub mod logs;
 pub mod svg;
@@ -191,6 +192,32 @@ pub struct ControllerRun {
     pub estimates: EstimateLog,
     /// Wall time of the run (s).
     pub wall_s: f64,
+    /// The settings the controller was built with (MPC variants).
+    pub settings: Option<MpcSettings>,
+}
+
+/// Closed-loop bandwidth of the tuned PID (rad/s): 2.5 times below the thrusters' lag pole
+/// `1/T` = 5 rad/s, so that the lag the design ignores costs little phase.
+pub const PID_TUNED_BANDWIDTH: f64 = 2.0;
+
+/// The tuned PID: Table III's structure (body-frame errors, derivative on the velocity error,
+/// conditional integration, ±40 N / ±10 N m) with gains from pole placement on the prior model
+/// of each DOF, `(m − X_u̇) ë = τ + X_u ė` (the controller model's mass or yaw inertia and the
+/// Wu 2018 prior's added mass and linear damping): all three closed-loop poles at
+/// −[`PID_TUNED_BANDWIDTH`] ([`PidConfig::pole_placement`]).
+pub fn tuned_pid_config(dt: f64) -> PidConfig {
+    use generated::bluerov2::{Model, IZ, M};
+    use oc_runtime::model::Dynamics;
+    let p = &Model::PARAM_DEFAULTS;
+    let inertia = [M - p[0], M - p[4], M - p[8], IZ - p[12]];
+    let damping = [-p[1], -p[5], -p[9], -p[13]];
+    PidConfig::pole_placement(
+        &inertia,
+        &damping,
+        PID_TUNED_BANDWIDTH,
+        PidConfig::default().output_limit,
+        dt,
+    )
 }
 
 /// Builds controller `kind` for `scenario` following `reference`.
@@ -204,12 +231,20 @@ pub fn build(
             dt: scenario.mpc.dt,
             ..PidConfig::default()
         })?),
-        _ => Box::new(MpcController::new(
-            kind,
-            scenario.mpc,
-            &scenario.plant_config().disturbance,
-            scenario.duration_for(reference),
-        )?),
+        Kind::PidTuned => Box::new(Pid::new(tuned_pid_config(scenario.mpc.dt))?),
+        _ => {
+            let trained = (kind == Kind::Ampc
+                && scenario.mpc.ampc_start == controllers::AmpcStart::Trained)
+                .then(|| training::train(scenario, scenario.mpc.estimator))
+                .transpose()?;
+            Box::new(MpcController::with_identifiers(
+                kind,
+                scenario.mpc,
+                &scenario.plant_config().disturbance,
+                scenario.duration_for(reference),
+                trained,
+            )?)
+        }
     })
 }
 
@@ -218,6 +253,11 @@ pub trait ControllerBox: Controller {
     /// Solver statuses and estimates (empty for the PID).
     fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
         (BTreeMap::new(), EstimateLog::default())
+    }
+
+    /// The settings an MPC variant was built with (`None` for the PID).
+    fn mpc_settings(&self) -> Option<&MpcSettings> {
+        None
     }
 }
 
@@ -241,6 +281,7 @@ pub fn run_controller(
         status_counts,
         estimates,
         wall_s,
+        settings: controller.mpc_settings().copied(),
     })
 }
 

@@ -98,3 +98,77 @@ fn the_delivered_wrench_is_the_mean_of_what_the_thrusters_produce() {
         }
     }
 }
+
+/// The controllers `oc` runs by default are built with Table II: read back from each controller,
+/// not from the constants it was made of.
+#[test]
+fn the_default_controllers_are_built_with_table_ii() {
+    use super::controllers::Kind;
+    use super::cost::{PAPER_INPUT_SCALE, TABLE_II_HORIZON};
+    let crate::commands::sim::Experiment::Lemniscate { common, .. } =
+        crate::commands::sim::default_args().experiment
+    else {
+        panic!("the default is the lemniscate");
+    };
+    let scenario = common.scenario(10.0).unwrap();
+    let reference = super::lemniscate::reference();
+    let q = [
+        300.0, 300.0, 150.0, 10.0, 10.0, 150.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0,
+    ];
+    let r_paper = [1.0, 1.0, 1.0, 0.5];
+    for kind in Kind::ALL {
+        let c = super::build(kind, &scenario, &reference).unwrap();
+        let Some(s) = c.mpc_settings() else {
+            assert!(kind.is_pid(), "{kind:?} has no MPC settings");
+            continue;
+        };
+        assert_eq!(s.horizon, 60, "{kind:?}");
+        assert_eq!(s.horizon, TABLE_II_HORIZON);
+        assert_eq!(s.dt, 0.05, "{kind:?}");
+        assert_eq!(s.cost.q, q, "{kind:?}");
+        assert_eq!(s.cost.q_terminal, q, "{kind:?}");
+        for i in 0..4 {
+            // R on the wrench times k² is Table II's R on the paper's inputs.
+            let back = s.cost.r[i] * PAPER_INPUT_SCALE[i].powi(2);
+            assert!(
+                (back - r_paper[i]).abs() < 1e-12,
+                "{kind:?} R[{i}] = {back}"
+            );
+        }
+    }
+}
+
+/// Every slot's truth lies strictly inside the identification's limits, at any attitude, under
+/// the experiments' disturbances (10 N along NED x, y, z; the training's 5 N).
+#[test]
+fn every_true_slot_lies_strictly_inside_the_slot_limits() {
+    let limits = super::controllers::slot_limits();
+    let names = <bluerov2::Model as Dynamics<12, 4, 16>>::PARAM_NAMES;
+    for force in [[10.0, 10.0, 10.0], [5.0, 5.0, 5.0], [-10.0, 10.0, -10.0]] {
+        for (phi, theta, psi) in [(0.0, 0.0, 0.0), (0.1, -0.1, 2.0), (-0.1, 0.1, -2.5)] {
+            let mut x = [0.0; 12];
+            (x[3], x[4], x[5]) = (phi, theta, psi);
+            let truth = truth::slots(&x, &force);
+            for s in 0..bluerov2::NP {
+                assert!(
+                    limits.lower[s] < truth[s] && truth[s] < limits.upper[s],
+                    "{}: truth {} outside [{}, {}]",
+                    names[s],
+                    truth[s],
+                    limits.lower[s],
+                    limits.upper[s]
+                );
+            }
+        }
+    }
+    // The prior lies inside too (the identification starts from zero, not from it, but a clamp
+    // to the prior's side must not be empty).
+    let prior = bluerov2::Model::PARAM_DEFAULTS;
+    for s in 0..bluerov2::NP {
+        assert!(
+            limits.lower[s] <= prior[s] && prior[s] <= limits.upper[s],
+            "{}",
+            names[s]
+        );
+    }
+}

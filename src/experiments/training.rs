@@ -1,7 +1,8 @@
-//! The paper's Fig. 5 experiment: identification on the 40 s training trajectory (surge 0–10 s,
-//! sway 10–20 s, heave 20–30 s, yaw 30–40 s), tracked by standard MPC. One observer feeds two
-//! sets of identifiers side by side, RLS-FF (λ = 0.98) and RLS-VFF, so both see the same data;
-//! nothing is injected (the tracking is the same for both).
+//! The paper's Figs. 3–4 experiment: identification on the 40 s training trajectory (surge 0–10 s,
+//! sway 10–20 s, heave 20–30 s, yaw 30–40 s), tracked by standard MPC. One observer feeds three
+//! sets of identifiers side by side ([`Estimator::ALL`]: RLS-FF with λ = 0.98, RLS-VFF with the
+//! paper's settings, and the noise-robust RLS-VFF), so all see the same data; nothing is injected
+//! (the tracking is the same for all).
 //!
 //! Scores per estimator and slot: the truth ([`super::truth`]), the final estimate (end of the
 //! run: a slot of surge, excited in 0–10 s, has then gone 30 s without excitation, which is where
@@ -14,7 +15,7 @@ use std::collections::BTreeMap;
 
 use generated::bluerov2::{Model, NP, NU, NX};
 use nalgebra::SVector;
-use oc_runtime::estimation::{Identifier, RlsSettings};
+use oc_runtime::estimation::Identifier;
 use oc_runtime::model::Dynamics;
 use oc_runtime::sim::{
     ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
@@ -22,28 +23,24 @@ use oc_runtime::sim::{
 use serde::Serialize;
 
 use super::controllers::{
-    identifiers, observer, vff_settings, DeliveredWrench, EstimateLog, Kind, MpcController,
-    Observer, ObserverModel,
+    observer, DeliveredWrench, EstimateLog, Estimator, Kind, MpcController, Observer, ObserverModel,
 };
 use super::{run_controller, truth, ControllerBox, ControllerRun, Scenario};
 
 /// Seconds at the end of each DOF's window over which the spread is taken.
 pub const SPREAD_WINDOW: f64 = 3.0;
-/// Forgetting factor of RLS-FF (the paper's).
-pub const FF_LAMBDA: f64 = 0.98;
-
-/// The estimators compared, by their JSON names.
-pub const ESTIMATORS: [&str; 2] = ["rls_ff", "rls_vff"];
+/// Number of estimators compared.
+pub const NE: usize = Estimator::ALL.len();
 
 /// Per-period log of the identification.
 #[derive(Debug, Clone, Default)]
 pub struct IdentificationLog {
     /// Time (s).
     pub t: Vec<f64>,
-    /// Estimates of RLS-FF and RLS-VFF, in slot order.
-    pub theta: [Vec<[f64; NP]>; 2],
-    /// λ of each group (surge, sway, heave, yaw) of RLS-FF and RLS-VFF.
-    pub lambda: [Vec<[f64; 4]>; 2],
+    /// Estimates of each estimator of [`Estimator::ALL`], in slot order.
+    pub theta: [Vec<[f64; NP]>; NE],
+    /// λ of each group (surge, sway, heave, yaw) of each estimator.
+    pub lambda: [Vec<[f64; 4]>; NE],
     /// The truth of every slot at that time.
     pub truth: Vec<[f64; NP]>,
     /// The observer's disturbance estimate `ŵ`.
@@ -54,7 +51,7 @@ pub struct IdentificationLog {
 pub struct TrainingController {
     mpc: MpcController,
     observer: Observer,
-    estimators: [[Identifier<4>; 4]; 2],
+    estimators: [[Identifier<4>; 4]; NE],
     disturbance: Disturbance,
     delivered: DeliveredWrench,
     u_prev: SVector<f64, NU>,
@@ -73,8 +70,9 @@ impl TrainingController {
             mpc: MpcController::new(Kind::Mpc, scenario.mpc, &cfg.disturbance, duration)?,
             observer: observer(scenario.mpc.dt, ObserverModel::RigidBody)?,
             estimators: [
-                identifiers(RlsSettings::constant(FF_LAMBDA), source)?,
-                identifiers(vff_settings(), source)?,
+                Estimator::ALL[0].identifiers(source)?,
+                Estimator::ALL[1].identifiers(source)?,
+                Estimator::ALL[2].identifiers(source)?,
             ],
             disturbance: Disturbance::new(cfg.disturbance)?,
             delivered: DeliveredWrench::new(cfg.thrusters.time_constant, scenario.mpc.dt),
@@ -82,8 +80,8 @@ impl TrainingController {
             started: false,
             log: IdentificationLog {
                 t: Vec::with_capacity(periods),
-                theta: [Vec::with_capacity(periods), Vec::with_capacity(periods)],
-                lambda: [Vec::with_capacity(periods), Vec::with_capacity(periods)],
+                theta: core::array::from_fn(|_| Vec::with_capacity(periods)),
+                lambda: core::array::from_fn(|_| Vec::with_capacity(periods)),
                 truth: Vec::with_capacity(periods),
                 disturbance: Vec::with_capacity(periods),
             },
@@ -93,6 +91,17 @@ impl TrainingController {
     /// The identification log.
     pub fn log(&self) -> &IdentificationLog {
         &self.log
+    }
+
+    /// The identifiers of `estimator`, as the run left them.
+    pub fn into_identifiers(self, estimator: Estimator) -> [Identifier<4>; 4] {
+        let e = Estimator::ALL.iter().position(|&x| x == estimator);
+        let [ff, vff, robust] = self.estimators;
+        match e {
+            Some(0) => ff,
+            Some(1) => vff,
+            _ => robust,
+        }
     }
 
     fn identify(&mut self, t: f64, x_meas: &[f64; 12]) -> Result<(), SimError> {
@@ -158,6 +167,10 @@ impl ControllerBox for TrainingController {
     fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
         self.mpc.take_records()
     }
+
+    fn mpc_settings(&self) -> Option<&super::controllers::MpcSettings> {
+        self.mpc.mpc_settings()
+    }
 }
 
 /// One slot's scores for one estimator.
@@ -213,6 +226,20 @@ pub struct Summary {
     pub estimators: BTreeMap<&'static str, EstimatorSummary>,
 }
 
+/// Several training runs (`oc sim training` runs the paper's two cases, 0 and 5 N).
+#[derive(Debug, Clone, Serialize)]
+pub struct Cases {
+    /// `"training"`.
+    pub scenario: &'static str,
+    /// One summary per disturbance, in the order run.
+    pub cases: Vec<Summary>,
+}
+
+/// The folder of the case with `disturbance` N: `0n`, `5n`, `2.5n`.
+pub fn case_folder(disturbance: f64) -> String {
+    format!("{disturbance}n")
+}
+
 /// The reference.
 pub fn reference() -> TrainingTrajectory {
     TrainingTrajectory::default()
@@ -250,6 +277,21 @@ pub fn run(scenario: &Scenario) -> Result<(Summary, TrainingRun), SimError> {
     ))
 }
 
+/// The training run of `scenario` (its disturbances, sensors and MPC settings, the training
+/// trajectory's duration) without logs: the identifiers of `estimator` at its end, what the
+/// adaptive MPC starts the lemniscate from.
+pub fn train(scenario: &Scenario, estimator: Estimator) -> Result<[Identifier<4>; 4], SimError> {
+    let reference = reference();
+    let scenario = Scenario {
+        duration: None,
+        ..*scenario
+    };
+    let duration = scenario.duration_for(&reference);
+    let mut c = TrainingController::new(&scenario, duration)?;
+    run_controller(Kind::Mpc, &mut c, &scenario, &reference)?;
+    Ok(c.into_identifiers(estimator))
+}
+
 /// The DOF window (0 surge … 3 yaw) of slot `s` (four slots per group, in group order).
 pub fn dof_of_slot(s: usize) -> usize {
     s / 4
@@ -263,7 +305,8 @@ fn summarise(
     run: &ControllerRun,
 ) -> Summary {
     let mut estimators = BTreeMap::new();
-    for (e, name) in ESTIMATORS.iter().enumerate() {
+    for (e, est) in Estimator::ALL.iter().enumerate() {
+        let name = est.name();
         let mut params = BTreeMap::new();
         let (mut err_sum, mut win_sum, mut spread_sum) = (0.0, 0.0, 0.0);
         let mut final_lambda = [f64::NAN; 4];
@@ -304,7 +347,7 @@ fn summarise(
         }
         let n = params.len().max(1) as f64;
         estimators.insert(
-            *name,
+            name,
             EstimatorSummary {
                 params,
                 mean_relative_error: err_sum / n,

@@ -310,6 +310,17 @@ impl<const K: usize, const CAP: usize> Identifier<K, CAP> {
         })
     }
 
+    /// Forgets the previous sample (the regression's midpoint and the filtered difference) and
+    /// keeps the [`Rls`]: for a new run that starts from what an earlier one identified (the
+    /// paper trains before it tracks).
+    pub fn restart(&mut self) {
+        self.phi_f = SVector::zeros();
+        self.y_f = 0.0;
+        self.v_prev = 0.0;
+        self.primed = false;
+        self.has_prev = false;
+    }
+
     /// An identifier with a fresh [`Rls`] (`Θ = 0`, `P = I/λ_0`, eq. 28) and the model's
     /// acceleration.
     pub fn with_settings(

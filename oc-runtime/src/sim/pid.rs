@@ -47,6 +47,26 @@ impl Default for PidConfig {
 }
 
 impl PidConfig {
+    /// Gains by pole placement per DOF on `inertia_i ë = τ − damping_i ė` (a mass, or yaw
+    /// inertia, with linear damping `damping_i >= 0`): the closed loop
+    /// `inertia s³ + (damping + Kd) s² + Kp s + Ki` gets a triple pole at `−omega`, i.e.
+    /// `Kp = 3 m ω²`, `Ki = m ω³`, `Kd = max(3 m ω − d, 0)`.
+    pub fn pole_placement(
+        inertia: &[f64; 4],
+        damping: &[f64; 4],
+        omega: f64,
+        output_limit: [f64; 4],
+        dt: f64,
+    ) -> Self {
+        Self {
+            kp: core::array::from_fn(|i| 3.0 * inertia[i] * omega * omega),
+            ki: core::array::from_fn(|i| inertia[i] * omega.powi(3)),
+            kd: core::array::from_fn(|i| (3.0 * inertia[i] * omega - damping[i]).max(0.0)),
+            output_limit,
+            dt,
+        }
+    }
+
     /// Checks the configuration.
     pub fn validate(&self) -> Result<(), SimError> {
         check_finite("kp", &self.kp)?;
