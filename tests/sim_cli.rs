@@ -116,12 +116,26 @@ fn oc_without_arguments_runs_the_lemniscate_and_adaptive_mpc_wins() {
             assert!(header.contains(&"x_uu") && header.contains(&"lambda_surge"));
         }
     }
-    for svg in ["path_3d", "path_xy", "errors", "inputs", "estimates"] {
+    for svg in [
+        "path_3d",
+        "path_xy",
+        "states",
+        "errors",
+        "errors_mpc",
+        "inputs",
+        "estimates",
+    ] {
         let text = std::fs::read_to_string(run.join(format!("{svg}.svg"))).unwrap();
         assert!(
             text.starts_with("<svg") && text.trim_end().ends_with("</svg>"),
             "{svg}"
         );
+        // Drawn by plotters: lines, and the text as text (no fonts needed).
+        assert!(
+            text.contains("<polyline") && text.contains("<text"),
+            "{svg}"
+        );
+        assert!(!text.contains("figure error"), "{svg}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,22 +4,20 @@
 //! Lemniscate folder: `<controller>.csv` per controller (time, true state, reference, commanded
 //! and allocated wrench, thrust commands and thrusts, allocation scale, disturbance, solve time,
 //! failure flag, and for `ampc` / `mpc_eaob` the slots written into the solver and λ per DOF),
-//! `summary.json`, `path_3d.svg`, `path_xy.svg`, `errors.svg`, `inputs.svg`, `estimates.svg`.
-//! Training folder: `tracking.csv`, `identification.csv` (both estimators' slots, λ, the truth,
-//! the observer's disturbance), `summary.json`, `estimates.svg`, `lambda.svg`, `path_3d.svg`.
+//! `summary.json`, and the figures of [`super::figures::lemniscate`]. Training folder (one per
+//! case): `tracking.csv`, `identification.csv` (every estimator's slots and λ, the truth, the
+//! observer's disturbance), `summary.json`, and the figures of [`super::figures::training`].
 
 use std::fmt::Write as _;
 use std::fs;
 use std::io;
 use std::path::Path;
 
-use generated::bluerov2::{Model, NP};
+use generated::bluerov2::Model;
 use oc_runtime::model::Dynamics;
-use oc_runtime::sim::SimLog;
 
 use super::controllers::EstimateLog;
 use super::controllers::Estimator;
-use super::svg::{oblique, Figure, Panel, Series, PALETTE};
 use super::training::{IdentificationLog, TrainingRun};
 use super::{lemniscate, training, ControllerRun};
 
@@ -119,166 +117,10 @@ pub fn write_lemniscate(
         write(dir, &format!("{}.csv", r.kind.name()), &loop_csv(r))?;
     }
     write(dir, "summary.json", &json(summary)?)?;
-    for (name, fig) in lemniscate_figures(runs) {
+    for (name, fig) in super::figures::lemniscate(runs) {
         write(dir, name, &fig.render())?;
     }
     Ok(())
-}
-
-fn color(i: usize) -> &'static str {
-    PALETTE[i % PALETTE.len()]
-}
-
-fn time_series(r: &ControllerRun, f: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
-    (0..r.run.log.len())
-        .map(|k| (r.run.log.t[k], f(k)))
-        .collect()
-}
-
-/// A panel over time with one line per run of `f(log, period)`.
-fn time_panel(
-    title: &str,
-    y_label: &str,
-    runs: &[ControllerRun],
-    f: impl Fn(&SimLog, usize) -> f64,
-) -> Panel {
-    let series = runs
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            Series::line(
-                r.kind.name(),
-                color(i),
-                time_series(r, |k| f(&r.run.log, k)),
-            )
-        })
-        .collect();
-    Panel {
-        title: title.into(),
-        x_label: "t (s)".into(),
-        y_label: y_label.into(),
-        series,
-        ..Panel::default()
-    }
-}
-
-/// The lemniscate's figures: paths (3-D and top view), errors, inputs, estimates.
-pub fn lemniscate_figures(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
-    let mut figs = Vec::new();
-    let Some(first) = runs.first() else {
-        return figs;
-    };
-    // The reference and every run's path through one projection of NED positions.
-    let path = |title: &str,
-                panel: &str,
-                labels: (&str, &str),
-                size,
-                f: &dyn Fn(&[f64; 3]) -> (f64, f64)| {
-        let mut fig = Figure::new(title, 1);
-        fig.panel_size = size;
-        let reference = first.run.log.reference.iter().map(|r| f(&r.position));
-        let mut series = vec![Series::dashed("reference", "#777777", reference.collect())];
-        for (i, r) in runs.iter().enumerate() {
-            let pts = r.run.log.state.iter().map(|x| f(&[x[0], x[1], x[2]]));
-            series.push(Series::line(r.kind.name(), color(i), pts.collect()));
-        }
-        fig.panels.push(Panel {
-            title: panel.into(),
-            x_label: labels.0.into(),
-            y_label: labels.1.into(),
-            equal_aspect: true,
-            series,
-            ..Panel::default()
-        });
-        fig
-    };
-    figs.push((
-        "path_3d.svg",
-        path(
-            "Lemniscate: path (oblique 3-D view, NED)",
-            "east → right, down ↓, north into the page",
-            ("projected east (m)", "projected up (m)"),
-            (720.0, 520.0),
-            &oblique,
-        ),
-    ));
-    figs.push((
-        "path_xy.svg",
-        path(
-            "Lemniscate: top view",
-            "north x against east y",
-            ("east y (m)", "north x (m)"),
-            (720.0, 460.0),
-            &|p| (p[1], p[0]),
-        ),
-    ));
-
-    // Errors.
-    let mut err = Figure::new("Lemniscate: tracking errors", 2);
-    err.panels = vec![
-        time_panel("position error ‖p − p_ref‖", "m", runs, |l, k| {
-            l.position_error(k)
-        }),
-        time_panel("yaw error ψ − ψ_ref", "deg", runs, |l, k| {
-            l.yaw_error(k).to_degrees()
-        }),
-        time_panel("depth error z − z_ref", "m", runs, |l, k| {
-            l.state[k][2] - l.reference[k].position[2]
-        }),
-        time_panel(
-            "pitch θ (the frame pitches under surge thrust)",
-            "deg",
-            runs,
-            |l, k| l.state[k][4].to_degrees(),
-        ),
-    ];
-    figs.push(("errors.svg", err));
-
-    // Inputs.
-    let mut inputs = Figure::new("Lemniscate: commanded wrench", 2);
-    for (j, (dof, unit)) in DOF.iter().zip(["N", "N", "N", "N m"]).enumerate() {
-        inputs
-            .panels
-            .push(time_panel(dof, unit, runs, |l, k| l.wrench_cmd[k][j]));
-    }
-    figs.push(("inputs.svg", inputs));
-
-    // Estimates of the adaptive controllers, with the oracle's truth for the hydrodynamics.
-    let adaptive: Vec<(usize, &ControllerRun)> = runs
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| r.estimates.params.len() == r.run.log.len() && !r.run.log.is_empty())
-        .collect();
-    if !adaptive.is_empty() {
-        let truth = super::truth::hydrodynamics();
-        let mut est = Figure::new("Lemniscate: parameter slots written into the MPC", 4);
-        est.panel_size = (340.0, 230.0);
-        for s in 0..NP {
-            let mut p = Panel {
-                title: Model::PARAM_NAMES[s].into(),
-                x_label: "t (s)".into(),
-                ..Panel::default()
-            };
-            for &(i, r) in &adaptive {
-                p.series.push(Series::line(
-                    r.kind.name(),
-                    color(i),
-                    time_series(r, |k| r.estimates.params[k][s]),
-                ));
-            }
-            if s % 4 != 3 {
-                let t_end = first.run.log.t.last().copied().unwrap_or(0.0);
-                p.series.push(Series::dashed(
-                    "truth",
-                    "#777777",
-                    vec![(0.0, truth[s]), (t_end, truth[s])],
-                ));
-            }
-            est.panels.push(p);
-        }
-        figs.push(("estimates.svg", est));
-    }
-    figs
 }
 
 /// The lemniscate table.
@@ -364,91 +206,15 @@ pub fn write_training(
         &identification_csv(&run.identification),
     )?;
     write(dir, "summary.json", &json(summary)?)?;
-    for (name, fig) in training_figures(run) {
+    let title = match summary.setup.disturbance_n {
+        d if d == 0.0 => "Training without disturbance (Fig. 3)".to_string(),
+        d if d == 5.0 => "Training with 5 N along NED x, y, z (Fig. 4)".to_string(),
+        d => format!("Training with {d} N along NED x, y, z"),
+    };
+    for (name, fig) in super::figures::training(run, &title) {
         write(dir, name, &fig.render())?;
     }
     Ok(())
-}
-
-/// The training figures: estimates against the truth, λ, the path.
-pub fn training_figures(run: &TrainingRun) -> Vec<(&'static str, Figure)> {
-    let log = &run.identification;
-    let series = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
-        (0..log.t.len()).map(|k| (log.t[k], f(k))).collect()
-    };
-    let names = Estimator::ALL.map(Estimator::label);
-    let mut est = Figure::new(
-        "Training: estimates (surge 0–10 s, sway 10–20 s, heave 20–30 s, yaw 30–40 s)",
-        4,
-    );
-    est.panel_size = (340.0, 230.0);
-    for s in 0..NP {
-        let mut p = Panel {
-            title: Model::PARAM_NAMES[s].into(),
-            x_label: "t (s)".into(),
-            ..Panel::default()
-        };
-        for (e, name) in names.iter().enumerate() {
-            p.series.push(Series::line(
-                *name,
-                color(e),
-                series(&|k| log.theta[e][k][s]),
-            ));
-        }
-        p.series.push(Series::dashed(
-            "truth",
-            "#444444",
-            series(&|k| log.truth[k][s]),
-        ));
-        est.panels.push(p);
-    }
-    let mut lambda = Figure::new("Training: forgetting factor λ per DOF", 2);
-    for (g, dof) in DOF.iter().enumerate() {
-        let mut p = Panel {
-            title: (*dof).into(),
-            x_label: "t (s)".into(),
-            y_label: "λ".into(),
-            ..Panel::default()
-        };
-        for (e, name) in names.iter().enumerate() {
-            p.series.push(Series::line(
-                *name,
-                color(e),
-                series(&|k| log.lambda[e][k][g]),
-            ));
-        }
-        lambda.panels.push(p);
-    }
-    let mut path = Figure::new("Training: path (oblique 3-D view, NED)", 1);
-    path.panel_size = (620.0, 460.0);
-    let l = &run.run.run.log;
-    path.panels.push(Panel {
-        title: "east → right, down ↓, north into the page".into(),
-        x_label: "projected east (m)".into(),
-        y_label: "projected up (m)".into(),
-        equal_aspect: true,
-        series: vec![
-            Series::dashed(
-                "reference",
-                "#777777",
-                l.reference.iter().map(|r| oblique(&r.position)).collect(),
-            ),
-            Series::line(
-                "mpc",
-                color(0),
-                l.state
-                    .iter()
-                    .map(|x| oblique(&[x[0], x[1], x[2]]))
-                    .collect(),
-            ),
-        ],
-        ..Panel::default()
-    });
-    vec![
-        ("estimates.svg", est),
-        ("lambda.svg", lambda),
-        ("path_3d.svg", path),
-    ]
 }
 
 /// The training table: per slot, the truth and each estimator's estimate at the end of the

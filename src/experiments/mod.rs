@@ -1,7 +1,7 @@
 //! The paper's Section IV experiments on the simulated plant: the controllers of the comparison
 //! ([`controllers`]), the plant's truth in the controller's slots ([`truth`]), the lemniscate
 //! ([`lemniscate`]) and the identification run ([`training`]), their logs ([`logs`]) and
-//! figures ([`svg`]).
+//! figures ([`figures`], drawn by [`plots`]).
 //!
 //! The plant is `generated::bluerov2_plant` (uuv_simulator's BlueROV2, six thrusters with lag and
 //! limits, RK4 at 1 kHz); the controllers use `generated::bluerov2` with the Wu 2018 prior, so
@@ -9,9 +9,10 @@
 
 pub mod controllers;
 pub mod cost;
+pub mod figures;
 pub mod lemniscate;
 pub mod logs;
-pub mod svg;
+pub mod plots;
 pub mod training;
 pub mod truth;
 
