@@ -12,7 +12,7 @@ use oc_runtime::qp::QpBackend;
 
 use crate::experiments::controllers::{Acceleration, AmpcStart, Estimator, Kind, MpcSettings};
 use crate::experiments::cost::{table_ii_cost, InputUnits, TABLE_II_HORIZON};
-use crate::experiments::{lemniscate, logs, training, Frame, Scenario};
+use crate::experiments::{lemniscate, logs, training, Scenario};
 
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
@@ -59,12 +59,6 @@ pub struct Common {
     /// QP back end of the MPCs (`riccati`, `clarabel`).
     #[arg(long, default_value_t = QpBackend::Riccati)]
     pub qp: QpBackend,
-    /// Thruster frame of the plant: `standard` (the BlueROV2's allocation matrix; its horizontal
-    /// thrusters sit 7.3 cm below the body origin, so surge thrust pitches the vehicle and pitch
-    /// cannot be controlled) or `level` (idealised: those thrusters at the origin's height, no
-    /// thrust-induced pitch or roll).
-    #[arg(long, value_enum, default_value_t = Frame::Standard)]
-    pub frame: Frame,
     /// Duration (s); default: the trajectory's (60 s lemniscate, 40 s training).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -161,7 +155,6 @@ impl Common {
                 ..MpcSettings::default()
             },
             duration: self.duration,
-            frame: self.frame,
         })
     }
 }
@@ -183,7 +176,6 @@ pub fn default_args() -> Args {
                 ampc_start: AmpcStart::Trained,
                 solver: Mode::Rti,
                 qp: QpBackend::Riccati,
-                frame: Frame::Standard,
                 acceleration: Acceleration::Model,
                 duration: None,
                 out: None,

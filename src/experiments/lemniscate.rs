@@ -1,4 +1,4 @@
-//! The paper's Fig. 3–4 experiment: the lemniscate `x = 2 cos(0.5 t)`, `y = sin t` at 1 m depth,
+//! The paper's Fig. 5 experiment: the lemniscate `x = 2 cos(0.5 t)`, `y = sin t` at 1 m depth,
 //! `ψ = 0`, 60 s, starting on the path, with a constant force (10 N by default) along NED x, y
 //! and z that no controller is told about (except the oracle); every controller in turn.
 
@@ -19,7 +19,8 @@ pub struct ControllerSummary {
     pub metrics: Metrics,
     /// How often each solver status occurred.
     pub solver_status: BTreeMap<String, usize>,
-    /// Largest |pitch| of the run (deg): the frame pitches under surge thrust.
+    /// Largest |pitch| of the run (deg): surge thrust pitches the vehicle (its horizontal
+    /// thrusters sit 7.3 cm below the centre of gravity).
     pub max_abs_pitch_deg: f64,
     /// Wall time of the simulation (s).
     pub wall_s: f64,

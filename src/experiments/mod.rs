@@ -1,5 +1,5 @@
 //! The paper's Section IV experiments on the simulated plant: the controllers of the comparison
-//! ([`controllers`]), the plant's truth in the controller's slots ([`truth`]), the lemniscate
+//! ([`controllers`]) and their costs ([`cost`]: Table II, the bench problem), the plant's truth in the controller's slots ([`truth`]), the lemniscate
 //! ([`lemniscate`]) and the identification run ([`training`]), their logs ([`logs`]) and
 //! figures ([`figures`], drawn by [`plots`]).
 //!
@@ -51,40 +51,10 @@ pub struct Scenario {
     pub mpc: MpcSettings,
     /// Duration (s); `None`: the trajectory's.
     pub duration: Option<f64>,
-    /// The plant's thruster frame.
-    pub frame: Frame,
 }
 
 /// Period of the periodic disturbance force (s).
 pub const PERIODIC_PERIOD: f64 = 10.0;
-
-/// Thruster frame of the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Frame {
-    /// The standard BlueROV2 frame (`ThrusterConfig::bluerov2`).
-    Standard,
-    /// Horizontal thrusters at the height of the body origin (`ThrusterConfig::bluerov2_level`).
-    Level,
-}
-
-impl Frame {
-    /// `standard` or `level`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Frame::Standard => "standard",
-            Frame::Level => "level",
-        }
-    }
-
-    /// The thrusters of the frame.
-    pub fn thrusters(self) -> ThrusterConfig {
-        match self {
-            Frame::Standard => ThrusterConfig::bluerov2(),
-            Frame::Level => ThrusterConfig::bluerov2_level(),
-        }
-    }
-}
 
 impl Scenario {
     /// The disturbances of the plant.
@@ -102,12 +72,12 @@ impl Scenario {
         }
     }
 
-    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the frame's thrusters.
+    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the standard BlueROV2 thrusters.
     pub fn plant_config(&self) -> PlantConfig {
         PlantConfig {
             control_dt: self.mpc.dt,
             disturbance: self.disturbance_config(),
-            thrusters: self.frame.thrusters(),
+            thrusters: ThrusterConfig::bluerov2(),
             ..PlantConfig::default()
         }
     }
@@ -133,7 +103,6 @@ impl Scenario {
             current: self.current,
             noise: self.noise,
             seed: self.seed,
-            frame: self.frame,
             acceleration: self.mpc.acceleration,
         }
     }
@@ -157,14 +126,12 @@ pub struct Setup {
     pub noise: bool,
     /// Seed of the noise and the current.
     pub seed: u64,
-    /// The plant's thruster frame (`standard`, `level`).
-    pub frame: Frame,
     /// The identification's acceleration regressor (`model`, `filtered`).
     pub acceleration: controllers::Acceleration,
 }
 
 impl Setup {
-    /// One line for tables and progress: "10 N along NED x, y, z + 5 N periodic, standard frame".
+    /// One line for tables and progress: "10 N along NED x, y, z + 5 N periodic".
     pub fn describe(&self) -> String {
         let mut s = format!("{} N along NED x, y, z", self.disturbance_n);
         if self.periodic_n != 0.0 {
@@ -173,7 +140,6 @@ impl Setup {
         if self.current {
             s += " + current";
         }
-        s += &format!(", {} frame", self.frame.name());
         if self.noise {
             s += &format!(", noisy sensors (seed {})", self.seed);
         }

@@ -72,19 +72,6 @@ impl ThrusterConfig {
         }
     }
 
-    /// An idealised frame: the standard one with its horizontal thrusters moved up to the height
-    /// of the body origin, so that surge and sway thrust produce no pitch and roll moment (the
-    /// `K` and `M` entries of `T0..T3` are zero). For comparisons that leave the standard
-    /// frame's thrust-induced pitch out; limits and lag as [`ThrusterConfig::bluerov2`].
-    pub fn bluerov2_level() -> Self {
-        let mut c = Self::bluerov2();
-        for j in 0..4 {
-            c.allocation[(3, j)] = 0.0;
-            c.allocation[(4, j)] = 0.0;
-        }
-        c
-    }
-
     /// Checks the configuration.
     pub fn validate(&self) -> Result<(), SimError> {
         check_finite("thruster allocation", self.allocation.as_slice())?;
