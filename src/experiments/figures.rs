@@ -7,14 +7,27 @@ use generated::bluerov2::{Model, NP};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sim::SimLog;
 
-use super::controllers::Estimator;
+use super::controllers::{Estimator, Kind};
 use super::plots::{Content, Figure, Panel, Series, Series3, PALETTE};
 use super::training::TrainingRun;
 use super::ControllerRun;
 
 const DOF: [&str; 4] = ["surge X", "sway Y", "heave Z", "yaw N"];
-const REFERENCE: &str = "#555555";
+const REFERENCE: &str = "#777777";
 const TRUTH: &str = "#222222";
+
+/// One colour per controller in every figure (Okabe–Ito): the adaptive MPC vermillion, the
+/// oracle black, the PIDs in light tones.
+fn kind_color(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Pid => "#999999",
+        Kind::PidTuned => "#E69F00",
+        Kind::Mpc => "#0072B2",
+        Kind::MpcEaob => "#009E73",
+        Kind::Ampc => "#D55E00",
+        Kind::Oracle => "#000000",
+    }
+}
 
 fn color(i: usize) -> &'static str {
     PALETTE[i % PALETTE.len()]
@@ -37,11 +50,10 @@ fn time_panel(
 ) -> Panel {
     let mut series: Vec<Series> = runs
         .iter()
-        .enumerate()
-        .map(|(i, r)| {
+        .map(|r| {
             Series::line(
                 r.kind.name(),
-                color(i),
+                kind_color(r.kind),
                 time_series(r, |k| f(&r.run.log, k)),
             )
         })
@@ -65,20 +77,18 @@ fn time_panel(
 /// Tracking errors of every run: x, y, z, ψ, ‖p − p_ref‖ and pitch.
 fn errors(runs: &[ControllerRun], title: &str) -> Figure {
     let all: Vec<&ControllerRun> = runs.iter().collect();
-    errors_of(&all, runs, title)
+    errors_of(&all, title)
 }
 
-/// Tracking errors of `shown`; colours by the position in `runs` (the same as in the other
-/// figures).
-fn errors_of(shown: &[&ControllerRun], runs: &[ControllerRun], title: &str) -> Figure {
+/// Tracking errors of `shown`.
+fn errors_of(shown: &[&ControllerRun], title: &str) -> Figure {
     let panel = |name: &str, unit: &str, f: &dyn Fn(&SimLog, usize) -> f64| {
         let series = shown
             .iter()
             .map(|r| {
-                let i = runs.iter().position(|x| x.kind == r.kind).unwrap_or(0);
                 Series::line(
                     r.kind.name(),
-                    color(i),
+                    kind_color(r.kind),
                     time_series(r, |k| f(&r.run.log, k)),
                 )
             })
@@ -123,10 +133,10 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
         dashed: true,
         points: reference3,
     }];
-    for (i, r) in runs.iter().enumerate() {
+    for r in runs {
         paths.push(Series3 {
             name: r.kind.name().into(),
-            color: color(i).into(),
+            color: kind_color(r.kind).into(),
             dashed: false,
             points: r.run.log.state.iter().map(|x| [x[0], x[1], x[2]]).collect(),
         });
@@ -151,10 +161,10 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
             .map(|r| (r.position[1], r.position[0]))
             .collect(),
     )];
-    for (i, r) in runs.iter().enumerate() {
+    for r in runs {
         top.push(Series::line(
             r.kind.name(),
-            color(i),
+            kind_color(r.kind),
             r.run.log.state.iter().map(|x| (x[1], x[0])).collect(),
         ));
     }
@@ -198,11 +208,7 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
     if !only_mpc.is_empty() && only_mpc.len() < runs.len() {
         figs.push((
             "errors_mpc.svg",
-            errors_of(
-                &only_mpc,
-                runs,
-                "Lemniscate: tracking errors of the MPC variants",
-            ),
+            errors_of(&only_mpc, "Lemniscate: tracking errors of the MPC variants"),
         ));
     }
 
@@ -218,10 +224,9 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
     figs.push(("inputs.svg", inputs));
 
     // Slots of the adaptive controllers, with the plant's truth for the hydrodynamics.
-    let adaptive: Vec<(usize, &ControllerRun)> = runs
+    let adaptive: Vec<&ControllerRun> = runs
         .iter()
-        .enumerate()
-        .filter(|(_, r)| r.estimates.params.len() == r.run.log.len() && !r.run.log.is_empty())
+        .filter(|r| r.estimates.params.len() == r.run.log.len() && !r.run.log.is_empty())
         .collect();
     if !adaptive.is_empty() {
         let truth = super::truth::hydrodynamics();
@@ -233,10 +238,10 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
                     x_label: "t (s)".into(),
                     ..Panel::default()
                 };
-                for &(i, r) in &adaptive {
+                for r in &adaptive {
                     p.series.push(Series::line(
                         r.kind.name(),
-                        color(i),
+                        kind_color(r.kind),
                         time_series(r, |k| r.estimates.params[k][s]),
                     ));
                 }
