@@ -291,9 +291,9 @@ impl Estimator {
     }
 }
 
-/// Total inertia the identification may give a DOF, as multiples of the controller model's
-/// rigid-body mass (yaw: inertia): from `MIN` (an added mass of the wrong sign only as large as
-/// an error of the model's weighed mass) to `MAX`.
+/// Total inertia the identification may give a DOF, `(lowest, highest)` as multiples of the
+/// controller model's rigid-body mass (yaw: inertia): an added mass of the wrong sign only as large
+/// as an error of the model's weighed mass (10 %), and at most ten times the rigid body's.
 pub const INERTIA_RANGE: (f64, f64) = (0.9, 10.0);
 
 /// Speed (m/s, rad/s) that every DOF must reach with its input bound: no damping term alone may

@@ -289,6 +289,9 @@ fn draw_path3d(series: &[Series3], area: &DrawingArea<SVGBackend, Shift>) -> Dra
         .configure_axes()
         .light_grid_style(BLACK.mix(0.06))
         .max_light_lines(3)
+        .x_labels(5)
+        .y_labels(6)
+        .z_labels(4)
         .label_style(("sans-serif", 12))
         .draw()?;
     for s in series {
