@@ -103,6 +103,9 @@ fn oc_without_arguments_runs_the_lemniscate_and_adaptive_mpc_wins() {
             );
         }
     }
+    // The adaptive MPC runs the paper's RLS-VFF, trained first (Section IV).
+    assert_eq!(s["controllers"]["ampc"]["mpc"]["estimator"], "rls_vff");
+    assert_eq!(s["controllers"]["ampc"]["mpc"]["ampc_start"], "trained");
     // The files of the run: one CSV per controller with one row per 0.05 s, plots.
     for name in all {
         let csv = std::fs::read_to_string(run.join(format!("{name}.csv"))).unwrap();

@@ -223,8 +223,9 @@ pub fn identifiers(
 }
 
 /// The estimators of the experiments.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[value(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case")]
 pub enum Estimator {
     /// RLS-FF, the paper's baseline: constant `λ = 0.98`, `Θ₀ = 0`, `P₀ = I/λ` (eq. 28).
     RlsFf,

@@ -38,6 +38,10 @@ pub struct MpcBuilt {
     pub dt: f64,
     /// Weights on the controller model's states and inputs (N, N m).
     pub cost: super::cost::MpcCost,
+    /// The adaptive MPC's estimator (used by `ampc`).
+    pub estimator: super::controllers::Estimator,
+    /// Where the adaptive MPC's identification started (used by `ampc`).
+    pub ampc_start: super::controllers::AmpcStart,
 }
 
 /// The summary of `oc sim lemniscate` (`summary.json`, `--json`).
@@ -104,6 +108,8 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
                         horizon: s.horizon,
                         dt: s.dt,
                         cost: s.cost,
+                        estimator: s.estimator,
+                        ampc_start: s.ampc_start,
                     }),
                 },
             )
