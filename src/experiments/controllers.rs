@@ -47,12 +47,12 @@ pub type Observer = Eaob<Model, NX, NU, NP, 4, 16, NX>;
 pub enum Kind {
     /// The paper's PID: Table III's gains as printed (SI units), with anti-windup.
     Pid,
-    /// The same PID structure with gains from pole placement on the prior model
-    /// ([`super::tuned_pid_config`]).
+    /// The same PID structure with gains from pole placement on the prior model (all poles at
+    /// −2 rad/s).
     PidTuned,
     /// Standard MPC: the prior model, no estimate.
     Mpc,
-    /// Adaptive MPC: EAOB + RLS-VFF → the slots (Algorithm 1).
+    /// Adaptive MPC: EAOB + RLS-VFF → the slots (Algorithm 1), trained first (--ampc-start).
     Ampc,
     /// MPC + EAOB: only the observer's disturbance in the slots.
     MpcEaob,
