@@ -1,4 +1,4 @@
-//! The paper's Fig. 3–4 experiment: the lemniscate `x = 2 cos(0.5 t)`, `y = sin t` at 1 m depth,
+//! The paper's Fig. 5 experiment: the lemniscate `x = 2 cos(0.5 t)`, `y = sin t` at 1 m depth,
 //! `ψ = 0`, 60 s, starting on the path, with a constant force (10 N by default) along NED x, y
 //! and z that no controller is told about (except the oracle); every controller in turn.
 
@@ -19,10 +19,29 @@ pub struct ControllerSummary {
     pub metrics: Metrics,
     /// How often each solver status occurred.
     pub solver_status: BTreeMap<String, usize>,
-    /// Largest |pitch| of the run (deg): the frame pitches under surge thrust.
+    /// Largest |pitch| of the run (deg): surge thrust pitches the vehicle (its horizontal
+    /// thrusters sit 7.3 cm below the centre of gravity).
     pub max_abs_pitch_deg: f64,
     /// Wall time of the simulation (s).
     pub wall_s: f64,
+    /// What the MPC variants' solvers were built with (absent for the PIDs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc: Option<MpcBuilt>,
+}
+
+/// The horizon, interval and cost an MPC's solver was built with, read from the controller.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MpcBuilt {
+    /// Horizon (stages).
+    pub horizon: usize,
+    /// Shooting interval (s).
+    pub dt: f64,
+    /// Weights on the controller model's states and inputs (N, N m).
+    pub cost: super::cost::MpcCost,
+    /// The adaptive MPC's estimator (used by `ampc`).
+    pub estimator: super::controllers::Estimator,
+    /// Where the adaptive MPC's identification started (used by `ampc`).
+    pub ampc_start: super::controllers::AmpcStart,
 }
 
 /// The summary of `oc sim lemniscate` (`summary.json`, `--json`).
@@ -85,6 +104,13 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
                     solver_status: r.status_counts.clone(),
                     max_abs_pitch_deg: max_pitch.to_degrees(),
                     wall_s: r.wall_s,
+                    mpc: r.settings.map(|s| MpcBuilt {
+                        horizon: s.horizon,
+                        dt: s.dt,
+                        cost: s.cost,
+                        estimator: s.estimator,
+                        ampc_start: s.ampc_start,
+                    }),
                 },
             )
         })

@@ -1,16 +1,18 @@
 //! The paper's Section IV experiments on the simulated plant: the controllers of the comparison
-//! ([`controllers`]), the plant's truth in the controller's slots ([`truth`]), the lemniscate
+//! ([`controllers`]) and their costs ([`cost`]: Table II, the bench problem), the plant's truth in the controller's slots ([`truth`]), the lemniscate
 //! ([`lemniscate`]) and the identification run ([`training`]), their logs ([`logs`]) and
-//! figures ([`svg`]).
+//! figures ([`figures`], drawn by [`plots`]).
 //!
 //! The plant is `generated::bluerov2_plant` (uuv_simulator's BlueROV2, six thrusters with lag and
 //! limits, RK4 at 1 kHz); the controllers use `generated::bluerov2` with the Wu 2018 prior, so
 //! standard MPC has a real model mismatch.
 
 pub mod controllers;
+pub mod cost;
+pub mod figures;
 pub mod lemniscate;
 pub mod logs;
-pub mod svg;
+pub mod plots;
 pub mod training;
 pub mod truth;
 
@@ -49,40 +51,10 @@ pub struct Scenario {
     pub mpc: MpcSettings,
     /// Duration (s); `None`: the trajectory's.
     pub duration: Option<f64>,
-    /// The plant's thruster frame.
-    pub frame: Frame,
 }
 
 /// Period of the periodic disturbance force (s).
 pub const PERIODIC_PERIOD: f64 = 10.0;
-
-/// Thruster frame of the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Frame {
-    /// The standard BlueROV2 frame (`ThrusterConfig::bluerov2`).
-    Standard,
-    /// Horizontal thrusters at the height of the body origin (`ThrusterConfig::bluerov2_level`).
-    Level,
-}
-
-impl Frame {
-    /// `standard` or `level`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Frame::Standard => "standard",
-            Frame::Level => "level",
-        }
-    }
-
-    /// The thrusters of the frame.
-    pub fn thrusters(self) -> ThrusterConfig {
-        match self {
-            Frame::Standard => ThrusterConfig::bluerov2(),
-            Frame::Level => ThrusterConfig::bluerov2_level(),
-        }
-    }
-}
 
 impl Scenario {
     /// The disturbances of the plant.
@@ -100,12 +72,12 @@ impl Scenario {
         }
     }
 
-    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the frame's thrusters.
+    /// The plant's configuration: 20 Hz control, 1 kHz RK4, the standard BlueROV2 thrusters.
     pub fn plant_config(&self) -> PlantConfig {
         PlantConfig {
             control_dt: self.mpc.dt,
             disturbance: self.disturbance_config(),
-            thrusters: self.frame.thrusters(),
+            thrusters: ThrusterConfig::bluerov2(),
             ..PlantConfig::default()
         }
     }
@@ -131,7 +103,6 @@ impl Scenario {
             current: self.current,
             noise: self.noise,
             seed: self.seed,
-            frame: self.frame,
             acceleration: self.mpc.acceleration,
         }
     }
@@ -155,14 +126,12 @@ pub struct Setup {
     pub noise: bool,
     /// Seed of the noise and the current.
     pub seed: u64,
-    /// The plant's thruster frame (`standard`, `level`).
-    pub frame: Frame,
     /// The identification's acceleration regressor (`model`, `filtered`).
     pub acceleration: controllers::Acceleration,
 }
 
 impl Setup {
-    /// One line for tables and progress: "10 N along NED x, y, z + 5 N periodic, standard frame".
+    /// One line for tables and progress: "10 N along NED x, y, z + 5 N periodic".
     pub fn describe(&self) -> String {
         let mut s = format!("{} N along NED x, y, z", self.disturbance_n);
         if self.periodic_n != 0.0 {
@@ -171,7 +140,6 @@ impl Setup {
         if self.current {
             s += " + current";
         }
-        s += &format!(", {} frame", self.frame.name());
         if self.noise {
             s += &format!(", noisy sensors (seed {})", self.seed);
         }
@@ -191,6 +159,32 @@ pub struct ControllerRun {
     pub estimates: EstimateLog,
     /// Wall time of the run (s).
     pub wall_s: f64,
+    /// The settings the controller was built with (MPC variants).
+    pub settings: Option<MpcSettings>,
+}
+
+/// Closed-loop bandwidth of the tuned PID (rad/s): 2.5 times below the thrusters' lag pole
+/// `1/T` = 5 rad/s, so that the lag the design ignores costs little phase.
+pub const PID_TUNED_BANDWIDTH: f64 = 2.0;
+
+/// The tuned PID: Table III's structure (body-frame errors, derivative on the velocity error,
+/// conditional integration, ±40 N / ±10 N m) with gains from pole placement on the prior model
+/// of each DOF, `(m − X_u̇) ë = τ + X_u ė` (the controller model's mass or yaw inertia and the
+/// Wu 2018 prior's added mass and linear damping): all three closed-loop poles at
+/// −[`PID_TUNED_BANDWIDTH`] ([`PidConfig::pole_placement`]).
+pub fn tuned_pid_config(dt: f64) -> PidConfig {
+    use generated::bluerov2::{Model, IZ, M};
+    use oc_runtime::model::Dynamics;
+    let p = &Model::PARAM_DEFAULTS;
+    let inertia = [M - p[0], M - p[4], M - p[8], IZ - p[12]];
+    let damping = [-p[1], -p[5], -p[9], -p[13]];
+    PidConfig::pole_placement(
+        &inertia,
+        &damping,
+        PID_TUNED_BANDWIDTH,
+        PidConfig::default().output_limit,
+        dt,
+    )
 }
 
 /// Builds controller `kind` for `scenario` following `reference`.
@@ -204,12 +198,20 @@ pub fn build(
             dt: scenario.mpc.dt,
             ..PidConfig::default()
         })?),
-        _ => Box::new(MpcController::new(
-            kind,
-            scenario.mpc,
-            &scenario.plant_config().disturbance,
-            scenario.duration_for(reference),
-        )?),
+        Kind::PidTuned => Box::new(Pid::new(tuned_pid_config(scenario.mpc.dt))?),
+        _ => {
+            let trained = (kind == Kind::Ampc
+                && scenario.mpc.ampc_start == controllers::AmpcStart::Trained)
+                .then(|| training::train(scenario, scenario.mpc.estimator))
+                .transpose()?;
+            Box::new(MpcController::with_identifiers(
+                kind,
+                scenario.mpc,
+                &scenario.plant_config().disturbance,
+                scenario.duration_for(reference),
+                trained,
+            )?)
+        }
     })
 }
 
@@ -218,6 +220,11 @@ pub trait ControllerBox: Controller {
     /// Solver statuses and estimates (empty for the PID).
     fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
         (BTreeMap::new(), EstimateLog::default())
+    }
+
+    /// The settings an MPC variant was built with (`None` for the PID).
+    fn mpc_settings(&self) -> Option<&MpcSettings> {
+        None
     }
 }
 
@@ -241,6 +248,7 @@ pub fn run_controller(
         status_counts,
         estimates,
         wall_s,
+        settings: controller.mpc_settings().copied(),
     })
 }
 
