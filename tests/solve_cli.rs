@@ -1,0 +1,93 @@
+//! `oc solve` as a user runs it: exit statuses (0 converged, 3 not converged, 2 bad input),
+//! validated options, and no `null` in the output.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn reference() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bluerov2_open_loop_N20.json")
+}
+
+fn solve(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_oc"))
+        .arg("solve")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn scratch_problem(name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
+    let text = std::fs::read_to_string(reference()).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v["problem"]);
+    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-{name}.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn a_converged_solve_exits_0_with_the_reference_cost() {
+    let out = solve(&[reference().to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["status"], "converged");
+    assert_eq!(v["converged"], true);
+    // The independent solution in the file (IPOPT through CasADi).
+    let cost = v["cost"].as_f64().unwrap();
+    assert!((cost - 256.8620562499142).abs() < 1e-6 * 256.9, "cost {cost}");
+}
+
+#[test]
+fn an_unconverged_solve_exits_3_and_says_why() {
+    let out = solve(&[reference().to_str().unwrap(), "--max-iter", "1"]);
+    assert_eq!(out.status.code(), Some(3));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["converged"], false);
+    assert_ne!(v["status"], "converged");
+}
+
+#[test]
+fn invalid_options_exit_2() {
+    let file = reference();
+    let f = file.to_str().unwrap();
+    for bad in [
+        vec!["--tol", "0"],
+        vec!["--tol", "inf"],
+        vec!["--tol", "NaN"],
+        vec!["--tol", "-1"],
+        vec!["--max-iter", "0"],
+        vec!["--max-time", "0"],
+        vec!["--hessian", "newton"],
+    ] {
+        let mut args = vec![f];
+        args.extend(bad.iter().copied());
+        let out = solve(&args);
+        assert_eq!(out.status.code(), Some(2), "{bad:?} was accepted");
+    }
+}
+
+#[test]
+fn bad_problems_exit_2_with_the_model_named() {
+    let short = scratch_problem("short-x0", |p| p["x0"] = serde_json::json!([0.0, 0.0]));
+    let out = solve(&[short.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("x0") && err.contains("bluerov2"), "{err}");
+    let slot = scratch_problem("unknown-slot", |p| p["params"] = serde_json::json!({"nope": 1.0}));
+    assert_eq!(solve(&[slot.to_str().unwrap()]).status.code(), Some(2));
+}
+
+/// `x_udot = m` makes the surge inertia `m − X_u̇` zero: the model evaluates to NaN/inf. That is
+/// never `converged`, and the output has no `null`.
+#[test]
+fn a_model_that_evaluates_to_nan_is_not_converged_and_writes_no_null() {
+    let nan = scratch_problem("nan-slot", |p| p["params"] = serde_json::json!({"x_udot": 11.5}));
+    let out = solve(&[nan.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["status"], "non_finite_iterate", "{text}");
+    assert!(!text.contains("null"), "null in the output: {text}");
+}
