@@ -22,7 +22,8 @@ fn scratch_problem(name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
     let text = std::fs::read_to_string(reference()).unwrap();
     let mut v: Value = serde_json::from_str(&text).unwrap();
     edit(&mut v["problem"]);
-    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-{name}.json", std::process::id()));
+    let path =
+        std::env::temp_dir().join(format!("oc-solve-cli-{}-{name}.json", std::process::id()));
     std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
     path
 }
@@ -30,13 +31,21 @@ fn scratch_problem(name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
 #[test]
 fn a_converged_solve_exits_0_with_the_reference_cost() {
     let out = solve(&[reference().to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "converged");
     assert_eq!(v["converged"], true);
     // The independent solution in the file (IPOPT through CasADi).
     let cost = v["cost"].as_f64().unwrap();
-    assert!((cost - 256.8620562499142).abs() < 1e-6 * 256.9, "cost {cost}");
+    assert!(
+        (cost - 256.8620562499142).abs() < 1e-6 * 256.9,
+        "cost {cost}"
+    );
 }
 
 #[test]
@@ -75,7 +84,9 @@ fn bad_problems_exit_2_with_the_model_named() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("x0") && err.contains("bluerov2"), "{err}");
-    let slot = scratch_problem("unknown-slot", |p| p["params"] = serde_json::json!({"nope": 1.0}));
+    let slot = scratch_problem("unknown-slot", |p| {
+        p["params"] = serde_json::json!({"nope": 1.0})
+    });
     assert_eq!(solve(&[slot.to_str().unwrap()]).status.code(), Some(2));
 }
 
@@ -83,7 +94,9 @@ fn bad_problems_exit_2_with_the_model_named() {
 /// never `converged`, and the output has no `null`.
 #[test]
 fn a_model_that_evaluates_to_nan_is_not_converged_and_writes_no_null() {
-    let nan = scratch_problem("nan-slot", |p| p["params"] = serde_json::json!({"x_udot": 11.5}));
+    let nan = scratch_problem("nan-slot", |p| {
+        p["params"] = serde_json::json!({"x_udot": 11.5})
+    });
     let out = solve(&[nan.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3));
     let text = String::from_utf8_lossy(&out.stdout);

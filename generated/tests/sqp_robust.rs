@@ -16,7 +16,9 @@ fn bluerov2_large_residual_problem_converges_tightly_and_stays_put() {
     config.sqp = config.sqp.with_tol(1e-10);
     config.sqp.max_iter = 100;
     let mut s = Solver::new(config).unwrap();
-    let q = [300., 300., 150., 10., 10., 150., 10., 10., 10., 10., 10., 10.];
+    let q = [
+        300., 300., 150., 10., 10., 150., 10., 10., 10., 10., 10., 10.,
+    ];
     let w = SVector::<f64, NY>::from_fn(|i, _| if i < NX { q[i] } else { 0.01 });
     s.set_weight_all(&SMatrix::from_diagonal(&w)).unwrap();
     s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
@@ -42,7 +44,11 @@ fn bluerov2_large_residual_problem_converges_tightly_and_stays_put() {
     let (u, x) = (s.controls().to_vec(), s.states().to_vec());
     let again = s.solve();
     assert_eq!(again.status, SqpStatus::Converged, "{again:?}");
-    assert!(again.iterations <= 1, "restart took {} iterations", again.iterations);
+    assert!(
+        again.iterations <= 1,
+        "restart took {} iterations",
+        again.iterations
+    );
     let du = u
         .iter()
         .zip(s.controls())
@@ -53,7 +59,10 @@ fn bluerov2_large_residual_problem_converges_tightly_and_stays_put() {
         .zip(s.states())
         .map(|(a, b)| (a - b).amax())
         .fold(0.0, f64::max);
-    assert!(du < 1e-8 && dx < 1e-8, "the restart moved: du {du:e}, dx {dx:e}");
+    assert!(
+        du < 1e-8 && dx < 1e-8,
+        "the restart moved: du {du:e}, dx {dx:e}"
+    );
 }
 
 #[test]
@@ -81,7 +90,11 @@ fn cart_pole_swing_converges_tightly_and_stays_put() {
     let u = s.controls().to_vec();
     let again = s.solve();
     assert_eq!(again.status, SqpStatus::Converged, "{again:?}");
-    assert!(again.iterations <= 1, "restart took {} iterations", again.iterations);
+    assert!(
+        again.iterations <= 1,
+        "restart took {} iterations",
+        again.iterations
+    );
     let du = u
         .iter()
         .zip(s.controls())
@@ -101,7 +114,10 @@ fn nan_model_evaluations_are_never_converged() {
     s.set_x0(&SVector::<f64, NX>::zeros()).unwrap();
     assert_eq!(s.solve().status, SqpStatus::Converged);
     let mut p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
-    let i = Model::PARAM_NAMES.iter().position(|n| *n == "x_udot").unwrap();
+    let i = Model::PARAM_NAMES
+        .iter()
+        .position(|n| *n == "x_udot")
+        .unwrap();
     p[i] = 11.5;
     s.set_params_all(&p).unwrap();
     for hessian in [Hessian::Exact, Hessian::GaussNewton] {
@@ -109,7 +125,11 @@ fn nan_model_evaluations_are_never_converged() {
         settings.hessian = hessian;
         s.set_settings(settings).unwrap();
         let stats = s.solve();
-        assert_eq!(stats.status, SqpStatus::NonFiniteIterate, "{hessian}: {stats:?}");
+        assert_eq!(
+            stats.status,
+            SqpStatus::NonFiniteIterate,
+            "{hessian}: {stats:?}"
+        );
         assert!(!stats.status.is_usable());
     }
 }
