@@ -9,8 +9,8 @@ mod counting;
 use counting::allocations;
 
 #[test]
-fn the_hot_path_does_not_allocate_with_either_hessian() {
-    for hessian in [Hessian::Exact, Hessian::GaussNewton] {
+fn the_hot_path_does_not_allocate_with_any_hessian() {
+    for hessian in [Hessian::Exact, Hessian::GaussNewton, Hessian::Auto] {
         hot_path(hessian);
     }
 }

@@ -92,9 +92,10 @@ fn check(qp: QpBackend, hessian: Hessian) {
 }
 
 #[test]
-fn riccati_reproduces_the_reference_solution_with_either_hessian() {
+fn riccati_reproduces_the_reference_solution_with_every_hessian() {
     check(QpBackend::Riccati, Hessian::Exact);
     check(QpBackend::Riccati, Hessian::GaussNewton);
+    check(QpBackend::Riccati, Hessian::Auto);
 }
 
 /// With clarabel the exact Hessian must be convexified stage by stage (`sqp::regularise`), which

@@ -55,8 +55,8 @@ pub struct Args {
     /// QP back ends.
     #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
     pub qp: Vec<QpBackend>,
-    /// Hessians (`exact`, `gauss-newton`).
-    #[arg(long, value_delimiter = ',', default_values_t = vec![Hessian::Exact, Hessian::GaussNewton])]
+    /// Hessians (`auto`, `exact`, `gauss-newton`).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![Hessian::Auto, Hessian::Exact, Hessian::GaussNewton])]
     pub hessian: Vec<Hessian>,
     /// Starts.
     #[arg(long, value_delimiter = ',', value_enum, default_values_t = vec![Start::Cold, Start::Warm])]

@@ -21,9 +21,10 @@ pub struct Args {
     /// QP back end: `riccati` (structure exploiting) or `clarabel` (generic sparse).
     #[arg(long, default_value = "riccati")]
     pub qp: QpBackend,
-    /// Hessian of the SQP: `exact` (Lagrangian with the dynamics' curvature, inertia-corrected)
-    /// or `gauss-newton`.
-    #[arg(long, default_value = "exact")]
+    /// Hessian of the SQP: `auto` (Gauss–Newton while it converges fast, then exact), `exact`
+    /// (the Lagrangian's, with the dynamics' curvature, inertia-corrected) or `gauss-newton`
+    /// (docs/solver.md).
+    #[arg(long, default_value = "auto")]
     pub hessian: Hessian,
     /// KKT tolerance of the SQP (scaled stationarity and complementarity, absolute dynamics and
     /// bound residuals; docs/solver.md). Finite and > 0.

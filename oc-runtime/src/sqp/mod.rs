@@ -33,7 +33,7 @@ mod statistics;
 pub mod termination;
 
 pub use ocp::Ocp;
-pub use settings::{Hessian, SolverConfig, SqpSettings};
+pub use settings::{Hessian, SolverConfig, SqpSettings, AUTO_CONTRACTION};
 pub use solver::Solver;
 pub use statistics::{KktResiduals, KktTolerances, SolveStats, SqpStatus};
 

@@ -15,7 +15,16 @@ pub enum Hessian {
     /// automatic differentiation ([`crate::adjoint`]), convexified only when the Riccati
     /// recursion finds the reduced Hessian not positive definite (see [`super::regularise`]).
     Exact,
+    /// Gauss–Newton while it converges fast (the scaled stationarity falls by at least
+    /// [`AUTO_CONTRACTION`] per iteration, as on warm-started MPC problems), the exact Hessian
+    /// for the rest of the solve from the first iteration that does not (large residuals, far
+    /// starts). The RTI takes it as Gauss–Newton.
+    Auto,
 }
+
+/// The contraction of the scaled stationarity per Gauss–Newton iteration below which
+/// [`Hessian::Auto`] keeps Gauss–Newton.
+pub const AUTO_CONTRACTION: f64 = 0.5;
 
 impl std::str::FromStr for Hessian {
     type Err = String;
@@ -23,8 +32,9 @@ impl std::str::FromStr for Hessian {
         match s.to_ascii_lowercase().replace('_', "-").as_str() {
             "gauss-newton" | "gn" => Ok(Hessian::GaussNewton),
             "exact" => Ok(Hessian::Exact),
+            "auto" => Ok(Hessian::Auto),
             other => Err(format!(
-                "unknown Hessian `{other}` (expected `gauss-newton` or `exact`)"
+                "unknown Hessian `{other}` (expected `auto`, `gauss-newton` or `exact`)"
             )),
         }
     }
@@ -35,6 +45,7 @@ impl std::fmt::Display for Hessian {
         f.write_str(match self {
             Hessian::GaussNewton => "gauss-newton",
             Hessian::Exact => "exact",
+            Hessian::Auto => "auto",
         })
     }
 }
@@ -89,7 +100,7 @@ impl Default for SqpSettings {
             max_iter: 50,
             tol,
             acceptable_tol: tol.scaled(100.0),
-            hessian: Hessian::Exact,
+            hessian: Hessian::Auto,
             rti_hessian: Hessian::GaussNewton,
             line_search: true,
             armijo: 1e-4,

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use super::globalisation::{directional_terms, Current};
 use super::linearise::cost_and_defects;
-use super::settings::Hessian;
+use super::settings::{Hessian, AUTO_CONTRACTION};
 use super::solver::Solver;
 use super::statistics::{SolveStats, SqpStatus};
 use crate::model::LeastSquares;
@@ -34,7 +34,12 @@ where
         let start = Instant::now();
         let mut stats = SolveStats::new();
         self.prepared = false;
-        let hessian = self.settings.hessian;
+        // The Hessian of this iteration (`Auto` starts with Gauss–Newton).
+        let mut hessian = match self.settings.hessian {
+            Hessian::Auto => Hessian::GaussNewton,
+            h => h,
+        };
+        let mut last_stat = f64::INFINITY;
         let out_of_time =
             |start: &Instant, max: f64| max.is_finite() && start.elapsed().as_secs_f64() >= max;
         let mut it = 0;
@@ -71,6 +76,15 @@ where
                 stats.status = SqpStatus::TimeLimit;
                 break;
             }
+            if self.settings.hessian == Hessian::Auto
+                && hessian == Hessian::GaussNewton
+                && res.scaled.stat > AUTO_CONTRACTION * last_stat
+            {
+                // Gauss–Newton converges slowly here: exact from now on.
+                hessian = Hessian::Exact;
+                self.build(hessian);
+            }
+            last_stat = res.scaled.stat;
             if hessian == Hessian::Exact {
                 match self.convexify(0.0) {
                     Some(delta) => stats.regularisation = stats.regularisation.max(delta),
