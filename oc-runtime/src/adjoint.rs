@@ -129,17 +129,18 @@ impl Tape {
                 self.adj[out.i as usize] += Tan::from(w);
             }
         }
+        let (nodes, adj) = (&self.nodes, &mut self.adj);
         for k in (0..n).rev() {
-            let g = self.adj[k];
+            let g = adj[k];
             if g.re == 0.0 && g.eps.0.is_none() {
                 continue;
             }
-            let node = self.nodes[k];
+            let node = &nodes[k];
             if node.a != NONE {
-                self.adj[node.a as usize] += g * node.da;
+                adj[node.a as usize] += g * node.da;
             }
             if node.b != NONE {
-                self.adj[node.b as usize] += g * node.db;
+                adj[node.b as usize] += g * node.db;
             }
         }
     }
