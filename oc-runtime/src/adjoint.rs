@@ -57,7 +57,7 @@ thread_local! {
 }
 
 /// Records `node` on the active tape and returns its index.
-#[inline]
+#[inline(always)]
 fn push(node: Node) -> u32 {
     ACTIVE.with(|t| {
         let tape = t.get();
@@ -211,7 +211,7 @@ impl Adj {
     }
 
     /// `g(a)` with `g'(a) = d`.
-    #[inline]
+    #[inline(always)]
     fn unary(a: &Adj, v: Tan, d: Tan) -> Adj {
         if a.i == NONE {
             return Adj { v, i: NONE };
@@ -226,7 +226,7 @@ impl Adj {
     }
 
     /// `g(a, b)` with partials `da`, `db`.
-    #[inline]
+    #[inline(always)]
     fn binary(a: &Adj, b: &Adj, v: Tan, da: Tan, db: Tan) -> Adj {
         match (a.i == NONE, b.i == NONE) {
             (true, true) => Adj { v, i: NONE },
