@@ -112,6 +112,21 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
         }
     }
 
+    /// Adds `t` times the cached curvature of every interval to the stage Hessians of `qp`
+    /// (which must have been built at the same point with Gauss–Newton); `false` if an
+    /// interval has no curvature cached.
+    pub fn add_curvature(&self, qp: &mut OcpQp<NX, NU>, t: f64) -> bool {
+        if !self.entries.iter().all(|e| e.valid && e.has_curv) {
+            return false;
+        }
+        for (st, e) in qp.stages.iter_mut().zip(&self.entries) {
+            st.q += e.curv.xx * t;
+            st.s += e.curv.ux * t;
+            st.r += e.curv.uu * t;
+        }
+        true
+    }
+
     /// How many interval linearisations were reused so far.
     #[cfg(test)]
     pub fn reused(&self) -> usize {

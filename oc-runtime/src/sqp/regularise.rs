@@ -30,9 +30,10 @@
 //! such an input stays at its bound its step is 0 and the shift does not change the QP's
 //! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
 //! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
-//! The full SQP instead takes the Gauss–Newton Hessian for that iteration (positive
-//! semidefinite by construction) and keeps the exact one for the iterations where it is convex,
-//! which near a strict local minimum is all of them. Measured on 300 random BlueROV2 problems
+//! The full SQP instead takes the Gauss–Newton Hessian plus the largest fraction (1/2, 1/4,
+//! 1/8) of the dynamics' curvature that passes the test, or plain Gauss–Newton (positive
+//! semidefinite by construction), and keeps the exact one for the iterations where it is
+//! convex, which near a strict local minimum is all of them. Measured on 300 random BlueROV2 problems
 //! (`oc bench robustness --count 300 --hessian exact`, cold start): Gauss–Newton fallback 99.0 %
 //! converged, a whole-Hessian shift of at most 1e-4 (relative) 98.3 %, at most 1e-2 84.3 %
 //! (the shifted steps are short and the SQP runs into its iteration limit).

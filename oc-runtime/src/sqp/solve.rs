@@ -92,7 +92,7 @@ where
                     // the Gauss–Newton Hessian (positive semidefinite by construction).
                     None => {
                         stats.gauss_newton_steps += 1;
-                        self.build(Hessian::GaussNewton);
+                        self.damped_curvature();
                     }
                 }
             }
@@ -170,6 +170,27 @@ where
         stats.time_total = start.elapsed().as_secs_f64();
         self.stats = stats;
         stats
+    }
+
+    /// The Gauss–Newton Hessian plus the largest fraction `t ∈ {1/2, 1/4, 1/8}` of the
+    /// dynamics' curvature that keeps the QP convex (with the inputs at their bounds shifted,
+    /// [`super::regularise`]); plain Gauss–Newton if none does. Models with outputs other than
+    /// `y = [x; u]` take plain Gauss–Newton (their output curvature is not cached).
+    fn damped_curvature(&mut self) {
+        self.build(Hessian::GaussNewton);
+        if !(M::IDENTITY_OUTPUT && M::IDENTITY_TERMINAL_OUTPUT) {
+            return;
+        }
+        for t in [0.5, 0.25, 0.125] {
+            if !self.lin.cache.add_curvature(&mut self.qp, t) {
+                return;
+            }
+            if self.convexify(0.0).is_some() {
+                return;
+            }
+            // `convexify` leaves the Hessian as it was when it fails: take the fraction out.
+            self.lin.cache.add_curvature(&mut self.qp, -t);
+        }
     }
 
     /// The cost and the infeasibility `θ` at `z + α d` (into the trial buffers), with the
