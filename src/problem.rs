@@ -1,20 +1,21 @@
 //! The open-loop problem of `oc solve` and of the robustness benchmark, in the JSON format of
-//! `docs/problem-format.md`, and how it is loaded into the BlueROV2 solver.
+//! `docs/problem-format.md`, and how it is loaded into the solver of any model.
 
 use std::collections::BTreeMap;
 
-use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
-use oc_runtime::model::Dynamics;
-use oc_runtime::sqp::SqpError;
+use oc_runtime::model::LeastSquares;
+use oc_runtime::sqp::{Solver, SqpError};
 use serde::{Deserialize, Serialize};
 
 /// Errors in a problem's data.
 #[derive(Debug, thiserror::Error)]
 pub enum ProblemError {
     /// A vector of the wrong length.
-    #[error("`{what}` has {got} values, expected {expected} (model bluerov2)")]
+    #[error("`{what}` has {got} values, expected {expected} (model {model})")]
     Length {
+        /// The model.
+        model: &'static str,
         /// Field.
         what: &'static str,
         /// Given.
@@ -23,10 +24,10 @@ pub enum ProblemError {
         expected: usize,
     },
     /// A parameter slot that the model does not have.
-    #[error("unknown parameter slot `{0}` (see `oc model bluerov2`)")]
-    UnknownParam(String),
-    /// `y_ref` is neither one vector nor `N` of them.
-    #[error("`y_ref` must be one vector of {NY} numbers or N = {0} such vectors")]
+    #[error("unknown parameter slot `{1}` (see `oc model {0}`)")]
+    UnknownParam(&'static str, String),
+    /// `y_ref` per stage without `N` vectors.
+    #[error("`y_ref` must be one vector or N = {0} vectors")]
     Reference(usize),
     /// The solver rejected the data.
     #[error(transparent)]
@@ -84,6 +85,9 @@ pub struct Problem {
     pub y_ref: Reference,
     /// Terminal reference.
     pub x_ref_terminal: Vec<f64>,
+    /// The model (`oc model` lists them); absent means `bluerov2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Parameter slots by name (the others keep the model's defaults).
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
@@ -109,9 +113,14 @@ fn guess_or_nothing<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Gue
     }
 }
 
-fn vector<const D: usize>(what: &'static str, v: &[f64]) -> Result<SVector<f64, D>, ProblemError> {
+fn vector<const D: usize>(
+    model: &'static str,
+    what: &'static str,
+    v: &[f64],
+) -> Result<SVector<f64, D>, ProblemError> {
     if v.len() != D {
         return Err(ProblemError::Length {
+            model,
             what,
             got: v.len(),
             expected: D,
@@ -121,14 +130,31 @@ fn vector<const D: usize>(what: &'static str, v: &[f64]) -> Result<SVector<f64, 
 }
 
 impl Problem {
+    /// The model the problem names (`bluerov2` if none).
+    pub fn model_name(&self) -> &str {
+        self.model.as_deref().unwrap_or("bluerov2")
+    }
+
     /// The parameter slots of every stage: the model's defaults with `params` applied.
-    pub fn slots(&self) -> Result<SVector<f64, NP>, ProblemError> {
-        let mut p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    pub fn slots<
+        M,
+        const NX: usize,
+        const NU: usize,
+        const NP: usize,
+        const NY: usize,
+        const NYN: usize,
+    >(
+        &self,
+    ) -> Result<SVector<f64, NP>, ProblemError>
+    where
+        M: LeastSquares<NX, NU, NP, NY, NYN>,
+    {
+        let mut p = SVector::<f64, NP>::from_column_slice(&M::PARAM_DEFAULTS);
         for (name, value) in &self.params {
-            let i = Model::PARAM_NAMES
+            let i = M::PARAM_NAMES
                 .iter()
                 .position(|n| n == name)
-                .ok_or_else(|| ProblemError::UnknownParam(name.clone()))?;
+                .ok_or_else(|| ProblemError::UnknownParam(M::NAME, name.clone()))?;
             p[i] = *value;
         }
         Ok(p)
@@ -136,51 +162,80 @@ impl Problem {
 
     /// Writes the problem's data into `s` (a solver of horizon `N`): x0, bounds, weights,
     /// references and slots. The starting point is left to [`Problem::apply_guess`].
-    pub fn apply(&self, s: &mut Solver) -> Result<(), ProblemError> {
-        s.set_x0(&vector::<NX>("x0", &self.x0)?)?;
+    pub fn apply<
+        M,
+        const NX: usize,
+        const NU: usize,
+        const NP: usize,
+        const NY: usize,
+        const NYN: usize,
+    >(
+        &self,
+        s: &mut Solver<M, NX, NU, NP, NY, NYN>,
+    ) -> Result<(), ProblemError>
+    where
+        M: LeastSquares<NX, NU, NP, NY, NYN>,
+    {
+        let m = M::NAME;
+        s.set_x0(&vector::<NX>(m, "x0", &self.x0)?)?;
         if let Some(b) = &self.control_bounds {
             s.set_control_bounds_all(
-                &vector::<NU>("control_bounds.lower", &b.lower)?,
-                &vector::<NU>("control_bounds.upper", &b.upper)?,
+                &vector::<NU>(m, "control_bounds.lower", &b.lower)?,
+                &vector::<NU>(m, "control_bounds.upper", &b.upper)?,
             )?;
         }
-        let w = vector::<NY>("W_diag", &self.W_diag)?;
+        let w = vector::<NY>(m, "W_diag", &self.W_diag)?;
         s.set_weight_all(&SMatrix::from_diagonal(&w))?;
-        let wn = vector::<NYN>("W_N_diag", &self.W_N_diag)?;
+        let wn = vector::<NYN>(m, "W_N_diag", &self.W_N_diag)?;
         s.set_terminal_weight(&SMatrix::from_diagonal(&wn))?;
         match &self.y_ref {
-            Reference::Constant(y) => s.set_reference_all(&vector::<NY>("y_ref", y)?)?,
+            Reference::Constant(y) => s.set_reference_all(&vector::<NY>(m, "y_ref", y)?)?,
             Reference::PerStage(r) => {
                 if r.len() != self.N {
                     return Err(ProblemError::Reference(self.N));
                 }
                 for (k, y) in r.iter().enumerate() {
-                    s.set_reference(k, &vector::<NY>("y_ref[k]", y)?)?;
+                    s.set_reference(k, &vector::<NY>(m, "y_ref[k]", y)?)?;
                 }
             }
         }
-        s.set_terminal_reference(&vector::<NYN>("x_ref_terminal", &self.x_ref_terminal)?)?;
-        s.set_params_all(&self.slots()?)?;
+        s.set_terminal_reference(&vector::<NYN>(m, "x_ref_terminal", &self.x_ref_terminal)?)?;
+        s.set_params_all(&self.slots::<M, NX, NU, NP, NY, NYN>()?)?;
         Ok(())
     }
 
     /// The cold start (`x_k = x0`, `u_k` nearest 0 in the bounds) or the problem's
     /// `initial_guess`.
-    pub fn apply_guess(&self, s: &mut Solver) -> Result<(), ProblemError> {
+    pub fn apply_guess<
+        M,
+        const NX: usize,
+        const NU: usize,
+        const NP: usize,
+        const NY: usize,
+        const NYN: usize,
+    >(
+        &self,
+        s: &mut Solver<M, NX, NU, NP, NY, NYN>,
+    ) -> Result<(), ProblemError>
+    where
+        M: LeastSquares<NX, NU, NP, NY, NYN>,
+    {
+        let m = M::NAME;
         s.cold_start();
         if let Some(g) = &self.initial_guess {
             if g.x.len() != self.N + 1 || g.u.len() != self.N {
                 return Err(ProblemError::Length {
+                    model: m,
                     what: "initial_guess (stages)",
                     got: g.u.len(),
                     expected: self.N,
                 });
             }
             for (k, x) in g.x.iter().enumerate() {
-                s.set_state_guess(k, &vector::<NX>("initial_guess.X", x)?)?;
+                s.set_state_guess(k, &vector::<NX>(m, "initial_guess.X", x)?)?;
             }
             for (k, u) in g.u.iter().enumerate() {
-                s.set_control_guess(k, &vector::<NU>("initial_guess.U", u)?)?;
+                s.set_control_guess(k, &vector::<NU>(m, "initial_guess.U", u)?)?;
             }
         }
         Ok(())

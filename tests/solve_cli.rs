@@ -104,3 +104,35 @@ fn a_model_that_evaluates_to_nan_is_not_converged_and_writes_no_null() {
     assert_eq!(v["status"], "non_finite_iterate", "{text}");
     assert!(!text.contains("null"), "null in the output: {text}");
 }
+
+/// Every model has an example problem in `tests/data/`, and `oc solve` solves it with that
+/// model (the output names it); an unknown model is bad input.
+#[test]
+fn every_model_solves_its_example_problem() {
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    for (file, model) in [
+        ("bluerov2_open_loop_N20.json", "bluerov2"),
+        ("bluerov2_plant_station_keeping.json", "bluerov2_plant"),
+        ("cart_pole_swing_up.json", "cart_pole"),
+    ] {
+        let out = solve(&[data.join(file).to_str().unwrap(), "--max-iter", "200"]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{file}: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["model"], model);
+    }
+    let unknown = scratch_problem("unknown-model", |p| {
+        p["model"] = serde_json::json!("submarine")
+    });
+    let out = solve(&[unknown.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("submarine") && err.contains("cart_pole"),
+        "{err}"
+    );
+}

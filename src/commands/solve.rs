@@ -7,8 +7,9 @@
 
 use std::path::PathBuf;
 
+use oc_runtime::model::LeastSquares;
 use oc_runtime::qp::QpBackend;
-use oc_runtime::sqp::{Hessian, KktResiduals, SolveStats, SolverConfig, SqpError};
+use oc_runtime::sqp::{Hessian, KktResiduals, SolveStats, Solver, SolverConfig, SqpError};
 use serde::{Deserialize, Serialize, Serializer};
 
 use crate::problem::{Problem, ProblemError};
@@ -76,6 +77,14 @@ pub enum SolveError {
         /// Cause.
         source: ProblemError,
     },
+    /// The problem names a model this program does not have.
+    #[error("{path}: unknown model `{model}` (models: {})", generated::MODEL_FILES.map(|f| f.trim_end_matches(".rs")).join(", "))]
+    UnknownModel {
+        /// File.
+        path: PathBuf,
+        /// The name given.
+        model: String,
+    },
     /// The solver rejected the configuration.
     #[error(transparent)]
     Solver(#[from] SqpError),
@@ -130,6 +139,7 @@ impl From<KktResiduals> for Kkt {
 
 #[derive(Serialize)]
 struct Output {
+    model: &'static str,
     status: &'static str,
     /// The QP back end's status when `status` is `qp_failure`.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -168,7 +178,38 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
             path: args.problem.clone(),
             source: serde::de::Error::custom("no `problem` object"),
         })?;
-    let out = solve_bluerov2(&pb, args)?;
+    let out = match pb.model_name() {
+        "bluerov2" => solve_model::<
+            generated::bluerov2::Model,
+            { generated::bluerov2::NX },
+            { generated::bluerov2::NU },
+            { generated::bluerov2::NP },
+            { generated::bluerov2::NY },
+            { generated::bluerov2::NYN },
+        >(&pb, args)?,
+        "bluerov2_plant" => solve_model::<
+            generated::bluerov2_plant::Model,
+            { generated::bluerov2_plant::NX },
+            { generated::bluerov2_plant::NU },
+            { generated::bluerov2_plant::NP },
+            { generated::bluerov2_plant::NY },
+            { generated::bluerov2_plant::NYN },
+        >(&pb, args)?,
+        "cart_pole" => solve_model::<
+            generated::cart_pole::Model,
+            { generated::cart_pole::NX },
+            { generated::cart_pole::NU },
+            { generated::cart_pole::NP },
+            { generated::cart_pole::NY },
+            { generated::cart_pole::NYN },
+        >(&pb, args)?,
+        other => {
+            return Err(SolveError::UnknownModel {
+                path: args.problem.clone(),
+                model: other.to_string(),
+            })
+        }
+    };
     println!(
         "{}",
         serde_json::to_string_pretty(&out).expect("serialisable")
@@ -176,14 +217,26 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
     Ok(out.converged)
 }
 
-fn solve_bluerov2(pb: &Problem, args: &Args) -> Result<Output, SolveError> {
-    use generated::bluerov2::Solver;
+fn solve_model<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    pb: &Problem,
+    args: &Args,
+) -> Result<Output, SolveError>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let mut config = SolverConfig::new(pb.N, pb.dt_s).with_qp(args.qp);
     config.sqp = config.sqp.with_tol(args.tol);
     config.sqp.max_iter = usize::try_from(args.max_iter).unwrap_or(usize::MAX);
     config.sqp.hessian = args.hessian;
     config.sqp.max_time = args.max_time.unwrap_or(f64::INFINITY);
-    let mut s = Solver::new(config)?;
+    let mut s = Solver::<M, NX, NU, NP, NY, NYN>::new(config)?;
     let with_path = |source| SolveError::Problem {
         path: args.problem.clone(),
         source,
@@ -193,6 +246,7 @@ fn solve_bluerov2(pb: &Problem, args: &Args) -> Result<Output, SolveError> {
     let stats: SolveStats = s.solve();
     let nums = |v: &[f64]| v.iter().map(|&x| Num(x)).collect::<Vec<_>>();
     Ok(Output {
+        model: M::NAME,
         status: stats.status.name(),
         qp_status: match stats.status {
             oc_runtime::sqp::SqpStatus::QpFailure(q) => Some(format!("{q:?}")),
