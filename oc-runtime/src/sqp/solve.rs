@@ -40,8 +40,14 @@ where
             h => h,
         };
         let mut last_stat = f64::INFINITY;
-        let out_of_time =
-            |start: &Instant, max: f64| max.is_finite() && start.elapsed().as_secs_f64() >= max;
+        // An iteration is started only if one more of the length of the longest so far fits in
+        // the budget (a QP solve cannot be interrupted), so a solve ends before `max_time`
+        // unless one iteration takes longer than all before it.
+        let mut last_iteration = 0.0_f64;
+        let mut iteration_start = start.elapsed().as_secs_f64();
+        let out_of_time = |start: &Instant, max: f64, last: f64| {
+            max.is_finite() && start.elapsed().as_secs_f64() + last >= max
+        };
         let mut it = 0;
         self.back_alpha = 0.0;
         loop {
@@ -72,7 +78,12 @@ where
                 };
                 break;
             }
-            if out_of_time(&start, self.settings.max_time) {
+            let now = start.elapsed().as_secs_f64();
+            if it > 0 {
+                last_iteration = last_iteration.max(now - iteration_start);
+            }
+            iteration_start = now;
+            if out_of_time(&start, self.settings.max_time, last_iteration) {
                 stats.status = SqpStatus::TimeLimit;
                 break;
             }
