@@ -233,3 +233,95 @@ fn bad_options_are_rejected_with_a_message() {
         assert!(!err.trim().is_empty(), "{args:?}: no message");
     }
 }
+
+/// A duration the machine cannot hold is refused up front with a clear message, instead of an
+/// abort on a failed allocation of logs sized from it.
+#[test]
+fn a_duration_that_cannot_fit_is_a_clear_error_up_front() {
+    for experiment in [vec!["lemniscate", "--controllers", "mpc"], vec!["training"]] {
+        let mut args = vec!["sim"];
+        args.extend(experiment);
+        args.extend(["--duration", "1e9", "--no-files"]);
+        let start = std::time::Instant::now();
+        let out = oc().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--duration") && err.contains("available") && err.contains("TB"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("memory allocation"), "{err}");
+        assert!(start.elapsed().as_secs_f64() < 5.0, "not up front");
+    }
+}
+
+/// A run that outgrows what its logs reserve (an hour at 20 Hz for one run) still completes.
+#[test]
+fn a_run_longer_than_the_reserved_log_completes() {
+    let s = run_json(&[
+        "sim",
+        "lemniscate",
+        "--controllers",
+        "pid_tuned",
+        "--duration",
+        "3700",
+        "--no-files",
+        "--json",
+    ]);
+    assert_eq!(s["duration_s"], 3700.0);
+    assert!(rmse(&s, "pid_tuned").is_finite());
+}
+
+/// A failure while running is reported as what it is, with the controller and the time, not as
+/// an invalid configuration (the 1e6 N disturbance makes the training observer diverge).
+#[test]
+fn runtime_failures_name_the_controller_and_the_time() {
+    let out = oc()
+        .args([
+            "sim",
+            "lemniscate",
+            "--controllers",
+            "ampc",
+            "--disturbance",
+            "1e6",
+            "--no-files",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        assert!(!err.contains("invalid configuration"), "{err}");
+        assert!(err.contains("failed at t ="), "{err}");
+    }
+}
+
+/// The estimators' gates leave an ordinary run alone: no measurement rejected by the observer,
+/// at most a handful of RLS samples, and the counts are in the summary.
+#[test]
+fn ordinary_runs_reject_no_measurement() {
+    for extra in [&[][..], &["--noise"][..]] {
+        let mut args = vec![
+            "sim",
+            "lemniscate",
+            "--controllers",
+            "ampc,mpc_eaob",
+            "--no-files",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let s = run_json(&args);
+        for name in ["ampc", "mpc_eaob"] {
+            let c = &s["controllers"][name];
+            assert_eq!(
+                c["observer"]["rejected"], 0,
+                "{extra:?} {name}: {}",
+                c["observer"]
+            );
+            assert_eq!(c["observer"]["accepted"], 1200, "{extra:?} {name}");
+            let rls_rejected: u64 = (0..4)
+                .map(|g| c["rls"][g]["rejected"].as_u64().unwrap())
+                .sum();
+            assert!(rls_rejected <= 5, "{extra:?} {name}: {}", c["rls"]);
+        }
+    }
+}

@@ -234,3 +234,180 @@ fn eaob_rejects_bad_measurements_and_predicts_without_one() {
     assert!(matches!(e, Err(EstimationError::UnknownName { .. })));
     assert_eq!(Model::PARAM_NAMES[EXT[0]], "x_ext");
 }
+
+/// A measurement stream of the model with its default hydrodynamics under `u`, from rest at 5 m.
+fn stream(u: &SVector<f64, NU>, steps: usize) -> Vec<SVector<f64, NX>> {
+    let p_true = true_params();
+    let mut x = SVector::<f64, NX>::zeros();
+    x[2] = 5.0;
+    (0..steps)
+        .map(|_| {
+            x = rk4_step::<Model, NX, NU, NP>(&x, u, &p_true, DT, 10);
+            x
+        })
+        .collect()
+}
+
+fn started(u: &SVector<f64, NU>, zs: &[SVector<f64, NX>]) -> Observer {
+    let mut obs = Observer::new(config(true)).unwrap();
+    let mut x0 = SVector::<f64, NX>::zeros();
+    x0[2] = 5.0;
+    obs.initialise(&x0, &SVector::zeros()).unwrap();
+    for z in zs {
+        obs.step(u, Some(z)).unwrap();
+    }
+    obs
+}
+
+fn assert_spd(obs: &Observer) {
+    let p = obs.covariance();
+    assert!(p.iter().all(|v| v.is_finite()));
+    assert_eq!(p, &p.transpose());
+    assert!(p.cholesky().is_some(), "P not positive definite");
+}
+
+#[test]
+fn eaob_gates_an_absurd_measurement_and_accepts_the_next_valid_one() {
+    let u = SVector::<f64, NU>::new(10.0, 5.0, -3.0, 1.0);
+    let zs = stream(&u, 60);
+    let mut obs = started(&u, &zs[..40]);
+    assert_eq!(obs.stats().rejected, 0, "normal measurements rejected");
+    assert_eq!(obs.stats().accepted, 40);
+    // The outlier: u = 1e10 m/s. Rejected, the step is the prediction alone.
+    let mut predicted = obs.clone();
+    predicted.step(&u, None).unwrap();
+    let mut bad = zs[40];
+    bad[6] = 1e10;
+    obs.step(&u, Some(&bad)).unwrap();
+    assert_eq!(obs.stats().rejected, 1);
+    assert_eq!(obs.stats().consecutive_rejections, 1);
+    assert!(obs.stats().last_nis > obs.config().gate);
+    assert_eq!(obs.augmented(), predicted.augmented());
+    assert_eq!(obs.covariance(), predicted.covariance());
+    // As a pure update too: nothing changes but the count.
+    let before = obs.clone();
+    obs.update(&bad).unwrap();
+    assert_eq!(obs.augmented(), before.augmented());
+    assert_eq!(obs.covariance(), before.covariance());
+    assert_eq!(obs.stats().rejected, 2);
+    // The next valid measurement is accepted and the estimate stays on the truth.
+    obs.step(&u, Some(&zs[41])).unwrap();
+    assert_eq!(obs.stats().accepted, 41);
+    assert_eq!(obs.stats().consecutive_rejections, 0);
+    assert!((obs.state() - zs[41]).norm() < 0.05);
+    assert_spd(&obs);
+    println!(
+        "gate {:.2}; the outlier's d² {:.3e}; the next sample's d² {:.2}",
+        obs.config().gate,
+        before.stats().last_nis,
+        obs.stats().last_nis
+    );
+}
+
+#[test]
+fn eaob_recovers_from_a_burst_and_from_a_jump_of_the_truth() {
+    let u = SVector::<f64, NU>::new(10.0, 5.0, -3.0, 1.0);
+    let zs = stream(&u, 200);
+    // A burst of 50 absurd samples (longer than recover_after): all rejected, P inflated up to
+    // its cap and still SPD, then the valid stream is accepted again at once.
+    let mut obs = started(&u, &zs[..40]);
+    for z in &zs[40..90] {
+        let mut bad = *z;
+        bad[0] += 1e10;
+        obs.step(&u, Some(&bad)).unwrap();
+        assert_spd(&obs);
+    }
+    assert_eq!(obs.stats().rejected, 50);
+    assert!(obs.stats().inflations > 0);
+    let max_diag = (0..16)
+        .map(|i| obs.covariance()[(i, i)])
+        .fold(0.0, f64::max);
+    // Inflation stops at the cap; the predictions in between grow P as in a dropout.
+    println!(
+        "burst: largest variance {max_diag:.3e}, {} inflations",
+        obs.stats().inflations
+    );
+    assert!(max_diag <= obs.config().max_variance * 10.0, "{max_diag}");
+    let mut first_accepted = None;
+    for (k, z) in zs[90..].iter().enumerate() {
+        obs.step(&u, Some(z)).unwrap();
+        if first_accepted.is_none() && obs.stats().consecutive_rejections == 0 {
+            first_accepted = Some(k);
+        }
+    }
+    assert_eq!(
+        first_accepted,
+        Some(0),
+        "the valid stream was not accepted at once"
+    );
+    assert!(
+        (obs.state() - zs[199]).norm() < 0.05,
+        "{}",
+        (obs.state() - zs[199]).norm()
+    );
+    assert_spd(&obs);
+    // The truth jumps by 20 m (the observer was wrong, not the sensor): after recover_after
+    // rejections the inflation lets the observer follow; it is never stuck.
+    let mut obs = started(&u, &zs[..40]);
+    let mut accepted_again = None;
+    for (k, z) in zs[40..].iter().enumerate() {
+        let mut moved = *z;
+        moved[0] += 20.0;
+        obs.step(&u, Some(&moved)).unwrap();
+        if accepted_again.is_none() && k > 0 && obs.stats().consecutive_rejections == 0 {
+            accepted_again = Some(k);
+        }
+    }
+    let k = accepted_again.expect("stuck after a jump of the truth");
+    println!(
+        "jump of 20 m: accepted again after {k} samples ({} rejected, {} inflations)",
+        obs.stats().rejected,
+        obs.stats().inflations
+    );
+    assert!(k <= 30, "{k}");
+    let mut moved = zs[199];
+    moved[0] += 20.0;
+    assert!((obs.state() - moved).norm() < 0.1);
+    assert_spd(&obs);
+}
+
+#[test]
+fn eaob_at_pitch_90_degrees_reports_divergence() {
+    let u = SVector::<f64, NU>::new(10.0, 5.0, -3.0, 1.0);
+    let mut obs = Observer::new(config(true)).unwrap();
+    let mut x0 = SVector::<f64, NX>::zeros();
+    x0[4] = core::f64::consts::FRAC_PI_2;
+    x0[10] = 0.1;
+    x0[11] = 0.1;
+    obs.initialise(&x0, &SVector::zeros()).unwrap();
+    let before = obs.clone();
+    let r = obs.step(&u, Some(&x0));
+    assert!(
+        matches!(r, Err(EstimationError::Diverged)),
+        "expected Diverged, got {r:?}"
+    );
+    assert_eq!(obs.augmented(), before.augmented());
+    assert_eq!(obs.covariance(), before.covariance());
+}
+
+#[test]
+fn eaob_gate_thresholds() {
+    use oc_runtime::estimation::chi2_quantile_999;
+    // Exact χ² 99.9 % quantiles: 1 → 10.828, 4 → 18.467, 12 → 32.909, 16 → 39.252.
+    for (k, exact) in [
+        (1, 10.828),
+        (2, 13.816),
+        (4, 18.467),
+        (12, 32.909),
+        (16, 39.252),
+    ] {
+        let q = chi2_quantile_999(k);
+        assert!((q - exact).abs() / exact < 0.015, "{k}: {q} vs {exact}");
+    }
+    let mut cfg = config(true);
+    cfg.gate = 0.0;
+    assert!(matches!(
+        Observer::new(cfg),
+        Err(EstimationError::InvalidSetting(_))
+    ));
+}

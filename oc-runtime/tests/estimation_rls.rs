@@ -291,3 +291,155 @@ fn wind_up_is_bounded_and_bad_input_is_rejected() {
     assert!(Rls::<2, 64>::new(RlsSettings::variable(bad)).is_err());
     assert!(Rls::<2>::new(RlsSettings::constant(1.5)).is_err());
 }
+
+fn assert_spd(rls: &Rls<4>) {
+    let p = rls.covariance();
+    assert!(p.iter().all(|v| v.is_finite()));
+    assert_eq!(p, &p.transpose());
+    assert!(p.cholesky().is_some(), "P not positive definite: {p}");
+    assert!(rls.theta().iter().all(|v| v.is_finite()));
+}
+
+/// Clean samples of Θ = THETA with noise 0.01; returns the estimator's error after them.
+fn feed_clean(rls: &mut Rls<4>, rng: &mut ChaCha8Rng, from: usize, n: usize) -> f64 {
+    let truth = V4::from(THETA);
+    for k in from..from + n {
+        let phi = regressor(k, rng);
+        rls.update(&phi, phi.dot(&truth) + 0.01 * gauss(rng))
+            .unwrap();
+        assert_spd(rls);
+    }
+    max_component_rel_err(rls.theta(), &truth)
+}
+
+#[test]
+fn rls_survives_extreme_finite_input_and_converges_again() {
+    use oc_runtime::estimation::SampleOutcome;
+    let settings = [
+        ("RLS-FF(0.98)", RlsSettings::constant(0.98)),
+        ("RLS-VFF", RlsSettings::variable(VffSettings::default())),
+        (
+            "RLS-VFF robust",
+            RlsSettings::variable(VffSettings::noise_robust()),
+        ),
+    ];
+    for (name, s) in settings {
+        for fresh in [true, false] {
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let mut rls = Rls::<4>::new(s).unwrap();
+            if !fresh {
+                let err = feed_clean(&mut rls, &mut rng, 0, 2000);
+                let tol = if name == "RLS-VFF" { 0.2 } else { 0.05 };
+                assert!(err < tol, "{name}: not converged before the faults: {err}");
+            }
+            let before = rls.clone();
+            // A twin that never sees the faults, fed the same clean data afterwards.
+            let (mut twin, mut twin_rng) = (rls.clone(), rng.clone());
+            let phi = regressor(2000, &mut rng);
+            regressor(2000, &mut twin_rng);
+            rls.update(&phi, 1.7e308).unwrap();
+            assert_eq!(rls.last_outcome(), SampleOutcome::OutOfRange);
+            rls.update(&phi, -1.7e308).unwrap();
+            rls.update(&V4::new(1e100, 0.0, 0.0, 1.0), 0.0).unwrap();
+            assert_eq!(rls.last_outcome(), SampleOutcome::OutOfRange);
+            if !fresh {
+                // Large but within the hard range: the relative gates take them (a fresh
+                // estimator in its warm-up has no scale to compare with).
+                rls.update(&V4::new(1e9, 0.0, 0.0, 1.0), 3.0).unwrap();
+                assert_eq!(rls.last_outcome(), SampleOutcome::RegressorOutlier);
+                rls.update(&phi, 1e9).unwrap();
+                assert_eq!(rls.last_outcome(), SampleOutcome::ErrorOutlier);
+            }
+            assert_spd(&rls);
+            assert_eq!(
+                rls.theta(),
+                before.theta(),
+                "{name}: Θ moved on rejected samples"
+            );
+            assert_eq!(rls.covariance(), before.covariance());
+            let rejected = rls.stats().rejected - before.stats().rejected;
+            let accepted = rls.stats().accepted - before.stats().accepted;
+            let err = feed_clean(&mut rls, &mut rng, 2001, 600);
+            let twin_err = feed_clean(&mut twin, &mut twin_rng, 2001, 600);
+            let apart = rel_err(rls.theta(), twin.theta());
+            println!(
+                "{name} ({}): {rejected} rejected, {accepted} accepted of the extreme samples; \
+                 max relative error of Θ after 600 clean samples {err:.2e} (without the faults \
+                 {twin_err:.2e}; the two estimates {apart:.1e} apart)",
+                if fresh { "fresh" } else { "converged" }
+            );
+            assert_eq!(accepted, 0);
+            assert_eq!(rejected, if fresh { 3 } else { 5 });
+            // As if the faults never happened; converged estimators back within 5 % (the paper's
+            // VFF 20 %: λ drifts to λ_min at a noise floor, see the module docs), fresh ones
+            // where the same data alone takes them (from Θ = 0, P = I/λ_0, λ_0 close to 1).
+            let tol = match (fresh, name) {
+                (true, _) => 1.01 * twin_err,
+                (false, "RLS-VFF") => 0.2,
+                _ => 0.05,
+            };
+            assert!(err < tol, "{name}: Θ off by {err} after 600 clean samples");
+            assert!(
+                apart < 0.02,
+                "{name}: {apart} from the estimator without faults"
+            );
+        }
+    }
+}
+
+#[test]
+fn rls_recovers_from_a_run_of_rejections_and_follows_a_lasting_change() {
+    // Θ jumps to THETA2 after 300 samples (noise 0.01): the first errors are far beyond the
+    // running scale and rejected, then after recover_after in a row the estimator follows.
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut rls = Rls::<4>::new(RlsSettings::constant(0.98)).unwrap();
+    feed_clean(&mut rls, &mut rng, 0, 300);
+    let truth2 = V4::from(THETA2);
+    let before = *rls.stats();
+    for k in 300..600 {
+        let phi = regressor(k, &mut rng);
+        rls.update(&phi, phi.dot(&truth2) + 0.01 * gauss(&mut rng))
+            .unwrap();
+        assert_spd(&rls);
+    }
+    let err = max_component_rel_err(rls.theta(), &truth2);
+    println!(
+        "after a step of Θ: {} rejected, {} recoveries; max relative error after 300 samples {err:.2e}",
+        rls.stats().rejected - before.rejected,
+        rls.stats().recoveries - before.recoveries
+    );
+    assert!(rls.stats().rejected - before.rejected <= 20);
+    assert!(err < 0.05, "{err}");
+    // A short burst of outliers (3 samples, error 1000) is ignored entirely.
+    let theta = *rls.theta();
+    let rejected = rls.stats().rejected;
+    for k in 600..603 {
+        let phi = regressor(k, &mut rng);
+        rls.update(&phi, phi.dot(&truth2) + 1000.0).unwrap();
+    }
+    assert_eq!(rls.stats().rejected, rejected + 3);
+    assert_eq!(rls.theta(), &theta);
+    // The gate's settings are checked.
+    let mut bad = RlsSettings::constant(0.98);
+    bad.gate.max_abs = 1e200;
+    assert!(matches!(
+        Rls::<4>::new(bad),
+        Err(EstimationError::InvalidSetting(_))
+    ));
+}
+
+#[test]
+fn clean_runs_reject_nothing() {
+    // The relative gate must not touch ordinary noisy data (noise 0.1, the step runs' level).
+    for seed in 0..6 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rls = Rls::<4>::new(RlsSettings::variable(VffSettings::noise_robust())).unwrap();
+        let truth = V4::from(THETA);
+        for k in 0..3000 {
+            let phi = regressor(k, &mut rng);
+            rls.update(&phi, phi.dot(&truth) + 0.1 * gauss(&mut rng))
+                .unwrap();
+        }
+        assert_eq!(rls.stats().rejected, 0, "seed {seed}");
+    }
+}

@@ -222,11 +222,57 @@ fn report<S: serde::Serialize>(
     Ok(())
 }
 
+/// Bytes per control period of one run's logs beyond the closed loop's own (the adaptive
+/// controllers' slots and λ, the training run's three estimators).
+const EXTRA_BYTES_PER_PERIOD: usize = 4 * (16 + 4) * 8;
+
+/// An error up front when the logs of `runs` runs of `duration` s at `dt` would not fit in the
+/// memory this machine has available (`MemAvailable` of `/proc/meminfo`; where that cannot be
+/// read only the address space limits the run). The logs grow as the run goes (twice the rows
+/// counted, for the vectors' growth), so a run that fits costs only what it simulated.
+fn check_duration_fits(duration: f64, dt: f64, runs: usize) -> Result<(), String> {
+    let periods = (duration / dt).ceil();
+    let per_period = (oc_runtime::sim::SimLog::BYTES_PER_PERIOD + EXTRA_BYTES_PER_PERIOD) as f64;
+    let bytes = 2.0 * periods * per_period * runs.max(1) as f64;
+    let available = available_memory().unwrap_or(isize::MAX as f64);
+    if bytes > available {
+        return Err(format!(
+            "--duration {duration}: the logs of {runs} run(s) need about {} ({periods:.3e} \
+             periods of {dt} s), more than the {} this machine has available; shorten the run",
+            human_bytes(bytes),
+            human_bytes(available)
+        ));
+    }
+    Ok(())
+}
+
+/// `MemAvailable` of `/proc/meminfo` (bytes), if it can be read.
+fn available_memory() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+fn human_bytes(b: f64) -> String {
+    let units = ["B", "kB", "MB", "GB", "TB", "PB", "EB"];
+    let mut v = b;
+    let mut i = 0;
+    while v >= 1000.0 && i + 1 < units.len() {
+        v /= 1000.0;
+        i += 1;
+    }
+    format!("{v:.1} {}", units[i])
+}
+
 fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
     if kinds.is_empty() {
         return Err("--controllers: name at least one controller".into());
     }
     let scenario = common.scenario(10.0)?;
+    if let Some(d) = scenario.duration {
+        check_duration_fits(d, scenario.mpc.dt, kinds.len())?;
+    }
     eprintln!(
         "lemniscate, {}: {} controllers",
         scenario.setup().describe(),
@@ -266,6 +312,10 @@ fn training(common: &Common) -> Result<(), String> {
             disturbance: d,
             ..scenario
         };
+        if let Some(duration) = scenario.duration {
+            // The MPC's run and the three estimators' identification logs.
+            check_duration_fits(duration, scenario.mpc.dt, 2)?;
+        }
         eprintln!(
             "training trajectory, {}: MPC tracking, {}",
             scenario.setup().describe(),

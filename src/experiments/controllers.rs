@@ -179,6 +179,16 @@ fn config_error(e: impl std::fmt::Display) -> SimError {
     SimError::Config(e.to_string())
 }
 
+/// A failure of controller `name` at time `t` of a run (a solver's or an estimator's error):
+/// [`SimError::Controller`], never a configuration error.
+fn runtime_error(name: &str, t: f64, e: impl std::fmt::Display) -> SimError {
+    SimError::Controller {
+        name: name.to_string(),
+        t,
+        message: e.to_string(),
+    }
+}
+
 /// What the observer's process model keeps of the hydrodynamics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ObserverModel {
@@ -189,6 +199,9 @@ pub enum ObserverModel {
     /// EAOB adds to that same prior (zeroing them there would count the damping twice).
     Prior,
 }
+
+/// Innovation gate of the experiments' observer (`d²`, see [`observer`]).
+pub const OBSERVER_GATE: f64 = 1e8;
 
 /// The observer: every state measured, the groups' external-force slots as disturbance states.
 pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
@@ -201,6 +214,14 @@ pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
     cfg.r = SMatrix::identity() * 1e-6;
     cfg.q_state = [1e-4; NX];
     cfg.q_disturbance = [50.0, 50.0, 50.0, 1.0];
+    // R and Q above are a tuning, not the sensors' statistics: the normalised innovation of
+    // this observer is far above χ²(12) in ordinary runs (measured on the lemniscate: median 24,
+    // max 164 without sensor noise; median 506, max 3000 with `--noise`; max 4000 with
+    // `--noise --current --periodic 5`; ≈ 2e4 throughout with `--disturbance 1000`, where a
+    // gate of 1e4 rejected the transient and the training observer then diverged at 2.4 s),
+    // so the χ² gate of 33 would reject most measurements. The gate sits far above all of
+    // those, where it still rejects an absurd sample (a DVL glitch of 1e10 m/s has d² ≈ 1e23).
+    cfg.gate = OBSERVER_GATE;
     Observer::new(cfg).map_err(config_error)
 }
 
@@ -393,6 +414,10 @@ pub struct EstimateLog {
     pub params: Vec<[f64; NP]>,
     /// Forgetting factor of each group (surge, sway, heave, yaw).
     pub lambda: Vec<[f64; 4]>,
+    /// Measurements the observer accepted and rejected (its innovation gate), at the end.
+    pub observer: Option<oc_runtime::estimation::EaobStats>,
+    /// Samples each group's RLS accepted and rejected (its sample gate), at the end.
+    pub rls: Option<[oc_runtime::estimation::RlsStats; 4]>,
 }
 
 /// An MPC variant in the closed loop.
@@ -468,11 +493,15 @@ impl MpcController {
                 Engine::Adaptive(Box::new(a))
             }
         };
-        let periods = (duration / settings.dt).ceil() as usize + 1;
+        // Reserved for the run's periods up to an hour; longer runs grow the log as they go.
+        let periods = ((duration / settings.dt).ceil() as usize + 1)
+            .min(oc_runtime::sim::SimLog::INITIAL_CAPACITY);
         let estimates = if matches!(engine, Engine::Adaptive(_)) {
             EstimateLog {
                 params: Vec::with_capacity(periods),
                 lambda: Vec::with_capacity(periods),
+                observer: None,
+                rls: None,
             }
         } else {
             EstimateLog::default()
@@ -497,6 +526,7 @@ impl MpcController {
     }
 
     fn set_references(
+        name: &'static str,
         solver: &mut Solver,
         y_ref: &mut SVector<f64, NY>,
         t: f64,
@@ -512,7 +542,7 @@ impl MpcController {
             } else {
                 solver.set_terminal_reference(&y_ref.fixed_rows::<12>(0).into_owned())
             };
-            r.map_err(config_error)?;
+            r.map_err(|e| runtime_error(name, t, e))?;
         }
         Ok(())
     }
@@ -572,6 +602,10 @@ impl Controller for MpcController {
         let first = !self.started;
         let rti = self.settings.mode == SolveMode::Rti;
         let mut y_ref = self.y_ref;
+        let name = self.kind.name();
+        // Failures from here on happen while running: reported with the time and the
+        // controller, not as configuration.
+        let fail = |e: &dyn std::fmt::Display| runtime_error(name, t, e);
         let stats = match &mut self.engine {
             Engine::Plain(s) => {
                 // The oracle's slots: the truth now before a solve from scratch; in RTI, the truth
@@ -579,46 +613,49 @@ impl Controller for MpcController {
                 let truth_at = |d: &Disturbance, t: f64| truth::slots(x_meas, &d.force_ned(t));
                 if first || !rti {
                     if let Some(d) = &self.oracle {
-                        s.set_params_all(&truth_at(d, t)).map_err(config_error)?;
+                        s.set_params_all(&truth_at(d, t)).map_err(|e| fail(&e))?;
                     }
-                    Self::set_references(s, &mut y_ref, t, reference)?;
+                    Self::set_references(name, s, &mut y_ref, t, reference)?;
                 }
                 let stats = if first || !rti {
-                    s.set_x0(&x).map_err(config_error)?;
+                    s.set_x0(&x).map_err(|e| fail(&e))?;
                     s.solve()
                 } else {
-                    s.feedback(&x).map_err(config_error)?
+                    s.feedback(&x).map_err(|e| fail(&e))?
                 };
                 let u = *s.first_control();
                 s.shift();
                 if rti {
                     if let Some(d) = &self.oracle {
                         s.set_params_all(&truth_at(d, t + dt))
-                            .map_err(config_error)?;
+                            .map_err(|e| fail(&e))?;
                     }
-                    Self::set_references(s, &mut y_ref, t + dt, reference)?;
+                    Self::set_references(name, s, &mut y_ref, t + dt, reference)?;
                     s.prepare();
                 }
                 (stats, u)
             }
             Engine::Adaptive(a) => {
                 if first || !rti {
-                    Self::set_references(a.solver_mut(), &mut y_ref, t, reference)?;
+                    Self::set_references(name, a.solver_mut(), &mut y_ref, t, reference)?;
                 }
                 if first {
                     // A converged plan to start from, as for the other MPCs.
-                    a.initialise(&x).map_err(config_error)?;
+                    a.initialise(&x).map_err(|e| fail(&e))?;
                     a.solver_mut().solve();
                 }
-                let step = a.step(Some(&x)).map_err(config_error)?;
+                let step = a.step(Some(&x)).map_err(|e| fail(&e))?;
                 if rti {
-                    Self::set_references(a.solver_mut(), &mut y_ref, t + dt, reference)?;
+                    Self::set_references(name, a.solver_mut(), &mut y_ref, t + dt, reference)?;
                     a.prepare();
                 }
                 self.estimates.params.push(step.params.into());
                 self.estimates
                     .lambda
                     .push(core::array::from_fn(|g| a.identifiers()[g].rls().lambda()));
+                self.estimates.observer = Some(*a.observer().stats());
+                self.estimates.rls =
+                    Some(core::array::from_fn(|g| *a.identifiers()[g].rls().stats()));
                 (step.stats, step.u)
             }
         };

@@ -27,6 +27,13 @@ pub struct ControllerSummary {
     /// What the MPC variants' solvers were built with (absent for the PIDs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mpc: Option<MpcBuilt>,
+    /// The observer's accepted and rejected measurements (`mpc_eaob`, `ampc`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observer: Option<oc_runtime::estimation::EaobStats>,
+    /// Each identification group's (surge, sway, heave, yaw) accepted and rejected samples
+    /// (`ampc`; also present for `mpc_eaob`, whose identifiers run but are not injected).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rls: Option<[oc_runtime::estimation::RlsStats; 4]>,
 }
 
 /// The horizon, interval and cost an MPC's solver was built with, read from the controller.
@@ -111,6 +118,8 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
                         estimator: s.estimator,
                         ampc_start: s.ampc_start,
                     }),
+                    observer: r.estimates.observer,
+                    rls: r.estimates.rls,
                 },
             )
         })

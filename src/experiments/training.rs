@@ -64,7 +64,9 @@ impl TrainingController {
     /// slots; a current is not in the truth).
     pub fn new(scenario: &Scenario, duration: f64) -> Result<Self, SimError> {
         let cfg = scenario.plant_config();
-        let periods = (duration / scenario.mpc.dt).ceil() as usize + 1;
+        // Reserved up to an hour of periods; longer runs grow the logs as they go.
+        let periods = ((duration / scenario.mpc.dt).ceil() as usize + 1)
+            .min(oc_runtime::sim::SimLog::INITIAL_CAPACITY);
         let source = scenario.mpc.acceleration.source(scenario.mpc.dt);
         Ok(Self {
             mpc: MpcController::new(Kind::Mpc, scenario.mpc, &cfg.disturbance, duration)?,

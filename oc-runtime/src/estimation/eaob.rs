@@ -54,8 +54,27 @@
 //!
 //! A measurement or control with NaN/inf is rejected with [`EstimationError::NonFinite`] before
 //! anything changes; `None` as the measurement gives a prediction-only step; a prediction or
-//! update that produces non-finite numbers is discarded ([`EstimationError::Diverged`]). Nothing
-//! allocates after construction.
+//! update that produces non-finite numbers, or a covariance so large that `H P H' + R` no longer
+//! factors (the prediction went through the model's singularity at pitch ±90°), is discarded
+//! ([`EstimationError::Diverged`]). Nothing allocates after construction.
+//!
+//! **Innovation gate.** A finite measurement can still be absurd (a DVL glitch of 1e10 m/s).
+//! Before the update the normalised innovation squared `d² = y' S⁻¹ y`, `S = H P H' + R`, is
+//! compared with `gate` (default: the 99.9 % quantile of χ²(NZ), 33.1 for the 12 measured
+//! states of the BlueROV2, [`chi2_quantile_999`]). A measurement with `d² > gate` is rejected:
+//! the step keeps the prediction (as with `None`), the estimate and `P` are not corrected, and
+//! [`Eaob::stats`] counts it. This is not an error: the call returns `Ok`.
+//!
+//! **Recovery.** A run of rejections means either a burst of bad samples or an observer that is
+//! wrong (the vehicle really moved where the model did not predict). After `recover_after`
+//! consecutive rejections (default 10, half a second at 20 Hz), each further rejection
+//! multiplies `P` by `inflation` (default 4), with its largest diagonal entry capped at
+//! `max_variance` (default 1e6; the cap stops the inflation, the predictions in between still
+//! grow `P` as during a dropout). `S` grows with `P`, so a consistent measurement stream is
+//! accepted again after a few more samples, and the observer is never stuck; a stream of absurd
+//! samples (an innovation beyond `sqrt(gate · max_variance)`, ≈ 6 km) stays rejected.
+//! Scaling `P` by a positive factor keeps it symmetric positive definite; the Joseph form and
+//! the symmetrisation keep it so under every accepted update.
 
 use core::marker::PhantomData;
 
@@ -95,6 +114,51 @@ pub struct EaobConfig<const NX: usize, const NP: usize, const NW: usize, const N
     pub p0_disturbance: [f64; NW],
     /// Floor of the diagonal of `P`.
     pub min_variance: f64,
+    /// Threshold of the innovation gate: a measurement whose normalised innovation squared
+    /// `d² = y' S⁻¹ y` exceeds it is rejected (default: the 99.9 % quantile of χ² with `NZ`
+    /// degrees of freedom, [`chi2_quantile_999`]; `f64::INFINITY` turns the gate off).
+    pub gate: f64,
+    /// After this many consecutive rejections the observer starts to doubt itself rather than
+    /// the sensor: every further rejection multiplies `P` by `inflation` (default 10).
+    pub recover_after: usize,
+    /// Factor by which `P` grows per rejection once `recover_after` is reached (default 4).
+    pub inflation: f64,
+    /// Cap of the diagonal of `P` under inflation (default 1e6): an inflated observer accepts
+    /// any measurement within about `sqrt(gate · max_variance)` of its estimate (≈ 6 km for
+    /// the BlueROV2), and nothing beyond, so a stream of absurd samples stays rejected.
+    pub max_variance: f64,
+}
+
+/// The 99.9 % quantile of the χ² distribution with `dof` degrees of freedom, by the
+/// Wilson–Hilferty approximation `k (1 − 2/(9k) + z √(2/(9k)))³` with `z = 3.0902` (the
+/// standard normal's 99.9 % quantile); relative error below 1.5 % for `k >= 3` (k = 4: 18.72 against 18.47, k = 12: 33.07
+/// against the exact 32.91), exact tables for `k = 1, 2` (10.83, 13.82).
+pub fn chi2_quantile_999(dof: usize) -> f64 {
+    match dof {
+        0 => 0.0,
+        1 => 10.828,
+        2 => 13.816,
+        k => {
+            let k = k as f64;
+            let a = 2.0 / (9.0 * k);
+            k * (1.0 - a + 3.0902 * a.sqrt()).powi(3)
+        }
+    }
+}
+
+/// Counts of the observer's measurement updates ([`Eaob::stats`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct EaobStats {
+    /// Measurements accepted (the update was applied).
+    pub accepted: usize,
+    /// Measurements rejected by the innovation gate (the state and `P` were left as predicted).
+    pub rejected: usize,
+    /// Rejections in a row up to now (0 after an accepted measurement).
+    pub consecutive_rejections: usize,
+    /// Times `P` was inflated to recover from a run of rejections.
+    pub inflations: usize,
+    /// The normalised innovation squared `d²` of the last measurement (accepted or not).
+    pub last_nis: f64,
 }
 
 impl<const NX: usize, const NP: usize, const NW: usize, const NZ: usize>
@@ -141,6 +205,10 @@ impl<const NX: usize, const NP: usize, const NW: usize, const NZ: usize>
             p0_state: [1.0; NX],
             p0_disturbance: [100.0; NW],
             min_variance: 1e-12,
+            gate: chi2_quantile_999(NZ),
+            recover_after: 10,
+            inflation: 4.0,
+            max_variance: 1e6,
         })
     }
 }
@@ -162,6 +230,7 @@ pub struct Eaob<
     xa: SVector<f64, NA>,
     p: SMatrix<f64, NA, NA>,
     innovation: SVector<f64, NZ>,
+    stats: EaobStats,
     _model: PhantomData<M>,
 }
 
@@ -233,6 +302,17 @@ where
                 "Q, P_0 and the variance floor must be finite and non-negative",
             ));
         }
+        if config.gate.is_nan() || config.gate <= 0.0 {
+            return Err(EstimationError::InvalidSetting("the gate must be positive"));
+        }
+        if !(config.inflation >= 1.0 && config.inflation.is_finite())
+            || !(config.max_variance > 0.0 && config.max_variance.is_finite())
+            || config.recover_after == 0
+        {
+            return Err(EstimationError::InvalidSetting(
+                "inflation must be finite and >= 1, max_variance positive, recover_after >= 1",
+            ));
+        }
         if (config.r + config.r.transpose()).cholesky().is_none() {
             return Err(EstimationError::NotPositiveDefinite("R"));
         }
@@ -256,6 +336,7 @@ where
             xa: SVector::zeros(),
             p: SMatrix::zeros(),
             innovation: SVector::zeros(),
+            stats: EaobStats::default(),
             _model: PhantomData,
         };
         obs.initialise(&SVector::zeros(), &SVector::zeros())?;
@@ -286,6 +367,7 @@ where
             .max(self.config.min_variance);
         }
         self.innovation = SVector::zeros();
+        self.stats.consecutive_rejections = 0;
         Ok(())
     }
 
@@ -302,12 +384,14 @@ where
         }
         let (mut xa, mut p) = self.predicted(u)?;
         let mut innovation = self.innovation;
+        let mut stats = self.stats;
         if let Some(z) = z {
-            self.corrected(&mut xa, &mut p, z, &mut innovation)?;
+            self.corrected(&mut xa, &mut p, z, &mut innovation, &mut stats)?;
         }
         self.xa = xa;
         self.p = p;
         self.innovation = innovation;
+        self.stats = stats;
         Ok(())
     }
 
@@ -320,10 +404,12 @@ where
     pub fn update(&mut self, z: &SVector<f64, NZ>) -> Result<(), EstimationError> {
         check_finite(z.as_slice(), "measurement")?;
         let (mut xa, mut p, mut innovation) = (self.xa, self.p, self.innovation);
-        self.corrected(&mut xa, &mut p, z, &mut innovation)?;
+        let mut stats = self.stats;
+        self.corrected(&mut xa, &mut p, z, &mut innovation, &mut stats)?;
         self.xa = xa;
         self.p = p;
         self.innovation = innovation;
+        self.stats = stats;
         Ok(())
     }
 
@@ -391,13 +477,16 @@ where
         Ok((xa, p))
     }
 
-    /// The measurement update (eq. 19, Joseph form) applied to `(xa, p)`.
+    /// The measurement update (eq. 19, Joseph form) applied to `(xa, p)`, behind the innovation
+    /// gate: a rejected measurement leaves `xa` as it is and `p` as it is (or inflated, once
+    /// `recover_after` rejections are in a row); `stats` counts either outcome.
     fn corrected(
         &self,
         xa: &mut SVector<f64, NA>,
         p: &mut SMatrix<f64, NA, NA>,
         z: &SVector<f64, NZ>,
         innovation: &mut SVector<f64, NZ>,
+        stats: &mut EaobStats,
     ) -> Result<(), EstimationError> {
         let m = &self.config.measured;
         let mut y = SVector::<f64, NZ>::zeros();
@@ -410,9 +499,30 @@ where
         // P H' (NA × NZ) and S = H P H' + R.
         let pht = SMatrix::<f64, NA, NZ>::from_fn(|r, c| p[(r, m[c])]);
         let s = SMatrix::<f64, NZ, NZ>::from_fn(|r, c| p[(m[r], m[c])] + self.config.r[(r, c)]);
-        let chol = s.cholesky().ok_or(EstimationError::NotPositiveDefinite(
-            "innovation covariance",
-        ))?;
+        // R is positive definite (checked by `new`) and H P H' positive semi-definite, so S can
+        // only fail to factor when P has lost its meaning numerically (a prediction through the
+        // model's singularity, e.g. pitch at ±90°): that is a divergence, not bad input.
+        let chol = s.cholesky().ok_or(EstimationError::Diverged)?;
+        // The gate: d² = y' S⁻¹ y against the χ² threshold.
+        let nis = y.dot(&chol.solve(&y));
+        stats.last_nis = nis;
+        if !(nis <= self.config.gate) {
+            stats.rejected += 1;
+            stats.consecutive_rejections += 1;
+            if stats.consecutive_rejections >= self.config.recover_after {
+                let max_diag = (0..NA).map(|i| p[(i, i)]).fold(0.0, f64::max);
+                let factor = self
+                    .config
+                    .inflation
+                    .min(self.config.max_variance / max_diag)
+                    .max(1.0);
+                if factor > 1.0 {
+                    *p *= factor;
+                    stats.inflations += 1;
+                }
+            }
+            return Ok(());
+        }
         let k: SMatrix<f64, NA, NZ> = chol.solve(&pht.transpose()).transpose();
         *xa += k * y;
         // Joseph form: (I − K H) P (I − K H)' + K R K'.
@@ -428,6 +538,8 @@ where
             return Err(EstimationError::Diverged);
         }
         *innovation = y;
+        stats.accepted += 1;
+        stats.consecutive_rejections = 0;
         Ok(())
     }
 
@@ -470,6 +582,11 @@ where
     /// The innovation `z − h(x̂_{k|k−1})` of the last update.
     pub fn innovation(&self) -> &SVector<f64, NZ> {
         &self.innovation
+    }
+
+    /// Counts of accepted and rejected measurements, and the last normalised innovation.
+    pub fn stats(&self) -> &EaobStats {
+        &self.stats
     }
 
     /// The configuration.

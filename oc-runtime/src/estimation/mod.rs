@@ -30,12 +30,12 @@ pub mod eaob;
 pub mod identification;
 pub mod rls;
 
-pub use eaob::{Eaob, EaobConfig};
+pub use eaob::{chi2_quantile_999, Eaob, EaobConfig, EaobStats};
 pub use identification::{
     bluerov2_groups, observer_config_for_groups, AccelerationSource, IdentificationGroup,
     Identifier, BLUEROV2_GROUP_NAMES,
 };
-pub use rls::{Forgetting, Rls, RlsSettings, VffSettings};
+pub use rls::{Forgetting, Rls, RlsGate, RlsSettings, RlsStats, SampleOutcome, VffSettings};
 
 /// Errors of the estimators. Every fallible call checks its input before it changes any state,
 /// so after an error the estimator is exactly as before the call.
@@ -92,9 +92,10 @@ pub enum EstimationError {
         /// The reference parameter slot.
         slot: usize,
     },
-    /// The prediction produced a non-finite state or covariance (model evaluated outside its
-    /// domain, e.g. pitch at ±90°); the step was discarded.
-    #[error("the prediction diverged (non-finite state or covariance)")]
+    /// The prediction produced a non-finite state or covariance, or a covariance so large that
+    /// the innovation covariance no longer factors (model evaluated outside its domain, e.g.
+    /// pitch at ±90°); the step was discarded.
+    #[error("the prediction diverged (non-finite or numerically meaningless state or covariance)")]
     Diverged,
 }
 

@@ -53,6 +53,36 @@
 //! `Δλ = 0.01` both ways, `λ ∈ [0.5, 1]`); [`VffSettings::noise_robust`] is `γ = 3`,
 //! `Δλ_up = 0.01`, `Δλ_down = 0.1`, `λ ∈ [0.5, 0.999]`. The tests in
 //! `oc-runtime/tests/estimation_rls.rs` measure both.
+//!
+//! # Robustness (the sample gate, [`RlsGate`])
+//!
+//! Every finite sample passes three checks before it changes anything; a rejected sample leaves
+//! `Θ`, `P`, λ and the error window as they were and is counted ([`Rls::stats`],
+//! [`Rls::last_outcome`]); only a NaN/inf is an error ([`EstimationError::NonFinite`]).
+//!
+//! 1. **Hard range** (`max_abs`, default 1e12): `|y|`, `|e|` and every `|Φ_i|` must not exceed
+//!    it. No force, moment or regressor of the BlueROV2 comes within nine orders of magnitude of
+//!    it, and squares of such numbers are far from overflow, so `Θ` and `P` stay finite.
+//! 2. **Relative gates**, after `warmup` (10) accepted samples: `‖Φ‖∞` must not exceed
+//!    `regressor_gate` (100) times the running mean of the accepted `‖Φ‖∞`, and the error
+//!    normalised by its predicted spread, `r = e² λ / (λ + Φ' P Φ)`, must not exceed
+//!    `error_gate²` (10²) times the running mean of the accepted `r`, floored at `min_scale`
+//!    (1e-6, so a fit at rounding level does not reject its own rounding; the running means are
+//!    plain means over the first 50 accepted samples, then exponential with weight 1/50).
+//!    After `recover_after` (5) relative rejections in a row, the next sample in the hard range
+//!    is accepted and the running scales restart from it: a lasting change of the data (a new
+//!    vehicle, a new manoeuvre) costs five samples, a short burst of outliers is ignored by
+//!    `Θ` and `P`. The error of a sample rejected for its error still enters the F test's
+//!    window (RLS-VFF), clipped to the gate's bound, so λ reacts at once to errors that grew
+//!    (the change of variance the F test exists to detect) while `Θ` and `P` wait.
+//!    During the warm-up only the hard range and the positive-definiteness check apply: a
+//!    fresh estimator has no scale to compare with, and a large sample in its first ten is
+//!    taken (and forgotten at the rate λ sets).
+//! 3. **Positive definiteness**: `P` is updated in Joseph form
+//!    `((I − K Φ') P (I − K Φ')' + λ K K') / λ`, symmetrised, its trace bounded by `max_trace`,
+//!    and the result must factor (Cholesky); if it does not, or `Θ` would not be finite, the
+//!    sample is rejected (`IllConditioned`). So `P` is symmetric positive definite after every
+//!    call, whatever the input.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -122,6 +152,54 @@ pub enum Forgetting {
     Variable(VffSettings),
 }
 
+/// The sample gate of an [`Rls`] (see the module docs, "Robustness").
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RlsGate {
+    /// Hard range: a sample with `|y|`, `|e|` or any `|Φ_i|` above it is always rejected
+    /// (default 1e12; squares and products of such numbers stay far from overflow).
+    pub max_abs: f64,
+    /// A sample whose normalised error `e / sqrt(1 + Φ' P Φ / λ)` exceeds `error_gate` running
+    /// RMS values of the accepted ones is rejected (default 10).
+    pub error_gate: f64,
+    /// A sample whose `‖Φ‖∞` exceeds `regressor_gate` times the running mean of the accepted
+    /// ones is rejected (default 100).
+    pub regressor_gate: f64,
+    /// Floor of the running mean square of the normalised errors (default 1e-6, in the
+    /// observation's units squared): errors below `error_gate · sqrt(min_scale)` always pass,
+    /// so a regression fitted to rounding level does not reject its own rounding.
+    pub min_scale: f64,
+    /// Accepted samples before the relative gates apply (default 10).
+    pub warmup: usize,
+    /// After this many relative rejections in a row the next sample within the hard range is
+    /// accepted and the running scales restart from it (default 5): a lasting change of the
+    /// data is followed, not rejected for ever.
+    pub recover_after: usize,
+}
+
+impl Default for RlsGate {
+    fn default() -> Self {
+        Self {
+            max_abs: 1e12,
+            error_gate: 10.0,
+            regressor_gate: 100.0,
+            min_scale: 1e-6,
+            warmup: 10,
+            recover_after: 5,
+        }
+    }
+}
+
+impl RlsGate {
+    /// Only the hard range (1e12) and the positive definiteness check: no relative gate.
+    pub fn off() -> Self {
+        Self {
+            error_gate: f64::INFINITY,
+            regressor_gate: f64::INFINITY,
+            ..Self::default()
+        }
+    }
+}
+
 /// Settings of an [`Rls`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RlsSettings {
@@ -129,6 +207,9 @@ pub struct RlsSettings {
     pub forgetting: Forgetting,
     /// Upper bound of `trace(P)` (anti wind-up); `P` is scaled down when it exceeds it.
     pub max_trace: f64,
+    /// Which samples are accepted.
+    #[serde(default)]
+    pub gate: RlsGate,
 }
 
 impl RlsSettings {
@@ -137,6 +218,7 @@ impl RlsSettings {
         Self {
             forgetting: Forgetting::Constant(lambda),
             max_trace: 1e8,
+            gate: RlsGate::default(),
         }
     }
 
@@ -145,8 +227,37 @@ impl RlsSettings {
         Self {
             forgetting: Forgetting::Variable(vff),
             max_trace: 1e8,
+            gate: RlsGate::default(),
         }
     }
+}
+
+/// Why the last sample was not used ([`Rls::last_outcome`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum SampleOutcome {
+    /// The sample updated `Θ` and `P`.
+    Accepted,
+    /// `|y|`, `|e|` or a `|Φ_i|` beyond the hard range.
+    OutOfRange,
+    /// The normalised error beyond `error_gate` running RMS values.
+    ErrorOutlier,
+    /// `‖Φ‖∞` beyond `regressor_gate` times its running mean.
+    RegressorOutlier,
+    /// The update would have left `P` not positive definite (it did not factor).
+    IllConditioned,
+}
+
+/// Counts of an [`Rls`]'s samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct RlsStats {
+    /// Samples that updated the estimate.
+    pub accepted: usize,
+    /// Samples rejected (any reason but a non-finite input, which is an error).
+    pub rejected: usize,
+    /// Relative rejections in a row up to now.
+    pub consecutive_rejections: usize,
+    /// Times the running scales restarted after `recover_after` rejections in a row.
+    pub recoveries: usize,
 }
 
 /// Recursive least squares for `K` parameters; `CAP` is the capacity of the error window
@@ -162,6 +273,12 @@ pub struct Rls<const K: usize, const CAP: usize = 64> {
     errors: [f64; CAP],
     head: usize,
     seen: usize,
+    /// Running mean square of the accepted normalised errors.
+    error_scale: f64,
+    /// Running mean of the accepted `‖Φ‖∞`.
+    regressor_scale: f64,
+    stats: RlsStats,
+    outcome: SampleOutcome,
 }
 
 impl<const K: usize, const CAP: usize> Rls<K, CAP> {
@@ -197,15 +314,104 @@ impl<const K: usize, const CAP: usize> Rls<K, CAP> {
             errors: [0.0; CAP],
             head: 0,
             seen: 0,
+            error_scale: 0.0,
+            regressor_scale: 0.0,
+            stats: RlsStats::default(),
+            outcome: SampleOutcome::Accepted,
         })
     }
 
     /// One step with regressor `phi` and observation `y`; returns the prediction error `e_k` of
-    /// eq. 26. A non-finite input is rejected and the estimator left unchanged.
+    /// eq. 26. A non-finite input is an error and leaves the estimator unchanged; a finite sample
+    /// outside the gate is rejected (returns `Ok(e)`, leaves `Θ` and `P` unchanged, and is
+    /// counted: [`Rls::last_outcome`], [`Rls::stats`]; only the F test's window sees a clipped
+    /// error, see the module docs).
     pub fn update(&mut self, phi: &SVector<f64, K>, y: f64) -> Result<f64, EstimationError> {
         check_finite(phi.as_slice(), "regressor")?;
         check_finite(&[y], "observation")?;
+        let gate = self.settings.gate;
+        let phi_max = phi.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let e = y - self.theta.dot(phi);
+        if !(phi_max <= gate.max_abs && y.abs() <= gate.max_abs && e.abs() <= gate.max_abs) {
+            return Ok(self.reject(e, SampleOutcome::OutOfRange, false));
+        }
+        let lambda_prev = self.lambda;
+        let pphi = self.p * phi;
+        let denom = lambda_prev + phi.dot(&pphi);
+        // The error normalised by its predicted spread (P is the covariance over σ²).
+        let r = e * e * lambda_prev / denom;
+        let mut recovering = false;
+        if self.stats.accepted >= gate.warmup {
+            let outcome = if !(phi_max <= gate.regressor_gate * self.regressor_scale) {
+                Some(SampleOutcome::RegressorOutlier)
+            } else if !(r
+                <= gate.error_gate * gate.error_gate * self.error_scale.max(gate.min_scale))
+            {
+                Some(SampleOutcome::ErrorOutlier)
+            } else {
+                None
+            };
+            if let Some(outcome) = outcome {
+                if self.stats.consecutive_rejections < gate.recover_after {
+                    if outcome == SampleOutcome::ErrorOutlier {
+                        // The F test still sees that the errors grew, clipped at the gate.
+                        let bound = gate.error_gate
+                            * (self.error_scale.max(gate.min_scale) * denom / lambda_prev).sqrt();
+                        self.lambda = self.vff_step(e.clamp(-bound, bound));
+                    }
+                    return Ok(self.reject(e, outcome, true));
+                }
+                recovering = true;
+            }
+        }
+        // The forgetting factor of this sample (eqs. 25, 27), kept aside until P is known good.
+        let saved = (
+            self.errors[self.head],
+            self.head,
+            self.seen,
+            self.f_statistic,
+        );
+        let lambda = self.vff_step(e);
+        // Joseph form of eq. 29, `P = ((I − K Φ') P (I − K Φ')' + λ K K') / λ`: equal to
+        // `(P − K Φ' P) / λ` in exact arithmetic, symmetric positive semi-definite under rounding.
+        let k = pphi / (lambda + phi.dot(&pphi));
+        let a = SMatrix::<f64, K, K>::identity() - k * phi.transpose();
+        let mut p = (a * self.p * a.transpose() + k * k.transpose() * lambda) / lambda;
+        p = (p + p.transpose()) * 0.5;
+        let trace = p.trace();
+        if trace > self.settings.max_trace {
+            p *= self.settings.max_trace / trace;
+        }
+        let theta = self.theta + k * e;
+        if !(theta.iter().all(|v| v.is_finite()) && p.cholesky().is_some()) {
+            (self.errors[saved.1], self.head, self.seen, self.f_statistic) = saved;
+            return Ok(self.reject(e, SampleOutcome::IllConditioned, false));
+        }
+        self.theta = theta;
+        self.p = p;
+        self.lambda = lambda;
+        self.last_error = e;
+        // Running scales: a plain mean over the first 50 samples, then exponential (1/50).
+        let n = self.stats.accepted + 1;
+        let alpha = (1.0 / n as f64).max(0.02);
+        if recovering {
+            self.error_scale = r;
+            self.regressor_scale = phi_max;
+            self.stats.recoveries += 1;
+        } else {
+            self.error_scale += alpha * (r - self.error_scale);
+            self.regressor_scale += alpha * (phi_max - self.regressor_scale);
+        }
+        self.stats.accepted = n;
+        self.stats.consecutive_rejections = 0;
+        self.outcome = SampleOutcome::Accepted;
+        Ok(e)
+    }
+
+    /// Pushes `e` into the error window and returns the forgetting factor the F test gives
+    /// (eqs. 25, 27); λ itself is not changed. RLS-FF: the constant λ.
+    fn vff_step(&mut self, e: f64) -> f64 {
+        let mut lambda = self.lambda;
         if let Forgetting::Variable(vff) = self.settings.forgetting {
             self.errors[self.head] = e;
             self.head = (self.head + 1) % CAP;
@@ -220,25 +426,24 @@ impl<const K: usize, const CAP: usize> Rls<K, CAP> {
                 };
                 self.f_statistic = Some(f);
                 let stepped = if f < vff.gamma {
-                    self.lambda + vff.step
+                    lambda + vff.step
                 } else {
-                    self.lambda - vff.step_down
+                    lambda - vff.step_down
                 };
-                self.lambda = stepped.clamp(vff.lambda_min, vff.lambda_max);
+                lambda = stepped.clamp(vff.lambda_min, vff.lambda_max);
             }
         }
-        let lambda = self.lambda;
-        let pphi = self.p * phi;
-        let k = pphi / (lambda + phi.dot(&pphi));
-        self.theta += k * e;
-        self.p = (self.p - k * pphi.transpose()) / lambda;
-        self.p = (self.p + self.p.transpose()) * 0.5;
-        let trace = self.p.trace();
-        if trace > self.settings.max_trace {
-            self.p *= self.settings.max_trace / trace;
+        lambda
+    }
+
+    /// Counts a rejected sample and returns its error.
+    fn reject(&mut self, e: f64, outcome: SampleOutcome, relative: bool) -> f64 {
+        self.stats.rejected += 1;
+        if relative {
+            self.stats.consecutive_rejections += 1;
         }
-        self.last_error = e;
-        Ok(e)
+        self.outcome = outcome;
+        e
     }
 
     /// Variance about its own mean of the last `len` errors (divided by `len`, eq. 25).
@@ -278,6 +483,16 @@ impl<const K: usize, const CAP: usize> Rls<K, CAP> {
         self.seen
     }
 
+    /// Accepted and rejected samples.
+    pub fn stats(&self) -> &RlsStats {
+        &self.stats
+    }
+
+    /// What happened to the last sample.
+    pub fn last_outcome(&self) -> SampleOutcome {
+        self.outcome
+    }
+
     /// The settings.
     pub fn settings(&self) -> &RlsSettings {
         &self.settings
@@ -289,6 +504,18 @@ fn validate<const CAP: usize>(s: &RlsSettings) -> Result<f64, EstimationError> {
     if s.max_trace.is_nan() || s.max_trace <= 0.0 {
         return Err(EstimationError::InvalidSetting(
             "max_trace must be positive",
+        ));
+    }
+    let g = &s.gate;
+    if !(g.max_abs > 0.0 && g.max_abs <= 1e150)
+        || g.error_gate.is_nan()
+        || g.error_gate <= 0.0
+        || g.regressor_gate.is_nan()
+        || g.regressor_gate <= 0.0
+        || !(g.min_scale >= 0.0 && g.min_scale.is_finite())
+    {
+        return Err(EstimationError::InvalidSetting(
+            "the RLS gate needs 0 < max_abs <= 1e150 and positive relative gates",
         ));
     }
     match s.forgetting {

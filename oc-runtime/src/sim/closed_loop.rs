@@ -75,6 +75,20 @@ pub struct SimLog {
 }
 
 impl SimLog {
+    /// Bytes one control period adds to the log (its rows, without the vectors' slack).
+    pub const BYTES_PER_PERIOD: usize = core::mem::size_of::<f64>() * 4
+        + core::mem::size_of::<[f64; PLANT_NX]>() * 2
+        + core::mem::size_of::<ReferencePoint>()
+        + core::mem::size_of::<[f64; 4]>()
+        + core::mem::size_of::<[f64; 6]>()
+        + core::mem::size_of::<[f64; N_THRUSTERS]>() * 2
+        + core::mem::size_of::<[f64; 3]>() * 2
+        + core::mem::size_of::<bool>();
+
+    /// Periods reserved up front by [`run`] (one hour at 20 Hz); longer runs grow the log as
+    /// they go, so a long `duration` costs memory only as it is simulated.
+    pub const INITIAL_CAPACITY: usize = 72_000;
+
     /// An empty log with room for `n` periods.
     pub fn with_capacity(n: usize) -> Self {
         Self {
@@ -212,7 +226,7 @@ where
     let steps = (duration / dt).round() as usize;
     let allocator = Allocator::new(plant.config().thrusters, config.allocation)?;
     let mut sensors = Sensors::new(config.sensors)?;
-    let mut log = SimLog::with_capacity(steps);
+    let mut log = SimLog::with_capacity(steps.min(SimLog::INITIAL_CAPACITY));
     for _ in 0..steps {
         let t = plant.time();
         let x = *plant.state();
