@@ -75,6 +75,11 @@ fn adaptive(injection: Injection) -> AdaptiveMpc<Model, NX, NU, NP, NY, NYN, 4, 
     cfg.r = SMatrix::identity() * 1e-8;
     cfg.q_state = [1e-4; NX];
     cfg.q_disturbance = [50.0, 50.0, 50.0, 1.0];
+    // R = 1e-8 is a tuning, not the statistics of these (noise-free) measurements: the χ² gate
+    // of the default configuration rejected most of them (MPC + EAOB then tracked at 0.131 m
+    // against standard MPC's 0.060 m). The gate of the experiments' observer, for the same
+    // reason (src/experiments/controllers.rs, OBSERVER_GATE).
+    cfg.gate = 1e8;
     let observer = Eaob::<Model, NX, NU, NP, 4, 16, NX>::new(cfg).unwrap();
     let identifiers = groups.map(|g| {
         let rls = Rls::<4>::with_initial(

@@ -68,12 +68,12 @@
 //! **Recovery.** A run of rejections means either a burst of bad samples or an observer that is
 //! wrong (the vehicle really moved where the model did not predict). After `recover_after`
 //! consecutive rejections (default 10, half a second at 20 Hz), each further rejection
-//! multiplies `P` by `inflation` (default 4), with its largest diagonal entry capped at
+//! multiplies every variance (the diagonal of `P`) by `inflation` (default 4), each capped at
 //! `max_variance` (default 1e6; the cap stops the inflation, the predictions in between still
 //! grow `P` as during a dropout). `S` grows with `P`, so a consistent measurement stream is
 //! accepted again after a few more samples, and the observer is never stuck; a stream of absurd
 //! samples (an innovation beyond `sqrt(gate · max_variance)`, ≈ 6 km) stays rejected.
-//! Scaling `P` by a positive factor keeps it symmetric positive definite; the Joseph form and
+//! Adding a non-negative diagonal keeps `P` symmetric positive definite; the Joseph form and
 //! the symmetrisation keep it so under every accepted update.
 
 use core::marker::PhantomData;
@@ -119,11 +119,13 @@ pub struct EaobConfig<const NX: usize, const NP: usize, const NW: usize, const N
     /// degrees of freedom, [`chi2_quantile_999`]; `f64::INFINITY` turns the gate off).
     pub gate: f64,
     /// After this many consecutive rejections the observer starts to doubt itself rather than
-    /// the sensor: every further rejection multiplies `P` by `inflation` (default 10).
+    /// the sensor: every further rejection multiplies the variances by `inflation` (default 10
+    /// rejections).
     pub recover_after: usize,
-    /// Factor by which `P` grows per rejection once `recover_after` is reached (default 4).
+    /// Factor by which each variance (diagonal of `P`) grows per rejection once
+    /// `recover_after` is reached (default 4).
     pub inflation: f64,
-    /// Cap of the diagonal of `P` under inflation (default 1e6): an inflated observer accepts
+    /// Cap of each variance under inflation (default 1e6): an inflated observer accepts
     /// any measurement within about `sqrt(gate · max_variance)` of its estimate (≈ 6 km for
     /// the BlueROV2), and nothing beyond, so a stream of absurd samples stays rejected.
     pub max_variance: f64,
@@ -510,14 +512,19 @@ where
             stats.rejected += 1;
             stats.consecutive_rejections += 1;
             if stats.consecutive_rejections >= self.config.recover_after {
-                let max_diag = (0..NA).map(|i| p[(i, i)]).fold(0.0, f64::max);
-                let factor = self
-                    .config
-                    .inflation
-                    .min(self.config.max_variance / max_diag)
-                    .max(1.0);
-                if factor > 1.0 {
-                    *p *= factor;
+                // Each variance grows by `inflation` (to at most `max_variance`): a diagonal
+                // matrix added to P, which keeps it positive definite and improves its
+                // conditioning (scaling all of P would keep its rounding at the scale of P).
+                let mut grown = false;
+                for i in 0..NA {
+                    let v = p[(i, i)];
+                    let target = (v * self.config.inflation).min(self.config.max_variance);
+                    if target > v {
+                        p[(i, i)] = target;
+                        grown = true;
+                    }
+                }
+                if grown {
                     stats.inflations += 1;
                 }
             }
