@@ -14,6 +14,28 @@ use oc_runtime::model::LeastSquares;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// `(x, u)` moved by `+h` and by `−h` along the `j`-th entry of `z = (x, u)`.
+#[allow(clippy::type_complexity)]
+fn perturbed<const NX: usize, const NU: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    j: usize,
+    h: f64,
+) -> (
+    (SVector<f64, NX>, SVector<f64, NU>),
+    (SVector<f64, NX>, SVector<f64, NU>),
+) {
+    let (mut xp, mut xm, mut up, mut um) = (*x, *x, *u, *u);
+    if j < NX {
+        xp[j] += h;
+        xm[j] -= h;
+    } else {
+        up[j - NX] += h;
+        um[j - NX] -= h;
+    }
+    ((xp, up), (xm, um))
+}
+
 fn check<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>(
     rng: &mut ChaCha8Rng,
     x_scale: &[f64; NX],
@@ -63,15 +85,8 @@ fn check<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, 
         };
         let scale = 1.0 + (0..NX + NU).fold(0.0_f64, |s, i| s.max(hess(i, i).abs()));
         for j in 0..NX + NU {
-            let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
             let h = 1e-6 * (1.0 + if j < NX { x[j].abs() } else { u[j - NX].abs() });
-            if j < NX {
-                xp[j] += h;
-                xm[j] -= h;
-            } else {
-                up[j - NX] += h;
-                um[j - NX] -= h;
-            }
+            let ((xp, up), (xm, um)) = perturbed(&x, &u, j, h);
             let ((gxp, gup), (gxm, gum)) = (grad(&xp, &up), grad(&xm, &um));
             for i in 0..NX + NU {
                 let fd = if i < NX {
@@ -97,15 +112,8 @@ fn check<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, 
             (ol.dydx.tr_mul(&w), ol.dydu.tr_mul(&w))
         };
         for j in 0..NX + NU {
-            let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
             let h = 1e-6;
-            if j < NX {
-                xp[j] += h;
-                xm[j] -= h;
-            } else {
-                up[j - NX] += h;
-                um[j - NX] -= h;
-            }
+            let ((xp, up), (xm, um)) = perturbed(&x, &u, j, h);
             let ((gxp, gup), (gxm, gum)) = (ograd(&xp, &up), ograd(&xm, &um));
             for i in 0..NX {
                 let fd = (gxp[i] - gxm[i]) / (2.0 * h);

@@ -6,6 +6,14 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
+/// Largest entry-wise difference between two trajectories.
+fn max_diff<const D: usize>(a: &[SVector<f64, D>], b: &[SVector<f64, D>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).amax())
+        .fold(0.0, f64::max)
+}
+
 /// A far reference the vehicle cannot reach within the horizon (large residuals, saturated
 /// inputs): exact Hessian to KKT 1e-10, then a restart at the solution takes at most one
 /// iteration and does not move it.
@@ -49,16 +57,7 @@ fn bluerov2_large_residual_problem_converges_tightly_and_stays_put() {
         "restart took {} iterations",
         again.iterations
     );
-    let du = u
-        .iter()
-        .zip(s.controls())
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
-    let dx = x
-        .iter()
-        .zip(s.states())
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
+    let (du, dx) = (max_diff(&u, s.controls()), max_diff(&x, s.states()));
     assert!(
         du < 1e-8 && dx < 1e-8,
         "the restart moved: du {du:e}, dx {dx:e}"
@@ -95,11 +94,7 @@ fn cart_pole_swing_converges_tightly_and_stays_put() {
         "restart took {} iterations",
         again.iterations
     );
-    let du = u
-        .iter()
-        .zip(s.controls())
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
+    let du = max_diff(&u, s.controls());
     assert!(du < 1e-8, "the restart moved the controls by {du:e}");
 }
 

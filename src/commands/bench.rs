@@ -116,7 +116,8 @@ struct Run {
     allocations_per_step: f64,
 }
 
-fn percentile(v: &mut [f64], q: f64) -> f64 {
+/// The `q`-quantile of `v` (nearest rank; sorts `v`), NaN for no values.
+pub(crate) fn percentile(v: &mut [f64], q: f64) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     if v.is_empty() {
         return f64::NAN;

@@ -22,6 +22,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::bench::percentile;
 use super::solve::positive_finite;
 use crate::problem::{Bounds, Problem, Reference};
 
@@ -235,14 +236,6 @@ struct CasadiResult {
     id: usize,
     success: bool,
     cost: Option<f64>,
-}
-
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Runs `oc bench robustness`.

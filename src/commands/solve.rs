@@ -178,31 +178,23 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
             path: args.problem.clone(),
             source: serde::de::Error::custom("no `problem` object"),
         })?;
+    // One arm per model of `generated` (its module name is the model's name).
+    macro_rules! solve_with {
+        ($m:ident) => {
+            solve_model::<
+                generated::$m::Model,
+                { generated::$m::NX },
+                { generated::$m::NU },
+                { generated::$m::NP },
+                { generated::$m::NY },
+                { generated::$m::NYN },
+            >(&pb, args)?
+        };
+    }
     let out = match pb.model_name() {
-        "bluerov2" => solve_model::<
-            generated::bluerov2::Model,
-            { generated::bluerov2::NX },
-            { generated::bluerov2::NU },
-            { generated::bluerov2::NP },
-            { generated::bluerov2::NY },
-            { generated::bluerov2::NYN },
-        >(&pb, args)?,
-        "bluerov2_plant" => solve_model::<
-            generated::bluerov2_plant::Model,
-            { generated::bluerov2_plant::NX },
-            { generated::bluerov2_plant::NU },
-            { generated::bluerov2_plant::NP },
-            { generated::bluerov2_plant::NY },
-            { generated::bluerov2_plant::NYN },
-        >(&pb, args)?,
-        "cart_pole" => solve_model::<
-            generated::cart_pole::Model,
-            { generated::cart_pole::NX },
-            { generated::cart_pole::NU },
-            { generated::cart_pole::NP },
-            { generated::cart_pole::NY },
-            { generated::cart_pole::NYN },
-        >(&pb, args)?,
+        "bluerov2" => solve_with!(bluerov2),
+        "bluerov2_plant" => solve_with!(bluerov2_plant),
+        "cart_pole" => solve_with!(cart_pole),
         other => {
             return Err(SolveError::UnknownModel {
                 path: args.problem.clone(),

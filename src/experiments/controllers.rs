@@ -30,7 +30,7 @@ use oc_runtime::qp::QpBackend;
 use oc_runtime::sim::{
     ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
 };
-use oc_runtime::sqp::{SolveStats, SolverConfig, SqpStatus};
+use oc_runtime::sqp::{SolveStats, SolverConfig};
 
 use super::cost::{table_ii_cost, InputUnits, MpcCost, TABLE_II_DT, TABLE_II_HORIZON};
 use super::truth;
@@ -548,7 +548,7 @@ impl MpcController {
     }
 
     fn count(&mut self, stats: &SolveStats) {
-        let name = status_name(stats.status);
+        let name = stats.status.name();
         match self.status_counts.get_mut(name) {
             Some(c) => *c += 1,
             None => {
@@ -578,11 +578,6 @@ impl super::ControllerBox for MpcController {
     fn mpc_settings(&self) -> Option<&MpcSettings> {
         Some(&self.settings)
     }
-}
-
-/// A solver status as a snake-case name.
-pub fn status_name(s: SqpStatus) -> &'static str {
-    s.name()
 }
 
 impl Controller for MpcController {

@@ -39,6 +39,11 @@ fn time_series(r: &ControllerRun, f: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The line of run `r` over time, `f(period)`, in its controller's name and colour.
+fn controller_line(r: &ControllerRun, f: impl Fn(usize) -> f64) -> Series {
+    Series::line(r.kind.name(), kind_color(r.kind), time_series(r, f))
+}
+
 /// A panel over time with one line per run of `f(log, period)`, and the reference `g` (dashed)
 /// if given.
 fn time_panel(
@@ -50,13 +55,7 @@ fn time_panel(
 ) -> Panel {
     let mut series: Vec<Series> = runs
         .iter()
-        .map(|r| {
-            Series::line(
-                r.kind.name(),
-                kind_color(r.kind),
-                time_series(r, |k| f(&r.run.log, k)),
-            )
-        })
+        .map(|r| controller_line(r, |k| f(&r.run.log, k)))
         .collect();
     if let (Some(g), Some(first)) = (reference, runs.first()) {
         series.push(Series::dashed(
@@ -85,13 +84,7 @@ fn errors_of(shown: &[&ControllerRun], title: &str) -> Figure {
     let panel = |name: &str, unit: &str, f: &dyn Fn(&SimLog, usize) -> f64| {
         let series = shown
             .iter()
-            .map(|r| {
-                Series::line(
-                    r.kind.name(),
-                    kind_color(r.kind),
-                    time_series(r, |k| f(&r.run.log, k)),
-                )
-            })
+            .map(|r| controller_line(r, |k| f(&r.run.log, k)))
             .collect();
         Panel {
             title: name.into(),
@@ -239,11 +232,8 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
                     ..Panel::default()
                 };
                 for r in &adaptive {
-                    p.series.push(Series::line(
-                        r.kind.name(),
-                        kind_color(r.kind),
-                        time_series(r, |k| r.estimates.params[k][s]),
-                    ));
+                    p.series
+                        .push(controller_line(r, |k| r.estimates.params[k][s]));
                 }
                 if s % 4 != 3 {
                     p.series.push(Series::dashed(

@@ -469,29 +469,33 @@ mod tests {
         }
     }
 
+    /// The QP of [`UnicycleHeading`] (two RK4 substeps) built fresh at `(xs, us, pi)`.
+    fn heading_qp(
+        ocp: &Ocp<NX, NU, NP, 7, 4>,
+        xs: &[SVector<f64, NX>],
+        us: &[SVector<f64, NU>],
+        pi: &[SVector<f64, NX>],
+        hessian: Hessian,
+    ) -> OcpQp<NX, NU> {
+        let n = us.len();
+        let mut qp = OcpQp::<NX, NU>::new(n);
+        let mut mem = LinearisationMemory::new::<UnicycleHeading>(n, DT, 2);
+        build_qp::<UnicycleHeading, NX, NU, NP, 7, 4>(
+            ocp, xs, us, pi, hessian, DT, 2, &mut mem, &mut qp,
+        );
+        qp
+    }
+
     /// The gradient of the Lagrangian `L = f + Σ π_k'(F_k − x_{k+1})` in `(x_k, u_k)`, from the
     /// Gauss–Newton QP (whose gradient and Jacobians are exact): `(q + A'π, r + B'π)`.
-    fn lagrangian_gradient<M: LeastSquares<NX, NU, NP, 7, 4>>(
+    fn lagrangian_gradient(
         ocp: &Ocp<NX, NU, NP, 7, 4>,
         xs: &[SVector<f64, NX>],
         us: &[SVector<f64, NU>],
         pi: &[SVector<f64, NX>],
         k: usize,
     ) -> SVector<f64, 6> {
-        let n = us.len();
-        let mut qp = OcpQp::<NX, NU>::new(n);
-        let mut mem = LinearisationMemory::new::<M>(n, DT, 2);
-        build_qp::<M, NX, NU, NP, 7, 4>(
-            ocp,
-            xs,
-            us,
-            pi,
-            Hessian::GaussNewton,
-            DT,
-            2,
-            &mut mem,
-            &mut qp,
-        );
+        let qp = heading_qp(ocp, xs, us, pi, Hessian::GaussNewton);
         let st = &qp.stages[k];
         let gx = st.qv + st.a.tr_mul(&pi[k]);
         let gu = st.rv + st.b.tr_mul(&pi[k]);
@@ -503,19 +507,7 @@ mod tests {
         let n = 4;
         for seed in 0..5 {
             let (ocp, xs, us, pi) = problem::<7, 4>(n, 100 + seed);
-            let mut qp = OcpQp::<NX, NU>::new(n);
-            let mut mem = LinearisationMemory::new::<UnicycleHeading>(n, DT, 2);
-            build_qp::<UnicycleHeading, NX, NU, NP, 7, 4>(
-                &ocp,
-                &xs,
-                &us,
-                &pi,
-                Hessian::Exact,
-                DT,
-                2,
-                &mut mem,
-                &mut qp,
-            );
+            let qp = heading_qp(&ocp, &xs, &us, &pi, Hessian::Exact);
             let h = 1e-6;
             for k in 0..n {
                 let st = &qp.stages[k];
@@ -529,8 +521,8 @@ mod tests {
                         up[k][j - NX] += h;
                         um[k][j - NX] -= h;
                     }
-                    let col = (lagrangian_gradient::<UnicycleHeading>(&ocp, &xp, &up, &pi, k)
-                        - lagrangian_gradient::<UnicycleHeading>(&ocp, &xm, &um, &pi, k))
+                    let col = (lagrangian_gradient(&ocp, &xp, &up, &pi, k)
+                        - lagrangian_gradient(&ocp, &xm, &um, &pi, k))
                         / (2.0 * h);
                     for i in 0..NX + NU {
                         let exact = match (i < NX, j < NX) {
@@ -551,20 +543,9 @@ mod tests {
             let grad_n = |x: SVector<f64, NX>| {
                 let mut xs2 = xs.clone();
                 xs2[n] = x;
-                let mut qp2 = OcpQp::<NX, NU>::new(n);
-                let mut mem2 = LinearisationMemory::new::<UnicycleHeading>(n, DT, 2);
-                build_qp::<UnicycleHeading, NX, NU, NP, 7, 4>(
-                    &ocp,
-                    &xs2,
-                    &us,
-                    &pi,
-                    Hessian::GaussNewton,
-                    DT,
-                    2,
-                    &mut mem2,
-                    &mut qp2,
-                );
-                qp2.terminal.qv
+                heading_qp(&ocp, &xs2, &us, &pi, Hessian::GaussNewton)
+                    .terminal
+                    .qv
             };
             for j in 0..NX {
                 let (mut a, mut b) = (xs[n], xs[n]);
