@@ -55,9 +55,10 @@ fn box_constrained_qps_are_never_reported_infeasible() {
         solved += usize::from(info.status == QpStatus::Solved);
         *counts.entry(format!("{:?}", info.status)).or_insert(0) += 1;
     }
-    // The statuses other than infeasibility are honest failures on these badly scaled QPs
-    // (mostly the iteration limit); the count is printed, not asserted.
+    // With the scaled cold start and the relative tolerances of stagnating iterates, every one
+    // of these badly scaled QPs is solved within the default 50 iterations.
     println!("{solved} of 300 solved, {counts:?}");
+    assert_eq!(solved, 300, "{counts:?}");
 }
 
 #[test]

@@ -363,6 +363,38 @@ where
     (cost, l1)
 }
 
+/// The single-shooting trajectory of the controls `us` from `x0` into `xs`
+/// (`x_0 = x0`, `x_{k+1} = F(x_k, u_k)`): a point without dynamics defects. `false` if a state
+/// came out non-finite (then `xs` holds the partial rollout).
+pub(crate) fn rollout<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    ocp: &Ocp<NX, NU, NP, NY, NYN>,
+    x0: &SVector<f64, NX>,
+    xs: &mut [SVector<f64, NX>],
+    us: &[SVector<f64, NU>],
+    dt: f64,
+    substeps: usize,
+) -> bool
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    xs[0] = *x0;
+    for k in 0..us.len() {
+        let (xa, ua, pa) = (to_array(&xs[k]), to_array(&us[k]), to_array(&ocp.p[k]));
+        xs[k + 1] = to_vector(&rk4::<M, f64, NX, NU, NP>(&xa, &ua, &pa, dt, substeps));
+        if !crate::finite::all_finite(xs[k + 1].as_slice()) {
+            return false;
+        }
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -418,6 +450,37 @@ mod tests {
                 "{what}[{i}]: {x} vs {y}"
             );
         }
+    }
+
+    #[test]
+    fn rollout_is_the_analytic_trajectory_and_has_no_defects() {
+        // No drag, constant acceleration, no turning: `p(t) = (v0 t + a t²/2)(cos θ0, sin θ0)`,
+        // a polynomial of degree 2, which RK4 integrates exactly.
+        let n = 8;
+        let mut ocp = Ocp::<NX, NU, NP, 6, 4>::new(
+            n,
+            SVector::repeat(-2.0),
+            SVector::repeat(2.0),
+            SVector::repeat(0.0),
+        );
+        ocp.p.iter_mut().for_each(|p| *p = SVector::zeros());
+        let (th0, v0, a) = (0.7_f64, 0.5, 1.5);
+        let x0 = SVector::<f64, NX>::new(0.2, -0.1, th0, v0);
+        let us = vec![SVector::<f64, NU>::new(a, 0.0); n];
+        let mut xs = vec![SVector::<f64, NX>::repeat(9.0); n + 1];
+        assert!(rollout::<Unicycle, NX, NU, NP, 6, 4>(
+            &ocp, &x0, &mut xs, &us, DT, 1
+        ));
+        for (k, x) in xs.iter().enumerate() {
+            let t = k as f64 * DT;
+            let d = v0 * t + 0.5 * a * t * t;
+            let exact =
+                SVector::<f64, NX>::new(0.2 + d * th0.cos(), -0.1 + d * th0.sin(), th0, v0 + a * t);
+            assert!((x - exact).amax() < 1e-13, "k = {k}: {x} vs {exact}");
+        }
+        let (_, defects) =
+            cost_and_defects::<Unicycle, NX, NU, NP, 6, 4>(&ocp, &x0, &xs, &us, DT, 1, None);
+        assert!(defects < 1e-13, "{defects}");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use super::globalisation::{directional_terms, Current};
-use super::linearise::cost_and_defects;
+use super::linearise::{cost_and_defects, rollout};
 use super::settings::{Hessian, AUTO_CONTRACTION};
 use super::solver::Solver;
 use super::statistics::{SolveStats, SqpStatus};
@@ -49,6 +49,8 @@ where
             max.is_finite() && start.elapsed().as_secs_f64() + last >= max
         };
         let mut it = 0;
+        // A restoration since the last accepted step (at most one between two).
+        let mut restored = false;
         self.back_alpha = 0.0;
         loop {
             let t = Instant::now();
@@ -149,6 +151,7 @@ where
             }
             match search {
                 Search::Accepted { alpha, corrected } => {
+                    restored = false;
                     if corrected {
                         std::mem::swap(&mut self.qp_sol, &mut self.soc_sol);
                     }
@@ -157,9 +160,17 @@ where
                     self.take_step(alpha);
                 }
                 Search::Failed => {
-                    // Nothing acceptable from here: the last step led somewhere the local
-                    // models do not help (typically where RK4 is unstable). Step back to a
-                    // quarter of it and start the filter afresh (a minimal restoration).
+                    // Nothing acceptable from here: the iterate is somewhere the local models
+                    // do not help (typically states far off the dynamics, where RK4 is
+                    // unstable). Restore feasibility by the rollout of the controls, once per
+                    // accepted step, with a fresh filter; else step back to a quarter of the
+                    // last step.
+                    if !restored && self.restore_by_rollout() {
+                        stats.restorations += 1;
+                        restored = true;
+                        self.filter.clear();
+                        continue;
+                    }
                     if self.step_back() {
                         stats.step_backs += 1;
                         self.filter.clear();
@@ -202,6 +213,25 @@ where
             // `convexify` leaves the Hessian as it was when it fails: take the fraction out.
             self.lin.cache.add_curvature(&mut self.qp, -t);
         }
+    }
+
+    /// Replaces the states by the rollout of the current controls from `x̂_0` (the multipliers
+    /// kept); `false`, with nothing changed, if the rollout is not finite. No step to step
+    /// back to afterwards: the rollout is the new reference point.
+    fn restore_by_rollout(&mut self) -> bool {
+        if !rollout::<M, NX, NU, NP, NY, NYN>(
+            &self.ocp,
+            &self.x0,
+            &mut self.xs_trial,
+            &self.us,
+            self.dt,
+            self.substeps,
+        ) {
+            return false;
+        }
+        self.xs.copy_from_slice(&self.xs_trial);
+        self.back_alpha = 0.0;
+        true
     }
 
     /// The cost and the infeasibility `θ` at `z + α d` (into the trial buffers), with the

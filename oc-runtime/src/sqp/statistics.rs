@@ -154,6 +154,9 @@ pub struct SolveStats {
     pub gauss_newton_steps: usize,
     /// Steps replaced by a quarter of themselves because the QP at their end failed.
     pub step_backs: usize,
+    /// Feasibility restorations: after a failed line search, the states replaced by the
+    /// rollout of the current controls from `x̂_0` (no dynamics defects).
+    pub restorations: usize,
     /// KKT residuals at the returned iterate (for RTI: before the step), unscaled.
     pub kkt: KktResiduals,
     /// The same residuals scaled as the termination test sees them (stationarity and
@@ -184,6 +187,7 @@ impl SolveStats {
             soc_steps: 0,
             gauss_newton_steps: 0,
             step_backs: 0,
+            restorations: 0,
             kkt: KktResiduals::default(),
             kkt_scaled: KktResiduals::default(),
             cost: 0.0,

@@ -33,7 +33,7 @@ pub(crate) mod variables;
 
 use self::factor::{FixedInputs, NewtonStage, StageData, StageFactor};
 pub use self::inertia::ReducedHessianCheck;
-use self::residuals::{ResNorms, StageRes};
+use self::residuals::{DataScale, ResNorms, StageRes, Tolerances};
 use self::variables::{BoxData, BoxVars, StageVars};
 
 use super::{OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
@@ -88,10 +88,20 @@ impl Default for RiccatiSettings {
 const TAU: f64 = 0.995;
 /// How far a warm start is pushed into the interior (slacks and multipliers at least this).
 const WARM_PUSH: f64 = 1e-2;
+/// The complementarity `lam·s` of a cold start, relative to the size of the Hessian and
+/// gradient: multipliers `lam = mu0 / s` make the barrier's curvature `lam/s` comparable to the
+/// QP's own, so the first Newton steps stay inside narrow boxes instead of being cut to
+/// `α ~ width / step` (on the random badly scaled box QPs of `tests/qp_box_feasible.rs`,
+/// 10·scale needs a median of about 30 iterations, 1e2·scale 25, unit multipliers over 60;
+/// on well-scaled ones, 1e2·scale about 10).
+const COLD_MU: f64 = 1e2;
 /// Smallest centring target `σμ`, relative to `tol_comp`.
 const MU_FLOOR: f64 = 0.1;
 /// Step length below which an iteration counts as stalled.
 const STALL_STEP: f64 = 1e-8;
+/// Relative tolerances end a solve once an iteration has not reduced the largest absolute
+/// residual ratio below this fraction of its value two iterations before.
+const STAGNATION: f64 = 0.5;
 /// Stalled iterations in a row before giving up.
 const STALL_ITERS: usize = 3;
 /// Multipliers above this while the primal residual is not converged: primal infeasible.
@@ -114,6 +124,8 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     data: Vec<StageData<NX, NU>>,
     fixed: Vec<FixedInputs<NU>>,
     last_reg: f64,
+    /// The sizes of the QP's data that scale the tolerances (set with the bounds).
+    scale: DataScale,
     /// Set by [`RiccatiSolver::prepare`] for [`RiccatiSolver::solve_prepared`].
     prepared: Option<Prepared>,
 }
@@ -144,6 +156,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             data: vec![StageData::zeros(); n],
             fixed: vec![FixedInputs::none(); n],
             last_reg: 0.0,
+            scale: DataScale::default(),
             prepared: None,
         }
     }
@@ -250,6 +263,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.bu[k] = BoxData::none();
             }
         }
+        self.scale = DataScale::of(qp, &self.bx, &self.bu);
         m
     }
 
@@ -270,6 +284,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 zx
             };
             v.u = if k < n && warm { sol.u[k] } else { zu };
+            if !warm {
+                if k > 0 {
+                    v.x = self.bx[k].centre(&v.x);
+                }
+                v.u = self.bu[k].centre(&v.u);
+            }
             v.pi = if k < n && warm { sol.pi[k] } else { zx };
             if warm {
                 let (ulb, uub) = if k < n {
@@ -284,11 +304,13 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                     &sol.lam_x_ub[k],
                     WARM_PUSH,
                     WARM_PUSH,
+                    0.0,
                 );
-                v.bu.init(&v.u, &self.bu[k], &ulb, &uub, WARM_PUSH, WARM_PUSH);
+                v.bu.init(&v.u, &self.bu[k], &ulb, &uub, WARM_PUSH, WARM_PUSH, 0.0);
             } else {
-                v.bx.init(&v.x, &self.bx[k], &zx, &zx, 1.0, 1.0);
-                v.bu.init(&v.u, &self.bu[k], &zu, &zu, 1.0, 1.0);
+                let mu0 = COLD_MU * self.scale.hess.max(self.scale.grad).max(1.0);
+                v.bx.init(&v.x, &self.bx[k], &zx, &zx, 1.0, 1.0, mu0);
+                v.bu.init(&v.u, &self.bu[k], &zu, &zu, 1.0, 1.0, mu0);
             }
         }
     }
@@ -401,16 +423,22 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         )
     }
 
-    fn converged(&self, nr: &ResNorms) -> bool {
+    fn tolerances(&self) -> Tolerances {
         let s = &self.settings;
-        nr.stat <= s.tol_stat
-            && nr.eq <= s.tol_eq
-            && nr.ineq <= s.tol_ineq
-            && nr.comp_max <= s.tol_comp
+        Tolerances {
+            stat: s.tol_stat,
+            eq: s.tol_eq,
+            ineq: s.tol_ineq,
+            comp: s.tol_comp,
+        }
+    }
+
+    fn converged(&self, nr: &ResNorms) -> bool {
+        nr.meet(&self.tolerances(), &self.scale)
     }
 
     fn primal_converged(&self, nr: &ResNorms) -> bool {
-        nr.eq <= self.settings.tol_eq && nr.ineq <= self.settings.tol_ineq
+        nr.primal_meet(&self.tolerances(), &self.scale)
     }
 
     /// The interior-point loop, on validated data of the right horizon.
@@ -436,15 +464,25 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let mut iterations = 0;
         let mut stalled = 0;
         let mut last_reg = 0.0_f64;
+        // The absolute residual ratios of the last two iterations (for `STAGNATION`).
+        let mut ratios = [f64::INFINITY; 2];
         let (status, nr) = loop {
             let nr = self.residuals(qp, m);
-            if self.converged(&nr) {
+            let ratio = nr.absolute_ratio(&self.tolerances());
+            // Absolute tolerances while they are reachable; the relative ones (`ResNorms::meet`)
+            // once the iterates stop improving, or at the iteration limit.
+            let stagnant = ratio > STAGNATION * ratios[0] || iterations >= self.settings.max_iter;
+            if ratio <= 1.0 || (stagnant && self.converged(&nr)) {
                 break (QpStatus::Solved, nr);
             }
+            ratios = [ratios[1], ratio];
             if !(nr.stat.is_finite() && nr.eq.is_finite() && nr.ineq.is_finite()) {
                 break (QpStatus::NumericalFailure, nr);
             }
-            if nr.lam_max > LAM_INFEASIBLE && !self.primal_converged(&nr) {
+            if self.has_state_bounds()
+                && nr.lam_max > LAM_INFEASIBLE * self.scale.grad.max(1.0)
+                && !self.primal_converged(&nr)
+            {
                 break (self.infeasible_or_failed(qp), nr);
             }
             if nr.z_max > Z_UNBOUNDED {
@@ -523,6 +561,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         info(status, iterations, &nr, qp.objective(sol), false)
     }
 
+    /// Whether any state has a finite bound (without one, the QP is always feasible).
+    fn has_state_bounds(&self) -> bool {
+        self.bx[1..].iter().any(|b| b.active)
+    }
+
     /// [`QpStatus::PrimalInfeasible`] if the current multipliers, normalised, certify that the
     /// constraints are inconsistent; else [`QpStatus::NumericalFailure`].
     ///
@@ -538,7 +581,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// whose only inequalities are input boxes is never reported infeasible.
     fn infeasible_or_failed(&self, qp: &OcpQp<NX, NU>) -> QpStatus {
         let n = self.n;
-        if !(1..=n).any(|k| self.bx[k].active) {
+        if !self.has_state_bounds() {
             return QpStatus::NumericalFailure;
         }
         let mut scale = 0.0_f64;
@@ -665,7 +708,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 v.bu.clamp_nonnegative();
             }
             let nr = self.residuals(qp, m);
-            if self.converged(&nr) {
+            if nr.absolute_ratio(&self.tolerances()) <= 1.0 {
                 self.last_reg = reg;
                 self.write_solution(sol);
                 return Some(info(QpStatus::Solved, rounds, &nr, qp.objective(sol), true));

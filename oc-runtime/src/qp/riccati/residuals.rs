@@ -58,6 +58,100 @@ pub(crate) struct ResNorms {
     pub lam_max: f64,
     /// Largest primal entry (for unboundedness detection).
     pub z_max: f64,
+    /// Largest dynamics multiplier.
+    pub pi_max: f64,
+}
+
+impl ResNorms {
+    /// Whether the residuals meet `tol`, each relative to the size of the terms it sums
+    /// (OSQP's and IPOPT's rule; `data` from [`DataScale::of`]):
+    ///
+    /// ```text
+    /// stat ≤ tol_stat · max(1, |q, r|, |π|, |λ|),   eq   ≤ tol_eq   · max(1, |c|, |x, u|),
+    /// ineq ≤ tol_ineq · max(1, |bounds|, |x, u|),   comp ≤ tol_comp · max(1, |λ|),
+    /// ```
+    ///
+    /// all infinity norms. An absolute tolerance is out of reach in floating point once the
+    /// terms are large: stationarity sums `B'π` and bound forces of `1e9` on badly scaled MPC
+    /// QPs, and cancels them to a rounding error of about `1e-16 · 1e9`.
+    pub fn meet(&self, tol: &Tolerances, data: &DataScale) -> bool {
+        let z = self.z_max;
+        self.stat <= tol.stat * data.grad.max(self.pi_max).max(self.lam_max).max(1.0)
+            && self.eq <= tol.eq * data.offset.max(z).max(1.0)
+            && self.ineq <= tol.ineq * data.bound.max(z).max(1.0)
+            && self.comp_max <= tol.comp * self.lam_max.max(1.0)
+    }
+
+    /// The largest residual relative to its absolute tolerance (`≤ 1`: all four met as
+    /// absolute tolerances; NaN if a residual is).
+    pub fn absolute_ratio(&self, tol: &Tolerances) -> f64 {
+        let r = [
+            self.stat / tol.stat,
+            self.eq / tol.eq,
+            self.ineq / tol.ineq,
+            self.comp_max / tol.comp,
+        ];
+        r.iter().fold(0.0, |m, &x| {
+            if x.is_nan() || m.is_nan() {
+                f64::NAN
+            } else {
+                m.max(x)
+            }
+        })
+    }
+
+    /// Whether the primal residuals meet `tol` (as in [`ResNorms::meet`]).
+    pub fn primal_meet(&self, tol: &Tolerances, data: &DataScale) -> bool {
+        let z = self.z_max;
+        self.eq <= tol.eq * data.offset.max(z).max(1.0)
+            && self.ineq <= tol.ineq * data.bound.max(z).max(1.0)
+    }
+}
+
+/// The four tolerances of [`ResNorms::meet`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Tolerances {
+    pub stat: f64,
+    pub eq: f64,
+    pub ineq: f64,
+    pub comp: f64,
+}
+
+/// Sizes of a QP's data that scale its residuals' tolerances (infinity norms).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct DataScale {
+    /// Of the gradients `q, r`.
+    pub grad: f64,
+    /// Of the dynamics offsets `c`.
+    pub offset: f64,
+    /// Of the finite bounds.
+    pub bound: f64,
+    /// Of the Hessian blocks `Q, S, R`.
+    pub hess: f64,
+}
+
+impl DataScale {
+    /// The sizes of `qp`'s data, with the finite bounds as set in `bx`, `bu`.
+    pub fn of<const NX: usize, const NU: usize>(
+        qp: &OcpQp<NX, NU>,
+        bx: &[BoxData<NX>],
+        bu: &[BoxData<NU>],
+    ) -> Self {
+        let mut d = Self::default();
+        for st in &qp.stages {
+            d.grad = amax(&st.qv, amax(&st.rv, d.grad));
+            d.offset = amax(&st.c, d.offset);
+            d.hess = fmax(st.q.amax(), fmax(st.r.amax(), fmax(st.s.amax(), d.hess)));
+        }
+        d.grad = amax(&qp.terminal.qv, d.grad);
+        for b in bx {
+            d.bound = fmax(b.bound_max(), d.bound);
+        }
+        for b in bu {
+            d.bound = fmax(b.bound_max(), d.bound);
+        }
+        d
+    }
 }
 
 /// Computes the residuals of `it` into `res` and returns their norms. `m` is the number of
@@ -129,6 +223,9 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
             nr.lam_max = fmax(lmax, nr.lam_max);
         }
         nr.z_max = amax(&v.u, amax(&v.x, nr.z_max));
+        if k < n {
+            nr.pi_max = amax(&v.pi, nr.pi_max);
+        }
     }
     nr.mu = if m > 0 { comp_sum / m as f64 } else { 0.0 };
     nr

@@ -27,6 +27,52 @@ pub(crate) struct BoxData<const D: usize> {
 }
 
 impl<const D: usize> BoxData<D> {
+    /// The largest finite bound in magnitude (0 without one).
+    pub fn bound_max(&self) -> f64 {
+        if !self.active {
+            return 0.0;
+        }
+        let mut m = 0.0_f64;
+        for i in 0..D {
+            if self.m_lb[i] > 0.0 {
+                m = m.max(self.lb[i].abs());
+            }
+            if self.m_ub[i] > 0.0 {
+                m = m.max(self.ub[i].abs());
+            }
+        }
+        m
+    }
+
+    /// `z` moved into the box: the midpoint where both bounds are finite and `z` is not well
+    /// inside (in the inner half of the box), `bound ± 1` past a single bound it violates.
+    /// A cold start there meets the bounds, so the first Newton steps are not cut short by
+    /// slacks that must absorb offsets of the size of the bounds themselves.
+    pub fn centre(&self, z: &SVector<f64, D>) -> SVector<f64, D> {
+        let mut c = *z;
+        if !self.active {
+            return c;
+        }
+        for i in 0..D {
+            let (lo, hi) = (self.m_lb[i] > 0.0, self.m_ub[i] > 0.0);
+            let (lb, ub) = (self.lb[i], self.ub[i]);
+            c[i] = match (lo, hi) {
+                (true, true) => {
+                    let q = 0.25 * (ub - lb);
+                    if z[i] > lb + q && z[i] < ub - q {
+                        z[i]
+                    } else {
+                        0.5 * (lb + ub)
+                    }
+                }
+                (true, false) if z[i] < lb + 1.0 => lb + 1.0,
+                (false, true) if z[i] > ub - 1.0 => ub - 1.0,
+                _ => z[i],
+            };
+        }
+        c
+    }
+
     /// No bounds.
     pub fn none() -> Self {
         Self {
@@ -134,18 +180,19 @@ impl<const D: usize> BoxVars<D> {
         lam_ub: &SVector<f64, D>,
         thr_s: f64,
         thr_lam: f64,
+        mu0: f64,
     ) {
         for i in 0..D {
             if bd.m_lb[i] > 0.0 {
                 self.s_lb[i] = (z[i] - bd.lb[i]).max(thr_s);
-                self.lam_lb[i] = lam_lb[i].max(thr_lam);
+                self.lam_lb[i] = lam_lb[i].max(thr_lam).max(mu0 / self.s_lb[i]);
             } else {
                 self.s_lb[i] = 1.0;
                 self.lam_lb[i] = 0.0;
             }
             if bd.m_ub[i] > 0.0 {
                 self.s_ub[i] = (bd.ub[i] - z[i]).max(thr_s);
-                self.lam_ub[i] = lam_ub[i].max(thr_lam);
+                self.lam_ub[i] = lam_ub[i].max(thr_lam).max(mu0 / self.s_ub[i]);
             } else {
                 self.s_ub[i] = 1.0;
                 self.lam_ub[i] = 0.0;
