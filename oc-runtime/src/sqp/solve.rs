@@ -22,6 +22,11 @@ enum Search {
     QpFailed(SqpStatus),
 }
 
+/// Accepted steps shorter than this count as short ...
+const SHORT_STEP: f64 = 1e-2;
+/// ... and this many in a row trigger a restoration.
+const SHORT_STEPS: usize = 3;
+
 impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>
     Solver<M, NX, NU, NP, NY, NYN>
 where
@@ -51,6 +56,8 @@ where
         let mut it = 0;
         // A restoration since the last accepted step (at most one between two).
         let mut restored = false;
+        // Accepted steps shorter than `SHORT_STEP` in a row.
+        let mut short_steps = 0;
         self.back_alpha = 0.0;
         loop {
             let t = Instant::now();
@@ -67,6 +74,10 @@ where
             if !cost.is_finite() || !res.raw.is_finite() {
                 stats.status = SqpStatus::NonFiniteIterate;
                 break;
+            }
+            if std::env::var_os("OC_SQP_TRACE").is_some() {
+                let rmax = self.xs.iter().map(|x| x.iter().skip(9).fold(0.0f64, |m, v| m.max(v.abs()))).fold(0.0f64, f64::max);
+                eprintln!("it {it} cost {cost:.6e} stat {:.2e} eq {:.2e} step {:.2e} hess {hessian:?} gn {} soc {} sb {} rest {} reg {:.1e} rmax {rmax:.2}", res.scaled.stat, res.raw.eq, stats.step, stats.gauss_newton_steps, stats.soc_steps, stats.step_backs, stats.restorations, stats.regularisation);
             }
             if res.scaled.within(&self.settings.tol) {
                 stats.status = SqpStatus::Converged;
@@ -151,13 +162,24 @@ where
             }
             match search {
                 Search::Accepted { alpha, corrected } => {
-                    restored = false;
                     if corrected {
                         std::mem::swap(&mut self.qp_sol, &mut self.soc_sol);
                     }
                     stats.step = alpha;
                     self.remember(alpha);
                     self.take_step(alpha);
+                    if alpha >= SHORT_STEP {
+                        (restored, short_steps) = (false, 0);
+                    } else {
+                        short_steps += 1;
+                    }
+                    // Crawling along short steps: the iterate is stuck off the dynamics (the
+                    // filter accepts tiny decreases). Restore as after a failed search.
+                    if short_steps >= SHORT_STEPS && !restored && self.restore_by_rollout() {
+                        stats.restorations += 1;
+                        (restored, short_steps) = (true, 0);
+                        self.filter.clear();
+                    }
                 }
                 Search::Failed => {
                     // Nothing acceptable from here: the iterate is somewhere the local models
