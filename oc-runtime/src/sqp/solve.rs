@@ -75,10 +75,6 @@ where
                 stats.status = SqpStatus::NonFiniteIterate;
                 break;
             }
-            if std::env::var_os("OC_SQP_TRACE").is_some() {
-                let rmax = self.xs.iter().map(|x| x.iter().skip(9).fold(0.0f64, |m, v| m.max(v.abs()))).fold(0.0f64, f64::max);
-                eprintln!("it {it} cost {cost:.6e} stat {:.2e} eq {:.2e} step {:.2e} hess {hessian:?} gn {} soc {} sb {} rest {} reg {:.1e} rmax {rmax:.2}", res.scaled.stat, res.raw.eq, stats.step, stats.gauss_newton_steps, stats.soc_steps, stats.step_backs, stats.restorations, stats.regularisation);
-            }
             if res.scaled.within(&self.settings.tol) {
                 stats.status = SqpStatus::Converged;
                 break;

@@ -124,8 +124,9 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     data: Vec<StageData<NX, NU>>,
     fixed: Vec<FixedInputs<NU>>,
     last_reg: f64,
-    /// The sizes of the QP's data that scale the tolerances (set with the bounds).
-    scale: DataScale,
+    /// The sizes of the QP's data that scale the tolerances (reset with the bounds, computed
+    /// when first needed).
+    scale: Option<DataScale>,
     /// Set by [`RiccatiSolver::prepare`] for [`RiccatiSolver::solve_prepared`].
     prepared: Option<Prepared>,
 }
@@ -156,7 +157,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             data: vec![StageData::zeros(); n],
             fixed: vec![FixedInputs::none(); n],
             last_reg: 0.0,
-            scale: DataScale::default(),
+            scale: None,
             prepared: None,
         }
     }
@@ -263,15 +264,22 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.bu[k] = BoxData::none();
             }
         }
-        self.scale = DataScale::of(qp, &self.bx, &self.bu);
+        self.scale = None;
         m
     }
 
-    /// The initial iterate: a cold start (zero primal and dual, unit slacks and multipliers) or
+    /// The initial iterate: a cold start (the primal point zero moved into the boxes
+    /// ([`BoxData::centre`]), zero dual, slacks at least 1 and multipliers `COLD_MU`-scaled) or
     /// the guess in `sol`, pushed into the interior.
     fn initialise(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) {
         let n = self.n;
         let warm = self.settings.warm_start;
+        let mu0 = if warm {
+            0.0
+        } else {
+            let scale = self.data_scale(qp);
+            COLD_MU * scale.hess.max(scale.grad).max(1.0)
+        };
         let zx = nalgebra::SVector::<f64, NX>::zeros();
         let zu = nalgebra::SVector::<f64, NU>::zeros();
         for k in 0..=n {
@@ -308,7 +316,6 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 );
                 v.bu.init(&v.u, &self.bu[k], &ulb, &uub, WARM_PUSH, WARM_PUSH, 0.0);
             } else {
-                let mu0 = COLD_MU * self.scale.hess.max(self.scale.grad).max(1.0);
                 v.bx.init(&v.x, &self.bx[k], &zx, &zx, 1.0, 1.0, mu0);
                 v.bu.init(&v.u, &self.bu[k], &zu, &zu, 1.0, 1.0, mu0);
             }
@@ -433,12 +440,22 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         }
     }
 
-    fn converged(&self, nr: &ResNorms) -> bool {
-        nr.meet(&self.tolerances(), &self.scale)
+    /// The sizes of the data that scale the relative tolerances, computed when first needed
+    /// after the setup (a pass over every Hessian block: not on the RTI's usual path).
+    fn data_scale(&mut self, qp: &OcpQp<NX, NU>) -> DataScale {
+        *self
+            .scale
+            .get_or_insert_with(|| DataScale::of(qp, &self.bx, &self.bu))
     }
 
-    fn primal_converged(&self, nr: &ResNorms) -> bool {
-        nr.primal_meet(&self.tolerances(), &self.scale)
+    fn converged(&mut self, qp: &OcpQp<NX, NU>, nr: &ResNorms) -> bool {
+        let scale = self.data_scale(qp);
+        nr.meet(&self.tolerances(), &scale)
+    }
+
+    fn primal_converged(&mut self, qp: &OcpQp<NX, NU>, nr: &ResNorms) -> bool {
+        let scale = self.data_scale(qp);
+        nr.primal_meet(&self.tolerances(), &scale)
     }
 
     /// The interior-point loop, on validated data of the right horizon.
@@ -472,7 +489,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             // Absolute tolerances while they are reachable; the relative ones (`ResNorms::meet`)
             // once the iterates stop improving, or at the iteration limit.
             let stagnant = ratio > STAGNATION * ratios[0] || iterations >= self.settings.max_iter;
-            if ratio <= 1.0 || (stagnant && self.converged(&nr)) {
+            if ratio <= 1.0 || (stagnant && self.converged(qp, &nr)) {
                 break (QpStatus::Solved, nr);
             }
             ratios = [ratios[1], ratio];
@@ -480,8 +497,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 break (QpStatus::NumericalFailure, nr);
             }
             if self.has_state_bounds()
-                && nr.lam_max > LAM_INFEASIBLE * self.scale.grad.max(1.0)
-                && !self.primal_converged(&nr)
+                && nr.lam_max > LAM_INFEASIBLE * self.data_scale(qp).grad.max(1.0)
+                && !self.primal_converged(qp, &nr)
             {
                 break (self.infeasible_or_failed(qp), nr);
             }
@@ -489,7 +506,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 break (QpStatus::DualInfeasible, nr);
             }
             if stalled >= STALL_ITERS {
-                let status = if self.primal_converged(&nr) {
+                let status = if self.primal_converged(qp, &nr) {
                     QpStatus::NumericalFailure
                 } else {
                     self.infeasible_or_failed(qp)
