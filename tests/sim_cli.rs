@@ -78,11 +78,10 @@ fn oc_without_arguments_runs_the_lemniscate_and_adaptive_mpc_wins() {
     assert!(tuned < 0.3, "the tuned PID tracks the figure: {tuned}");
     for name in ["mpc", "ampc", "mpc_eaob", "oracle"] {
         let c = &s["controllers"][name];
-        // Since the QP's iteration limit counts as a failure (issue 12), one RTI QP of
-        // mpc_eaob in 1200 stalls in the interior-point method (complementarity stuck at 0.04,
-        // also from a cold start): an open QP defect, allowed here once per run.
+        // Every solve usable (one RTI QP of mpc_eaob used to swing an input from bound to bound
+        // until the iteration limit; the interior point's proximal term `NEWTON_PROX` ended it).
         let failures = c["solver_failures"].as_u64().unwrap();
-        assert!(failures <= 1, "{name}: {failures} solver failures: {c}");
+        assert_eq!(failures, 0, "{name}: {failures} solver failures: {c}");
         assert!(c["solve_ms_median"].as_f64().unwrap() > 0.0);
         assert!(c["solve_ms_p99"].as_f64().unwrap() >= c["solve_ms_median"].as_f64().unwrap());
         let pitch = c["max_abs_pitch_deg"].as_f64().unwrap();

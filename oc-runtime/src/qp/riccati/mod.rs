@@ -54,8 +54,9 @@ pub struct RiccatiSettings {
     /// Start from the primal–dual guess passed in the solution (pushed into the interior)
     /// instead of a cold start.
     pub warm_start: bool,
-    /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB`; it is
-    /// raised automatically (up to `1e-4` relative) if a Cholesky factorisation fails.
+    /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB` (in the
+    /// interior-point iterations at least `NEWTON_PROX` = 1e-6); it is raised automatically
+    /// (up to `1e-4` relative) if a Cholesky factorisation fails.
     pub reg: f64,
     /// Try the active set of the guess in the solution first (see the module docs). The
     /// guess holds an input bound whose multiplier exceeds [`ACTIVE_MULTIPLIER`]; a guess with
@@ -84,6 +85,13 @@ impl Default for RiccatiSettings {
     }
 }
 
+/// Smallest regularisation of the interior-point method's Newton matrix (a proximal term, as
+/// OSQP's default `σ = 1e-6`). The residuals stay exact, so the solution does not change; what
+/// it prevents is a Newton step of ~100 along an input whose curvature is near zero (Table II's
+/// `R` in newtons is 4.4e-6 with `B'PB` as small), which on the lemniscate swung one input from
+/// bound to bound every iteration until the iteration limit (1 RTI QP of `mpc_eaob` in 1200;
+/// none with it, and the random box QPs and the SQP benchmarks unchanged).
+const NEWTON_PROX: f64 = 1e-6;
 /// Fraction to the boundary.
 const TAU: f64 = 0.995;
 /// How far a warm start is pushed into the interior (slacks and multipliers at least this).
@@ -524,7 +532,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 qp,
                 &self.data,
                 &self.rhs,
-                self.settings.reg,
+                self.settings.reg.max(NEWTON_PROX),
                 factor::REG_MAX_REL,
                 None,
                 &mut self.fac,
