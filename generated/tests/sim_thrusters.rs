@@ -186,6 +186,7 @@ fn disturbances_are_reproducible_and_have_their_statistics() {
             sigma: [0.1, 0.1, 0.1],
             max_speed: 10.0,
         }),
+        step: None,
         seed: 7,
     };
     let run = |seed: u64| {

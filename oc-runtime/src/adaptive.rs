@@ -11,12 +11,42 @@
 //! kept as an ablation). Estimates are clamped to physically possible values ([`SlotLimits`]):
 //! added mass and damping never of the wrong sign and bounded in magnitude, so that a bad transient
 //! cannot make the prediction model unstable; every clamp is reported in [`AdaptiveStep`].
+//!
+//! # Degraded operation
+//!
+//! An estimator that fails while running (the observer's prediction diverged, an identifier's
+//! RLS reported an error) must not stop the vehicle: [`AdaptiveMpc::step`] then drops the
+//! failed part for the rest of the run ([`Degradation`]) and carries on with what is left, in
+//! the same period:
+//!
+//! - an identifier failed ([`Degradation::Identification`]): the identified slots go back to the
+//!   prior and the observer's disturbance is written as the force the *prior* misses, i.e. MPC +
+//!   EAOB. With an observer whose process model zeroes the group's slots (the paper's rigid-body
+//!   observer) `ŵ` holds the whole hydrodynamic force, so the reference slot gets
+//!   `ŵ − Σ_{j≠ref} Φ_j p_prior,j` (the group's regression of eq. 21 at the estimate, with the
+//!   prior's coefficients: the part of `ŵ` the prior does not already model); with an observer
+//!   that keeps the prior, `Φ_j p_obs,j = Φ_j p_prior,j` and this is `ŵ` itself;
+//! - the observer failed ([`Degradation::Observer`]): standard MPC, the prior in every slot and
+//!   the measurement as the initial state (unmeasured states from the solver's own prediction).
+//!
+//! **Suspect data.** A measurement the observer's gate rejects means the data stream is suspect
+//! for a while: glitches come in bursts, and the samples of a burst that pass the gate (an
+//! angle's glitch wraps into `(−π, π]` and can look plausible) move `x̂` and `ŵ` in a way that
+//! no hydrodynamic coefficient explains. With [`AdaptiveMpc::set_identification_hold_off`] the
+//! identifiers wait for that many periods after the last rejection before they learn again
+//! (default 0: no wait); the observer and the MPC carry on meanwhile.
+//!
+//! A failed estimator is not trusted again in the run: re-initialising it is a decision for
+//! whoever runs the vehicle, not for the control loop. Input the caller should not have passed
+//! (a non-finite measurement or control) is not a failure: it is rejected with an error and
+//! changes nothing, as before.
 
 use nalgebra::SVector;
 
 use crate::estimation::{Eaob, EstimationError, Identifier};
+use crate::integrator::rk4_step;
 use crate::model::LeastSquares;
-use crate::sqp::{SolveStats, Solver, SqpError};
+use crate::sqp::{SolveStats, Solver, SqpError, SqpStatus};
 
 /// What the adaptive controller writes into the solver's parameter slots.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,6 +67,34 @@ pub enum SolveMode {
     Sqp,
     /// One real-time iteration (feedback now, shift + prepare for the next period).
     Rti,
+}
+
+/// Periods without a measurement after which the observer starts again from the next one
+/// (half a second at 20 Hz; [`AdaptiveMpc::step`]).
+pub const REACQUIRE_AFTER: usize = 10;
+
+/// Which estimators an [`AdaptiveMpc`] still uses (module docs, "Degraded operation"); ordered
+/// from the full controller to standard MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+pub enum Degradation {
+    /// Observer and identifiers: the controller as configured.
+    #[default]
+    None,
+    /// An identifier failed: the observer's disturbance on the prior (MPC + EAOB).
+    Identification,
+    /// The observer failed: the prior, from the measurement (standard MPC).
+    Observer,
+}
+
+impl Degradation {
+    /// The snake-case name used in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Degradation::None => "none",
+            Degradation::Identification => "identification",
+            Degradation::Observer => "observer",
+        }
+    }
 }
 
 /// Physically possible range of every parameter slot; identified values are clamped into it.
@@ -94,6 +152,8 @@ pub struct AdaptiveStep<const NU: usize, const NP: usize> {
     pub clamped: [bool; NP],
     /// Solver statistics.
     pub stats: SolveStats,
+    /// Which estimators were in use at the end of the period.
+    pub degradation: Degradation,
 }
 
 /// Adaptive MPC for model `M`: observer with `NW` disturbance states (`NA = NX + NW`) measuring
@@ -121,6 +181,25 @@ pub struct AdaptiveMpc<
     mode: SolveMode,
     u_prev: SVector<f64, NU>,
     started: bool,
+    /// The initial state and the slots of the last period (the prediction without a
+    /// measurement starts from them).
+    x_last: SVector<f64, NX>,
+    p_last: SVector<f64, NP>,
+    degradation: Degradation,
+    /// The error that caused the last degradation.
+    failure: Option<EstimationError>,
+    /// Fault injection: the estimator that fails at the next step.
+    forced: Degradation,
+    /// Fault injection: the next step runs no solve (a time budget of zero).
+    skip_solve: bool,
+    /// Periods the identifiers wait after a rejected measurement.
+    hold_off: usize,
+    /// Periods since the observer last rejected a measurement.
+    since_rejection: usize,
+    /// Periods in a row without a measurement.
+    unmeasured: usize,
+    /// The observer's rejection count at the last step.
+    rejections_seen: usize,
 }
 
 impl<
@@ -166,6 +245,16 @@ where
             mode,
             u_prev: SVector::zeros(),
             started: false,
+            x_last: SVector::zeros(),
+            p_last: prior,
+            degradation: Degradation::None,
+            failure: None,
+            forced: Degradation::None,
+            skip_solve: false,
+            hold_off: 0,
+            since_rejection: usize::MAX,
+            unmeasured: 0,
+            rejections_seen: 0,
         })
     }
 
@@ -175,45 +264,140 @@ where
         self.observer.initialise(x0, &SVector::zeros())?;
         self.solver.cold_start();
         self.u_prev = SVector::zeros();
+        self.x_last = *x0;
         self.started = false;
         Ok(())
     }
 
     /// One control period (Algorithm 1, lines 4–13) with the measurement `z` (`None`: none
-    /// arrived, the observer only predicts). References and weights are set on
+    /// arrived: the observer only predicts, the identifiers wait, and the MPC starts from its own
+    /// prediction; after [`REACQUIRE_AFTER`] such periods the observer starts again from the
+    /// next measurement). References and weights are set on
     /// [`AdaptiveMpc::solver_mut`] before the call (in RTI mode, before [`AdaptiveMpc::prepare`]).
-    /// In RTI mode the identified slots reach the QP of the next period. A rejected measurement (NaN/inf) changes
-    /// nothing; an error raised later in the period (an identifier's or the solver's) leaves the
-    /// observer already advanced.
+    /// In RTI mode the identified slots reach the QP of the next period. A rejected measurement
+    /// (NaN/inf) changes nothing; a failure of the observer or an identifier degrades the
+    /// controller (module docs) and the period goes on without it; an error of the solver
+    /// leaves the observer and the identifiers already advanced.
     pub fn step(
         &mut self,
         z: Option<&SVector<f64, NZ>>,
     ) -> Result<AdaptiveStep<NU, NP>, AdaptiveError> {
         // Lines 5–6: observer. The first period only corrects (nothing was applied before).
-        if self.started {
-            self.observer.step(&self.u_prev, z)?;
-        } else if let Some(z) = z {
-            self.observer.update(z)?;
+        let reacquire = self.started && self.unmeasured >= REACQUIRE_AFTER;
+        self.unmeasured = if z.is_some() {
+            0
+        } else {
+            self.unmeasured.saturating_add(1)
+        };
+        if self.degradation < Degradation::Observer {
+            let r = if self.forced == Degradation::Observer {
+                Err(EstimationError::Diverged)
+            } else if let (true, Some(z)) = (reacquire, z) {
+                // Back from a dropout: the observer's own prediction (the rigid body with ŵ
+                // held) has drifted further than its covariance says, and its gate would reject
+                // the returning measurements. It starts again (eq. 17) from the prediction model's
+                // state with the measured components and its last disturbance, then takes the
+                // sample.
+                match z.iter().all(|v| v.is_finite()) {
+                    false => Err(EstimationError::NonFinite {
+                        what: "measurement",
+                        index: z.iter().position(|v| !v.is_finite()).unwrap_or(0),
+                    }),
+                    true => {
+                        let x0 = self.measured_state(Some(z));
+                        let w0 = self.observer.disturbance();
+                        self.observer
+                            .initialise(&x0, &w0)
+                            .and_then(|()| self.observer.update(z))
+                    }
+                }
+            } else if self.started {
+                self.observer.step(&self.u_prev, z)
+            } else if let Some(z) = z {
+                self.observer.update(z)
+            } else {
+                Ok(())
+            };
+            match r {
+                Ok(()) => {}
+                // Bad input, not a failure: rejected, nothing changed.
+                Err(e @ EstimationError::NonFinite { .. }) => return Err(e.into()),
+                Err(e) => self.degrade(Degradation::Observer, e),
+            }
         }
         self.started = true;
-        let x_hat = self.observer.state();
-        let p_obs = self.observer.params();
-        // Lines 7–11: identification.
-        for id in self.identifiers.iter_mut() {
-            id.update::<M, NX, NU, NP>(&x_hat, &self.u_prev, &p_obs)?;
+        let rejected = self.observer.stats().rejected;
+        if rejected > self.rejections_seen {
+            self.since_rejection = 0;
+        } else {
+            self.since_rejection = self.since_rejection.saturating_add(1);
         }
+        self.rejections_seen = rejected;
+        let p_obs = self.observer.params();
+        // Without a measurement the prediction model (the solver's, with the slots written last
+        // period) predicts better than the observer, whose process model holds ŵ — with the
+        // paper's rigid-body observer the whole damping at the last sample's velocity — constant.
+        let x_hat = if self.degradation < Degradation::Observer && z.is_some() {
+            self.observer.state()
+        } else {
+            self.measured_state(z)
+        };
+        self.x_last = x_hat;
+        // Lines 7–11: identification, only on a measurement: without one the regression would
+        // fit the observer's own prediction.
+        if self.degradation < Degradation::Identification
+            && z.is_some()
+            && self.since_rejection >= self.hold_off
+        {
+            for id in self.identifiers.iter_mut() {
+                let r = if self.forced == Degradation::Identification {
+                    Err(EstimationError::Diverged)
+                } else {
+                    id.update::<M, NX, NU, NP>(&x_hat, &self.u_prev, &p_obs)
+                        .map(|_| ())
+                };
+                if let Err(e) = r {
+                    self.degrade(Degradation::Identification, e);
+                    break;
+                }
+            }
+        } else {
+            // The regression's previous sample (its midpoint, the filtered difference) is from
+            // before the pause: forget it, so that the next update starts afresh.
+            self.identifiers.iter_mut().for_each(Identifier::restart);
+        }
+        self.forced = Degradation::None;
         // Line 12: injection, clamped.
         let mut p = self.prior;
-        match self.injection {
-            Injection::Identified => {
+        match (self.degradation, self.injection) {
+            (Degradation::None, Injection::Identified) => {
                 for id in &self.identifiers {
                     id.write_into(&mut p);
                 }
             }
-            Injection::DisturbanceOnly => {
+            (Degradation::Observer, _) => {}
+            (_, Injection::DisturbanceOnly) => {
                 let w = self.observer.disturbance();
                 for (i, &slot) in self.observer.config().disturbance_slots.iter().enumerate() {
                     p[slot] = w[i];
+                }
+            }
+            (Degradation::Identification, Injection::Identified) => {
+                for id in &self.identifiers {
+                    let g = id.group();
+                    let reference = g.slots[g.reference];
+                    // The regression fails only where ∂f/∂p_ref vanishes: then the prior alone.
+                    if let Ok((phi, y)) =
+                        g.regression::<M, NX, NU, NP>(&x_hat, &self.u_prev, &p_obs)
+                    {
+                        let mut d = y;
+                        for (j, &s) in g.slots.iter().enumerate() {
+                            if j != g.reference {
+                                d -= phi[j] * self.prior[s];
+                            }
+                        }
+                        p[reference] = d;
+                    }
                 }
             }
         }
@@ -223,12 +407,18 @@ where
             clamped[i] = c != p[i];
             p[i] = c;
         }
+        self.p_last = p;
         // Line 13: MPC from the estimate.
+        let skip = core::mem::take(&mut self.skip_solve);
         let stats = match self.mode {
             SolveMode::Sqp => {
                 self.solver.set_params_all(&p)?;
                 self.solver.set_x0(&x_hat)?;
-                let s = self.solver.solve();
+                let s = if skip {
+                    Self::no_time()
+                } else {
+                    self.solver.solve()
+                };
                 self.u_prev = *self.solver.first_control();
                 self.solver.shift();
                 s
@@ -237,7 +427,11 @@ where
                 // The QP was prepared with the previous period's estimate (as in acados' RTI,
                 // the preparation cannot wait for the measurement); the new one goes into the
                 // slots for the next preparation.
-                let s = self.solver.feedback(&x_hat)?;
+                let s = if skip {
+                    Self::no_time()
+                } else {
+                    self.solver.feedback(&x_hat)?
+                };
                 self.u_prev = *self.solver.first_control();
                 self.solver.shift();
                 self.solver.set_params_all(&p)?;
@@ -249,7 +443,75 @@ where
             params: p,
             clamped,
             stats,
+            degradation: self.degradation,
         })
+    }
+
+    /// The statistics of a solve that was not run because its time budget was gone.
+    fn no_time() -> SolveStats {
+        let mut s = SolveStats::new();
+        s.status = SqpStatus::TimeLimit;
+        s
+    }
+
+    /// The initial state without an observer's estimate: the measured components of `z`, the
+    /// others (all of them without a measurement) predicted by the prediction model from the
+    /// last period's initial state, with its slots and the applied control.
+    fn measured_state(&self, z: Option<&SVector<f64, NZ>>) -> SVector<f64, NX> {
+        let mut x = rk4_step::<M, NX, NU, NP>(
+            &self.x_last,
+            &self.u_prev,
+            &self.p_last,
+            self.solver.dt(),
+            M::SUBSTEPS.max(1),
+        );
+        if !x.iter().all(|v| v.is_finite()) {
+            x = self.x_last;
+        }
+        if let Some(z) = z {
+            for (i, &s) in self.observer.config().measured.iter().enumerate() {
+                x[s] = z[i];
+            }
+        }
+        x
+    }
+
+    fn degrade(&mut self, to: Degradation, e: EstimationError) {
+        if to > self.degradation {
+            self.degradation = to;
+            self.failure = Some(e);
+        }
+    }
+
+    /// The identifiers wait `periods` periods after a measurement the observer rejected before
+    /// they learn again (module docs, "Suspect data"; 0: no wait).
+    pub fn set_identification_hold_off(&mut self, periods: usize) {
+        self.hold_off = periods;
+    }
+
+    /// Which estimators are still in use (module docs, "Degraded operation").
+    pub fn degradation(&self) -> Degradation {
+        self.degradation
+    }
+
+    /// The estimator's error that caused the current degradation.
+    pub fn failure(&self) -> Option<&EstimationError> {
+        self.failure.as_ref()
+    }
+
+    /// Fault injection, for tests of the degraded paths: at the next [`AdaptiveMpc::step`] the
+    /// observer (`Degradation::Observer`) or the first identifier
+    /// (`Degradation::Identification`) fails with [`EstimationError::Diverged`] instead of
+    /// running. `Degradation::None` injects nothing.
+    pub fn fail_estimator_once(&mut self, which: Degradation) {
+        self.forced = which;
+    }
+
+    /// Fault injection, for tests of a controller's fallback: the next [`AdaptiveMpc::step`]
+    /// runs no solve, as if its time budget had been zero: the status is
+    /// [`SqpStatus::TimeLimit`] and the iterate is the previous plan, shifted as usual.
+    pub fn skip_next_solve(&mut self) {
+        self.skip_solve = true;
     }
 
     /// RTI preparation for the next period (linearisation and QP at the shifted guess, with the

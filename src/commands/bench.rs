@@ -21,22 +21,40 @@ use crate::experiments::cost::BENCH_PROBLEM;
 use oc_runtime::sqp::{SolverConfig, SqpError};
 use serde::Serialize;
 
-/// Counts heap allocations of the whole program, so the benchmark can report them per step.
+/// Counts heap allocations of the whole program, so the benchmark can report them per step,
+/// and of each thread ([`thread_allocations`], for the tests: the test harness allocates on its
+/// own threads while a test runs, which the program-wide count would pick up at random).
 pub struct CountingAllocator;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    // `try_with`: the slot may already be gone while the thread is being torn down.
+    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// Allocations made so far on the calling thread.
+#[cfg(test)]
+pub fn thread_allocations() -> usize {
+    THREAD_ALLOCATIONS.with(std::cell::Cell::get)
+}
+
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }

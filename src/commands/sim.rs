@@ -2,7 +2,8 @@
 //!
 //! `oc sim lemniscate` compares the controllers on the lemniscate with 10 N disturbances;
 //! `oc sim training` identifies the hydrodynamics on the 40 s training trajectory with RLS-FF
-//! and RLS-VFF. Each run writes a folder (CSV logs, `summary.json`, SVG figures) and prints a
+//! and RLS-VFF; `oc sim faults` runs the controllers through a set of faults (outliers, dropout,
+//! a failed thruster, a force step, a payload, a solver outage). Each run writes a folder (CSV logs, `summary.json`, SVG figures) and prints a
 //! table; `--json` prints the summary on standard output instead.
 
 use std::path::PathBuf;
@@ -10,9 +11,12 @@ use std::path::PathBuf;
 use oc_runtime::adaptive::SolveMode;
 use oc_runtime::qp::QpBackend;
 
+use crate::experiments::controllers::SolverOutage;
 use crate::experiments::controllers::{Acceleration, AmpcStart, Estimator, Kind, MpcSettings};
 use crate::experiments::cost::{table_ii_cost, InputUnits, TABLE_II_HORIZON};
+use crate::experiments::faults::{self, Faults};
 use crate::experiments::{lemniscate, logs, training, Scenario};
+use oc_runtime::sim::{Dropout, ForceStep, OutlierBurst, ThrusterFailure};
 
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
@@ -78,6 +82,148 @@ pub struct Common {
     pub json: bool,
 }
 
+/// Faults of a lemniscate run (docs/experiments.md, "Faults"); each is off unless its start
+/// time is given, and any combination may be given. Times are seconds from the start of the run.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct FaultArgs {
+    /// A burst of absurd sensor samples from this time: each sample of the burst has one
+    /// component (seeded by --seed) offset by ±--outlier-size.
+    #[arg(long, value_name = "T")]
+    pub outliers: Option<f64>,
+    /// Length of the outlier burst (s).
+    #[arg(long, default_value_t = faults::OUTLIER_DURATION, value_name = "S")]
+    pub outlier_duration: f64,
+    /// Size of an outlier (m, rad, m/s or rad/s, whichever component it hits).
+    #[arg(long, default_value_t = faults::OUTLIER_SIZE, value_name = "SIZE")]
+    pub outlier_size: f64,
+    /// A sensor dropout from this time: no new measurement, the controllers get the last one
+    /// (the observers of mpc_eaob and ampc only predict).
+    #[arg(long, value_name = "T")]
+    pub dropout: Option<f64>,
+    /// Length of the dropout (s).
+    #[arg(long, default_value_t = faults::DROPOUT_DURATION, value_name = "S")]
+    pub dropout_duration: f64,
+    /// A thruster stuck at zero thrust from this time (which one: --failed-thruster).
+    #[arg(long, value_name = "T")]
+    pub thruster_failure: Option<f64>,
+    /// The thruster that fails (0-5, the columns of the allocation matrix; 0-3 horizontal,
+    /// 4-5 vertical). A vertical one cannot be allocated around with --allocator-knows.
+    #[arg(long, default_value_t = faults::FAILED_THRUSTER, value_name = "I")]
+    pub failed_thruster: usize,
+    /// The allocator is told of the thruster failure and allocates over the other five from
+    /// then on (otherwise it keeps commanding the dead thruster).
+    #[arg(long)]
+    pub allocator_knows: bool,
+    /// A step of the inertial force from this time (size: --step-force).
+    #[arg(long, value_name = "T")]
+    pub disturbance_step: Option<f64>,
+    /// The force step along each of NED x, y and z (N), on top of --disturbance.
+    #[arg(long, default_value_t = faults::STEP_FORCE, value_name = "N")]
+    pub step_force: f64,
+    /// A payload picked up at this time: --payload-mass more inertia in surge, sway and heave
+    /// and --payload-drag more quadratic damping in every DOF, neutrally buoyant.
+    #[arg(long, value_name = "T")]
+    pub payload: Option<f64>,
+    /// Payload mass (kg).
+    #[arg(long, default_value_t = faults::PAYLOAD.0, value_name = "KG")]
+    pub payload_mass: f64,
+    /// Added quadratic damping as a fraction of the plant's (0.5: +50 %).
+    #[arg(long, default_value_t = faults::PAYLOAD.1, value_name = "FRACTION")]
+    pub payload_drag: f64,
+    /// The MPCs' solvers get no time from this time: every solve ends with a time limit and
+    /// the controllers fall back (shifted plan, then zero thrust).
+    #[arg(long, value_name = "T")]
+    pub solver_outage: Option<f64>,
+    /// Length of the solver outage (s).
+    #[arg(long, default_value_t = faults::OUTAGE_DURATION, value_name = "S")]
+    pub outage_duration: f64,
+}
+
+impl FaultArgs {
+    /// The faults asked for, checked.
+    pub fn faults(&self) -> Result<Faults, String> {
+        let time = |name: &str, v: Option<f64>| -> Result<Option<f64>, String> {
+            match v {
+                Some(t) if !(t.is_finite() && t >= 0.0) => {
+                    Err(format!("--{name} must be a time >= 0 (s)"))
+                }
+                v => Ok(v),
+            }
+        };
+        if !self.outlier_size.is_finite() {
+            return Err("--outlier-size must be finite".into());
+        }
+        if !self.step_force.is_finite() {
+            return Err("--step-force must be finite".into());
+        }
+        if !(self.payload_mass.is_finite() && self.payload_mass >= 0.0) {
+            return Err("--payload-mass must be >= 0 (kg)".into());
+        }
+        if !(self.payload_drag.is_finite() && self.payload_drag >= 0.0) {
+            return Err("--payload-drag must be >= 0 (a fraction of the plant's damping)".into());
+        }
+        if self.failed_thruster >= oc_runtime::sim::N_THRUSTERS {
+            return Err("--failed-thruster must be 0-5".into());
+        }
+        // A fault of a start time and a length, if its start was given.
+        let window = |name: &str, start: Option<f64>, length_name: &str, length: f64| match time(
+            name, start,
+        )? {
+            Some(start) => Ok(Some((start, non_negative_length(length_name, length)?))),
+            None => Ok::<_, String>(None),
+        };
+        Ok(Faults {
+            outliers: window(
+                "outliers",
+                self.outliers,
+                "outlier-duration",
+                self.outlier_duration,
+            )?
+            .map(|(start, duration)| OutlierBurst {
+                start,
+                duration,
+                magnitude: self.outlier_size,
+            }),
+            dropout: window(
+                "dropout",
+                self.dropout,
+                "dropout-duration",
+                self.dropout_duration,
+            )?
+            .map(|(start, duration)| Dropout { start, duration }),
+            thruster: time("thruster-failure", self.thruster_failure)?.map(|start| {
+                ThrusterFailure {
+                    start,
+                    thruster: self.failed_thruster,
+                    known: self.allocator_knows,
+                }
+            }),
+            step: time("disturbance-step", self.disturbance_step)?.map(|start| ForceStep {
+                start,
+                force_ned: [self.step_force; 3],
+            }),
+            payload: time("payload", self.payload)?
+                .map(|start| faults::payload(start, self.payload_mass, self.payload_drag)),
+            solver_outage: window(
+                "solver-outage",
+                self.solver_outage,
+                "outage-duration",
+                self.outage_duration,
+            )?
+            .map(|(start, duration)| SolverOutage { start, duration }),
+        })
+    }
+}
+
+/// A length of time given as option `--name` (s, finite and >= 0).
+fn non_negative_length(name: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("--{name} must be >= 0 (s)"))
+    }
+}
+
 /// Solve mode per control period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Mode {
@@ -97,6 +243,32 @@ pub enum Experiment {
         /// Controllers to run, in order.
         #[arg(long, value_enum, value_delimiter = ',', default_values_t = Kind::ALL.to_vec())]
         controllers: Vec<Kind>,
+        #[command(flatten)]
+        faults: FaultArgs,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// The lemniscate under a documented set of faults (docs/experiments.md, "Faults"), every
+    /// controller in each: none (the baseline), outliers (a 1 s burst of ±1000 samples),
+    /// dropout (2 s without measurements), outliers_dropout (both, 10 s apart),
+    /// thruster_unknown and thruster_known (T0 dead; the allocator not told / told),
+    /// disturbance_step (+5 N along NED x, y, z), payload (+2 kg, +50 % quadratic damping),
+    /// solver_outage (4 s without solves), all (everything, one after the other). Prints per
+    /// scenario and controller the position RMSE (whole run, before, after and 10 s after the
+    /// fault), fallbacks, observer rejections, estimator failures, whether the run completed
+    /// and the largest command, and the goals; writes `faults.csv`, `summary.json` and
+    /// per scenario `<scenario>/<controller>.csv` and `<scenario>/errors.svg`. The adaptive MPC
+    /// is trained once (without faults) and starts every scenario from that training.
+    Faults {
+        /// Scenarios to run, in order.
+        #[arg(long, value_delimiter = ',', default_values_t = faults::SCENARIOS.map(String::from).to_vec())]
+        scenarios: Vec<String>,
+        /// Controllers to run, in order.
+        #[arg(long, value_enum, value_delimiter = ',', default_values_t = Kind::ALL.to_vec())]
+        controllers: Vec<Kind>,
+        /// When the faults start (s); the combined scenarios place their later faults after it.
+        #[arg(long, default_value_t = faults::FAULT_TIME)]
+        fault_time: f64,
         #[command(flatten)]
         common: Common,
     },
@@ -155,6 +327,7 @@ impl Common {
                 ..MpcSettings::default()
             },
             duration: self.duration,
+            faults: Faults::none(),
         })
     }
 }
@@ -164,6 +337,7 @@ pub fn default_args() -> Args {
     Args {
         experiment: Experiment::Lemniscate {
             controllers: Kind::ALL.to_vec(),
+            faults: FaultArgs::default(),
             common: Common {
                 disturbance: None,
                 periodic: 0.0,
@@ -191,8 +365,15 @@ pub fn run(args: &Args) -> Result<(), String> {
     match &args.experiment {
         Experiment::Lemniscate {
             controllers,
+            faults,
             common,
-        } => lemniscate(controllers, common),
+        } => lemniscate(controllers, faults, common),
+        Experiment::Faults {
+            scenarios,
+            controllers,
+            fault_time,
+            common,
+        } => fault_scenarios(scenarios, controllers, *fault_time, common),
         Experiment::Training { common } => training(common),
     }
 }
@@ -265,11 +446,14 @@ fn human_bytes(b: f64) -> String {
     format!("{v:.1} {}", units[i])
 }
 
-fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
+fn lemniscate(kinds: &[Kind], faults: &FaultArgs, common: &Common) -> Result<(), String> {
     if kinds.is_empty() {
         return Err("--controllers: name at least one controller".into());
     }
-    let scenario = common.scenario(10.0)?;
+    let scenario = Scenario {
+        faults: faults.faults()?,
+        ..common.scenario(10.0)?
+    };
     if let Some(d) = scenario.duration {
         check_duration_fits(d, scenario.mpc.dt, kinds.len())?;
     }
@@ -291,6 +475,70 @@ fn lemniscate(kinds: &[Kind], common: &Common) -> Result<(), String> {
     let table = logs::lemniscate_table(&summary);
     report(common, "runs/lemniscate", &summary, table, |dir| {
         logs::write_lemniscate(dir, &summary, &runs)
+    })
+}
+
+fn fault_scenarios(
+    names: &[String],
+    kinds: &[Kind],
+    fault_time: f64,
+    common: &Common,
+) -> Result<(), String> {
+    if kinds.is_empty() || names.is_empty() {
+        return Err("--controllers, --scenarios: name at least one".into());
+    }
+    if !(fault_time.is_finite() && fault_time >= 0.0) {
+        return Err("--fault-time must be a time >= 0 (s)".into());
+    }
+    if let Some(n) = names
+        .iter()
+        .find(|n| !faults::SCENARIOS.contains(&n.as_str()))
+    {
+        return Err(format!(
+            "--scenarios: unknown scenario `{n}` (one of {})",
+            faults::SCENARIOS.join(", ")
+        ));
+    }
+    let scenario = common.scenario(10.0)?;
+    if let Some(d) = scenario.duration {
+        check_duration_fits(d, scenario.mpc.dt, kinds.len())?;
+    }
+    eprintln!(
+        "faults on the lemniscate, {}: {} scenarios × {} controllers",
+        scenario.setup().describe(),
+        names.len(),
+        kinds.len()
+    );
+    let out = (!common.no_files).then(|| {
+        common
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs/faults"))
+    });
+    let summary = faults::run(
+        names,
+        kinds,
+        &scenario,
+        fault_time,
+        |sc, k, r| match r {
+            Ok(r) => eprintln!(
+                "  {sc:<17} {:<9} {:.1} s in {:.1} s: position RMSE {:.3} m",
+                k.name(),
+                r.run.log.len() as f64 * scenario.mpc.dt,
+                r.wall_s,
+                r.run.metrics.rmse_position_m
+            ),
+            Err(e) => eprintln!("  {sc:<17} {:<9} did not complete: {e}", k.name()),
+        },
+        |sc, runs| match &out {
+            Some(dir) => logs::write_fault_runs(&dir.join(sc), sc, runs)
+                .map_err(|e| format!("writing {}: {e}", dir.join(sc).display())),
+            None => Ok(()),
+        },
+    )?;
+    let table = faults::table(&summary);
+    report(common, "runs/faults", &summary, table, |dir| {
+        logs::write_faults(dir, &summary)
     })
 }
 

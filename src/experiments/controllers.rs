@@ -14,25 +14,35 @@
 //! wrench. The first period runs a full SQP from rest (every controller starts from a converged
 //! plan); after that either one real-time iteration per period (default: feedback, shift, set the
 //! next period's references and slots, prepare) or a full SQP warm started by the shift.
+//!
+//! A failed solve does not end the run: the controller applies the shifted previous plan, then
+//! the safe input ([`super::fallback`]), and counts it; the next period starts its solver from a
+//! cold start at the current state. Without a measurement (a dropout) an
+//! MPC starts from its own prediction. A failed estimator degrades the adaptive
+//! MPC and MPC + EAOB to what is left (`oc_runtime::adaptive`, "Degraded operation"), recorded
+//! with its time ([`DegradationEvent`]).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
 
 use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
-use oc_runtime::adaptive::{AdaptiveMpc, Injection, SlotLimits, SolveMode};
+use oc_runtime::adaptive::{AdaptiveMpc, Degradation, Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
     bluerov2_groups, observer_config_for_groups, AccelerationSource, Eaob, EaobConfig, Identifier,
     Rls, RlsSettings, VffSettings,
 };
+use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
 use oc_runtime::qp::QpBackend;
 use oc_runtime::sim::{
     ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
 };
-use oc_runtime::sqp::{SolveStats, SolverConfig};
+use oc_runtime::sqp::{SolveStats, SolverConfig, SqpStatus};
+use serde::Serialize;
 
 use super::cost::{table_ii_cost, InputUnits, MpcCost, TABLE_II_DT, TABLE_II_HORIZON};
+use super::fallback::{Fallback, FallbackStats};
 use super::truth;
 
 /// The adaptive controller's type: observer on `[x; w]` (4 disturbance states, all 12 states
@@ -200,8 +210,15 @@ pub enum ObserverModel {
     Prior,
 }
 
+/// How long the identifiers wait after a measurement the observer rejected (s): a burst of
+/// glitches lasts about that long, and the samples of a burst that pass the gate (an angle's
+/// glitch of 1000 rad wraps to 0.97 rad, `d²` ≈ 3e5, inside the gate) would otherwise teach
+/// the identification nonsense (measured with `oc sim lemniscate --outliers 20`: the surge
+/// damping estimate went from −11 to −59 and the adaptive MPC's RMSE from 0.035 to 0.136 m).
+pub const IDENTIFICATION_HOLD_OFF_S: f64 = 1.0;
+
 /// Innovation gate of the experiments' observer (`d²`, see [`observer`]).
-pub const OBSERVER_GATE: f64 = 1e8;
+pub const OBSERVER_GATE: f64 = 1e5;
 
 /// The observer: every state measured, the groups' external-force slots as disturbance states.
 pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
@@ -219,8 +236,12 @@ pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
     // max 164 without sensor noise; median 506, max 3000 with `--noise`; max 4000 with
     // `--noise --current --periodic 5`; ≈ 2e4 throughout with `--disturbance 1000`, where a
     // gate of 1e4 rejected the transient and the training observer then diverged at 2.4 s),
-    // so the χ² gate of 33 would reject most measurements. The gate sits far above all of
-    // those, where it still rejects an absurd sample (a DVL glitch of 1e10 m/s has d² ≈ 1e23).
+    // so the χ² gate of 33 would reject most measurements. The gate sits five times above all
+    // of those, where it rejects absurd samples (a DVL glitch of 1e10 m/s has d² ≈ 1e23, one of
+    // 1000 m/s ≈ 3e11) and most angle glitches, which wrap into (−π, π]: a glitch of 1000 rad
+    // is one of 0.97 rad, d² ≈ 3e5. An earlier gate of 1e8 let those through: `oc sim faults`,
+    // scenario `outliers`, measured 5 of 20 glitches accepted and the adaptive MPC at 0.299 m
+    // against 0.075 m with 1e5 (2 accepted); the other runs above are unchanged by it.
     cfg.gate = OBSERVER_GATE;
     Observer::new(cfg).map_err(config_error)
 }
@@ -420,6 +441,62 @@ pub struct EstimateLog {
     pub rls: Option<[oc_runtime::estimation::RlsStats; 4]>,
 }
 
+/// An estimator's failure that degraded a controller (`oc_runtime::adaptive::Degradation`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DegradationEvent {
+    /// What the controller runs without from then on (`identification`: MPC + EAOB;
+    /// `observer`: standard MPC).
+    pub lost: &'static str,
+    /// When (s).
+    pub t: f64,
+    /// The estimator's error.
+    pub error: String,
+}
+
+/// What the report reads from a controller after its run.
+#[derive(Debug, Clone, Default)]
+pub struct Records {
+    /// How often each solver status occurred (MPC variants).
+    pub status_counts: BTreeMap<String, usize>,
+    /// Slots and λ (adaptive variants).
+    pub estimates: EstimateLog,
+    /// Failed solves and what was applied instead (MPC variants).
+    pub fallbacks: Option<FallbackStats>,
+    /// Estimator failures and what the controller lost (adaptive variants).
+    pub degradations: Vec<DegradationEvent>,
+}
+
+/// The status names counted (`SqpStatus::name`), and `error` for a solver call that returned
+/// an error: a fixed table, so that counting never allocates.
+const STATUS_NAMES: [&str; 9] = [
+    "converged",
+    "acceptable",
+    "rti_step",
+    "max_iterations",
+    "time_limit",
+    "qp_failure",
+    "line_search_failed",
+    "non_finite_iterate",
+    "error",
+];
+
+/// A window of time `[start, start + duration)` in which the controller's solver gets no time:
+/// every solve ends before it starts, with `SqpStatus::TimeLimit` (a stalled computer; the
+/// forced failure of the fallback's tests and of `--solver-outage`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SolverOutage {
+    /// Start (s).
+    pub start: f64,
+    /// Length (s).
+    pub duration: f64,
+}
+
+impl SolverOutage {
+    fn contains(&self, t: f64) -> bool {
+        t + 1e-9 >= self.start && t + 1e-9 < self.start + self.duration
+    }
+}
+
 /// An MPC variant in the closed loop.
 pub struct MpcController {
     kind: Kind,
@@ -427,11 +504,25 @@ pub struct MpcController {
     engine: Engine,
     /// The force disturbance the oracle is told about.
     oracle: Option<Disturbance>,
+    /// The payload the oracle is told about.
+    oracle_payload: Option<oc_runtime::sim::Payload>,
     started: bool,
     delivered: DeliveredWrench,
-    status_counts: BTreeMap<String, usize>,
+    status_counts: [usize; STATUS_NAMES.len()],
     estimates: EstimateLog,
     y_ref: SVector<f64, NY>,
+    fallback: Fallback<NU>,
+    outage: Option<SolverOutage>,
+    degradation: Degradation,
+    degradations: Vec<DegradationEvent>,
+    /// Periods run.
+    periods: usize,
+    /// The last period's solve failed: start this one from scratch (module docs).
+    restart: bool,
+    /// The initial state of the last period and the wrench delivered in it (the standard
+    /// MPC's prediction without a measurement starts from them).
+    x_last: SVector<f64, NX>,
+    u_applied: SVector<f64, NU>,
 }
 
 impl MpcController {
@@ -490,7 +581,11 @@ impl MpcController {
                     settings.mode,
                 )
                 .map_err(config_error)?;
-                Engine::Adaptive(Box::new(a))
+                let mut a = Box::new(a);
+                a.set_identification_hold_off(
+                    (IDENTIFICATION_HOLD_OFF_S / settings.dt).round() as usize
+                );
+                Engine::Adaptive(a)
             }
         };
         // Reserved for the run's periods up to an hour; longer runs grow the log as they go.
@@ -514,15 +609,70 @@ impl MpcController {
                 Kind::Oracle => Some(Disturbance::new(*disturbance)?),
                 _ => None,
             },
+            oracle_payload: None,
             started: false,
             delivered: DeliveredWrench::new(
                 oc_runtime::sim::ThrusterConfig::bluerov2().time_constant,
                 settings.dt,
             ),
-            status_counts: BTreeMap::new(),
+            status_counts: [0; STATUS_NAMES.len()],
             estimates,
             y_ref: SVector::zeros(),
+            fallback: Fallback::new(settings.horizon),
+            outage: None,
+            degradation: Degradation::None,
+            degradations: Vec::with_capacity(2),
+            periods: 0,
+            restart: false,
+            x_last: SVector::zeros(),
+            u_applied: SVector::zeros(),
         })
+    }
+
+    /// The controller's solver gets no time in `outage` (a forced failure).
+    pub fn with_solver_outage(mut self, outage: Option<SolverOutage>) -> Self {
+        self.outage = outage;
+        self
+    }
+
+    /// The oracle is also told about `payload` (the plant's truth includes it from its time).
+    pub fn with_payload(mut self, payload: Option<oc_runtime::sim::Payload>) -> Self {
+        self.oracle_payload = payload;
+        self
+    }
+
+    /// Fault injection for tests: at the next period the adaptive controller's observer
+    /// (`Degradation::Observer`) or an identifier (`Degradation::Identification`) fails.
+    #[cfg(test)]
+    pub fn fail_estimator_once(&mut self, which: Degradation) {
+        if let Engine::Adaptive(a) = &mut self.engine {
+            a.fail_estimator_once(which);
+        }
+    }
+
+    /// The solver's controls for the coming periods (its plan, shifted to the next period).
+    #[cfg(test)]
+    pub fn planned(&self) -> Vec<[f64; 4]> {
+        let s = match &self.engine {
+            Engine::Plain(s) => s.as_ref(),
+            Engine::Adaptive(a) => a.solver(),
+        };
+        s.controls()
+            .iter()
+            .map(|u| [u[0], u[1], u[2], u[3]])
+            .collect()
+    }
+
+    /// The fallbacks so far.
+    #[cfg(test)]
+    pub fn fallbacks(&self) -> &FallbackStats {
+        self.fallback.stats()
+    }
+
+    /// The degradations so far.
+    #[cfg(test)]
+    pub fn degradations(&self) -> &[DegradationEvent] {
+        &self.degradations
     }
 
     fn set_references(
@@ -547,32 +697,233 @@ impl MpcController {
         Ok(())
     }
 
-    fn count(&mut self, stats: &SolveStats) {
-        let name = stats.status.name();
-        match self.status_counts.get_mut(name) {
-            Some(c) => *c += 1,
-            None => {
-                self.status_counts.insert(name.to_string(), 1);
-            }
+    fn count(&mut self, name: &str) {
+        if let Some(i) = STATUS_NAMES.iter().position(|n| *n == name) {
+            self.status_counts[i] += 1;
         }
     }
 
-    fn failure(&self, t: f64, e: impl std::fmt::Display) -> SimError {
-        SimError::Controller {
-            name: self.kind.name().to_string(),
-            t,
-            message: e.to_string(),
+    /// One period: the solve (or the fallback) from the measurement `z`, or with none (a
+    /// dropout) from the held sample `x_held`.
+    fn period(
+        &mut self,
+        t: f64,
+        z: Option<&[f64; 12]>,
+        x_held: &[f64; 12],
+        reference: &dyn Trajectory,
+    ) -> Result<ControlOutput, SimError> {
+        let start = Instant::now();
+        let skip = self.outage.is_some_and(|o| o.contains(t));
+        let solved = self.solve(t, z, x_held, reference, skip);
+        self.started = true;
+        self.periods += 1;
+        self.restart = !matches!(solved, Ok((_, Some(_))));
+        // A period whose solver call failed logged no estimate: the last one holds (one row per
+        // period, as the closed loop's log).
+        if matches!(self.engine, Engine::Adaptive(_)) && self.estimates.params.len() < self.periods
+        {
+            let p = self
+                .estimates
+                .params
+                .last()
+                .copied()
+                .unwrap_or(Model::PARAM_DEFAULTS);
+            let l = self.estimates.lambda.last().copied().unwrap_or([1.0; 4]);
+            self.estimates.params.push(p);
+            self.estimates.lambda.push(l);
         }
+        let (status, u) = match solved {
+            Ok((stats, u)) => (stats.status.name(), u),
+            Err(_) => ("error", None),
+        };
+        self.count(status);
+        let wrench = match u {
+            Some(u) => u,
+            None => self.fallback.fall_back(),
+        };
+        Ok(ControlOutput {
+            wrench,
+            solve_ms: Some(start.elapsed().as_secs_f64() * 1e3),
+            solver_failed: u.is_none(),
+        })
+    }
+
+    /// The solve of one period: its statistics and, if it is usable (a usable status and a
+    /// finite control), its first control; the plan of a usable solve is kept for the fallback.
+    /// `skip`: the solve gets no time.
+    fn solve(
+        &mut self,
+        t: f64,
+        z: Option<&[f64; 12]>,
+        x_held: &[f64; 12],
+        reference: &dyn Trajectory,
+        skip: bool,
+    ) -> Result<(SolveStats, Option<[f64; 4]>), SimError> {
+        let dt = self.settings.dt;
+        // After a failed solve the solver's guess may be what made it fail (a plan from an
+        // absurd sample, with velocities whose damping overflows): the next solve starts from a
+        // cold start at the current state — in RTI one iteration from there, as cheap as any
+        // other period (a full SQP each time would take seconds per period when the solves
+        // keep failing, e.g. under a force the thrusters cannot hold).
+        let restart = self.restart && !skip && self.started;
+        let first = !self.started;
+        let rti = self.settings.mode == SolveMode::Rti;
+        let mut y_ref = self.y_ref;
+        let name = self.kind.name();
+        // Failures from here on happen while running: reported with the time and the
+        // controller, not as configuration.
+        let fail = |e: &dyn std::fmt::Display| runtime_error(name, t, e);
+        let payload = self.oracle_payload;
+        let (stats, usable) = match &mut self.engine {
+            Engine::Plain(s) => {
+                // Without a measurement the MPC starts from its own prediction (its model with
+                // the slots of the last period, from the last initial state with the delivered
+                // wrench), not from the held, outdated sample.
+                let x = match z {
+                    Some(z) => SVector::<f64, NX>::from_column_slice(z),
+                    None if self.started => {
+                        let p = *s.ocp().params(0);
+                        let x = rk4_step::<Model, NX, NU, NP>(
+                            &self.x_last,
+                            &self.u_applied,
+                            &p,
+                            dt,
+                            Model::SUBSTEPS.max(1),
+                        );
+                        if x.iter().all(|v| v.is_finite()) {
+                            x
+                        } else {
+                            self.x_last
+                        }
+                    }
+                    None => SVector::<f64, NX>::from_column_slice(x_held),
+                };
+                self.x_last = x;
+                // The oracle's slots: the truth now before a solve from scratch; in RTI, the truth
+                // of the next period (at the current attitude) goes into the preparation below.
+                let truth_at = |d: &Disturbance, t: f64| {
+                    let on = payload.filter(|p| p.active(t));
+                    truth::slots_with_payload(x_held, &d.force_ned(t), on.as_ref())
+                };
+                if first || !rti {
+                    if let Some(d) = &self.oracle {
+                        s.set_params_all(&truth_at(d, t)).map_err(|e| fail(&e))?;
+                    }
+                    Self::set_references(name, s, &mut y_ref, t, reference)?;
+                }
+                if restart {
+                    s.set_x0(&x).map_err(|e| fail(&e))?;
+                    s.cold_start();
+                }
+                let stats = if skip {
+                    let mut st = *s.stats();
+                    st.status = SqpStatus::TimeLimit;
+                    st
+                } else if first || !rti {
+                    s.set_x0(&x).map_err(|e| fail(&e))?;
+                    s.solve()
+                } else {
+                    s.feedback(&x).map_err(|e| fail(&e))?
+                };
+                let usable = usable(&stats, s.first_control());
+                if usable.is_some() {
+                    self.fallback.accept(&s.controls()[1..]);
+                }
+                s.shift();
+                if rti {
+                    if let Some(d) = &self.oracle {
+                        s.set_params_all(&truth_at(d, t + dt))
+                            .map_err(|e| fail(&e))?;
+                    }
+                    Self::set_references(name, s, &mut y_ref, t + dt, reference)?;
+                    s.prepare();
+                }
+                (stats, usable)
+            }
+            Engine::Adaptive(a) => {
+                let x = SVector::<f64, NX>::from_column_slice(x_held);
+                if first || !rti {
+                    Self::set_references(name, a.solver_mut(), &mut y_ref, t, reference)?;
+                }
+                if restart {
+                    // From the estimate of the last period (the measurement may be absurd).
+                    let seed = if a.degradation() < Degradation::Observer {
+                        a.observer().state()
+                    } else {
+                        x
+                    };
+                    let s = a.solver_mut();
+                    s.set_x0(&seed).map_err(|e| fail(&e))?;
+                    s.cold_start();
+                } else if first {
+                    // A converged plan to start from, as for the other MPCs.
+                    a.initialise(&x).map_err(|e| fail(&e))?;
+                    a.solver_mut().solve();
+                }
+                if skip {
+                    a.skip_next_solve();
+                }
+                let zv = z.map(|z| SVector::<f64, NX>::from_column_slice(z));
+                let step = match a.step(zv.as_ref()) {
+                    // A non-finite sample is rejected unchanged: the period goes on as a
+                    // dropout (prediction only).
+                    Err(oc_runtime::adaptive::AdaptiveError::Estimation(_)) => a.step(None),
+                    r => r,
+                }
+                .map_err(|e| fail(&e))?;
+                if step.degradation > self.degradation {
+                    self.degradation = step.degradation;
+                    self.degradations.push(DegradationEvent {
+                        lost: step.degradation.name(),
+                        t,
+                        error: a.failure().map(|e| e.to_string()).unwrap_or_default(),
+                    });
+                }
+                let usable = usable(&step.stats, &step.u);
+                if usable.is_some() {
+                    // The step has shifted the solver: its stages are the coming periods'.
+                    let n = a.solver().horizon();
+                    self.fallback.accept(&a.solver().controls()[..n - 1]);
+                }
+                if rti {
+                    Self::set_references(name, a.solver_mut(), &mut y_ref, t + dt, reference)?;
+                    a.prepare();
+                }
+                self.estimates.params.push(step.params.into());
+                self.estimates
+                    .lambda
+                    .push(core::array::from_fn(|g| a.identifiers()[g].rls().lambda()));
+                self.estimates.observer = Some(*a.observer().stats());
+                self.estimates.rls =
+                    Some(core::array::from_fn(|g| *a.identifiers()[g].rls().stats()));
+                (step.stats, usable)
+            }
+        };
+        self.y_ref = y_ref;
+        Ok((stats, usable))
     }
 }
 
+/// The first control of a solve if the solve can be used: a usable status and finite numbers.
+fn usable(stats: &SolveStats, u: &SVector<f64, NU>) -> Option<[f64; 4]> {
+    (stats.status.is_usable() && u.iter().all(|v| v.is_finite())).then(|| [u[0], u[1], u[2], u[3]])
+}
+
 impl super::ControllerBox for MpcController {
-    /// The status counts and the estimate log, handed over (they are left empty).
-    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
-        (
-            std::mem::take(&mut self.status_counts),
-            std::mem::take(&mut self.estimates),
-        )
+    /// The status counts, the estimate log, the fallbacks and the degradations, handed over
+    /// (the counts are left as they are, the logs empty).
+    fn take_records(&mut self) -> Records {
+        Records {
+            status_counts: STATUS_NAMES
+                .iter()
+                .zip(self.status_counts)
+                .filter(|(_, c)| *c > 0)
+                .map(|(n, c)| (n.to_string(), c))
+                .collect(),
+            estimates: std::mem::take(&mut self.estimates),
+            fallbacks: Some(*self.fallback.stats()),
+            degradations: std::mem::take(&mut self.degradations),
+        }
     }
 
     fn mpc_settings(&self) -> Option<&MpcSettings> {
@@ -591,88 +942,26 @@ impl Controller for MpcController {
         x_meas: &[f64; 12],
         reference: &dyn Trajectory,
     ) -> Result<ControlOutput, SimError> {
-        let start = Instant::now();
-        let x = SVector::<f64, NX>::from_column_slice(x_meas);
-        let dt = self.settings.dt;
-        let first = !self.started;
-        let rti = self.settings.mode == SolveMode::Rti;
-        let mut y_ref = self.y_ref;
-        let name = self.kind.name();
-        // Failures from here on happen while running: reported with the time and the
-        // controller, not as configuration.
-        let fail = |e: &dyn std::fmt::Display| runtime_error(name, t, e);
-        let stats = match &mut self.engine {
-            Engine::Plain(s) => {
-                // The oracle's slots: the truth now before a solve from scratch; in RTI, the truth
-                // of the next period (at the current attitude) goes into the preparation below.
-                let truth_at = |d: &Disturbance, t: f64| truth::slots(x_meas, &d.force_ned(t));
-                if first || !rti {
-                    if let Some(d) = &self.oracle {
-                        s.set_params_all(&truth_at(d, t)).map_err(|e| fail(&e))?;
-                    }
-                    Self::set_references(name, s, &mut y_ref, t, reference)?;
-                }
-                let stats = if first || !rti {
-                    s.set_x0(&x).map_err(|e| fail(&e))?;
-                    s.solve()
-                } else {
-                    s.feedback(&x).map_err(|e| fail(&e))?
-                };
-                let u = *s.first_control();
-                s.shift();
-                if rti {
-                    if let Some(d) = &self.oracle {
-                        s.set_params_all(&truth_at(d, t + dt))
-                            .map_err(|e| fail(&e))?;
-                    }
-                    Self::set_references(name, s, &mut y_ref, t + dt, reference)?;
-                    s.prepare();
-                }
-                (stats, u)
-            }
-            Engine::Adaptive(a) => {
-                if first || !rti {
-                    Self::set_references(name, a.solver_mut(), &mut y_ref, t, reference)?;
-                }
-                if first {
-                    // A converged plan to start from, as for the other MPCs.
-                    a.initialise(&x).map_err(|e| fail(&e))?;
-                    a.solver_mut().solve();
-                }
-                let step = a.step(Some(&x)).map_err(|e| fail(&e))?;
-                if rti {
-                    Self::set_references(name, a.solver_mut(), &mut y_ref, t + dt, reference)?;
-                    a.prepare();
-                }
-                self.estimates.params.push(step.params.into());
-                self.estimates
-                    .lambda
-                    .push(core::array::from_fn(|g| a.identifiers()[g].rls().lambda()));
-                self.estimates.observer = Some(*a.observer().stats());
-                self.estimates.rls =
-                    Some(core::array::from_fn(|g| *a.identifiers()[g].rls().stats()));
-                (step.stats, step.u)
-            }
-        };
-        self.y_ref = y_ref;
-        self.started = true;
-        let (stats, u) = stats;
-        self.count(&stats);
-        if u.iter().any(|v| !v.is_finite()) {
-            return Err(self.failure(t, "the solver returned a non-finite control"));
-        }
-        Ok(ControlOutput {
-            wrench: [u[0], u[1], u[2], u[3]],
-            solve_ms: Some(start.elapsed().as_secs_f64() * 1e3),
-            solver_failed: !stats.status.is_usable(),
-        })
+        self.period(t, Some(x_meas), x_meas, reference)
+    }
+
+    /// No new measurement: the observer only predicts; the MPCs without one start from the
+    /// held sample.
+    fn control_without_measurement(
+        &mut self,
+        t: f64,
+        x_held: &[f64; 12],
+        reference: &dyn Trajectory,
+    ) -> Result<ControlOutput, SimError> {
+        self.period(t, None, x_held, reference)
     }
 
     fn applied(&mut self, wrench: &[f64; 4]) {
+        let mean = SVector::from_column_slice(&self.delivered.apply(wrench));
+        self.u_applied = mean;
         if let Engine::Adaptive(a) = &mut self.engine {
-            let mean = self.delivered.apply(wrench);
             // The allocator's wrench is finite (it checked the command).
-            let _ = a.set_applied(&SVector::from_column_slice(&mean));
+            let _ = a.set_applied(&mean);
         }
     }
 }

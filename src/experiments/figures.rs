@@ -79,6 +79,13 @@ fn errors(runs: &[ControllerRun], title: &str) -> Figure {
     errors_of(&all, title)
 }
 
+/// Tracking errors of the MPC variants of `runs` (the PIDs' metres of error would hide them),
+/// for the fault scenarios.
+pub fn fault_errors(runs: &[ControllerRun], title: &str) -> Figure {
+    let shown: Vec<&ControllerRun> = runs.iter().filter(|r| !r.kind.is_pid()).collect();
+    errors_of(&shown, title)
+}
+
 /// Tracking errors of `shown`.
 fn errors_of(shown: &[&ControllerRun], title: &str) -> Figure {
     let panel = |name: &str, unit: &str, f: &dyn Fn(&SimLog, usize) -> f64| {

@@ -34,6 +34,13 @@ pub struct ControllerSummary {
     /// (`ampc`; also present for `mpc_eaob`, whose identifiers run but are not injected).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rls: Option<[oc_runtime::estimation::RlsStats; 4]>,
+    /// Failed solves and what was applied instead (MPC variants; `docs/experiments.md`,
+    /// "Faults").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallbacks: Option<super::fallback::FallbackStats>,
+    /// Estimator failures that degraded the controller (`mpc_eaob`, `ampc`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub degradations: Vec<super::controllers::DegradationEvent>,
 }
 
 /// The horizon, interval and cost an MPC's solver was built with, read from the controller.
@@ -120,6 +127,8 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
                     }),
                     observer: r.estimates.observer,
                     rls: r.estimates.rls,
+                    fallbacks: r.fallbacks,
+                    degradations: r.degradations.clone(),
                 },
             )
         })

@@ -42,6 +42,7 @@ fn csv_header(extra: &[String]) -> String {
             "dist_z",
             "solve_ms",
             "solver_failed",
+            "sensor_fault",
         ]
         .map(String::from),
     );
@@ -89,6 +90,7 @@ pub fn loop_csv(r: &ControllerRun) -> String {
         row.extend(log.disturbance_ned[k]);
         row.push(log.solve_ms[k]);
         row.push(if log.solver_failed[k] { 1.0 } else { 0.0 });
+        row.push(f64::from(log.sensor_fault[k]));
         if with_est {
             row.extend(est.params[k]);
             row.extend(est.lambda[k]);
@@ -123,6 +125,23 @@ pub fn write_lemniscate(
     Ok(())
 }
 
+/// Writes one scenario of `oc sim faults`: `<controller>.csv` per run and `errors.svg`.
+pub fn write_fault_runs(dir: &Path, scenario: &str, runs: &[ControllerRun]) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    for r in runs {
+        write(dir, &format!("{}.csv", r.kind.name()), &loop_csv(r))?;
+    }
+    let fig = super::figures::fault_errors(runs, &format!("tracking errors, faults: {scenario}"));
+    write(dir, "errors.svg", &fig.render())
+}
+
+/// Writes the summary of `oc sim faults`: `faults.csv` and `summary.json`.
+pub fn write_faults(dir: &Path, summary: &super::faults::Summary) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    write(dir, "faults.csv", &super::faults::csv(summary))?;
+    write(dir, "summary.json", &json(summary)?)
+}
+
 /// The lemniscate table.
 pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
     let mut out = String::new();
@@ -136,7 +155,7 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
     );
     let _ = writeln!(
         out,
-        "{:<9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8} {:>9}",
+        "{:<9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9}",
         "ctrl",
         "rmse_pos_m",
         "rmse_yaw",
@@ -145,6 +164,7 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
         "solve_p99",
         "solve_max",
         "failures",
+        "fallback",
         "max_pitch"
     );
     let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
@@ -152,7 +172,7 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
         let m = &c.metrics;
         let _ = writeln!(
             out,
-            "{:<9} {:>10.4} {:>10.4} {:>10.4} {:>9} {:>9} {:>9} {:>8} {:>8.1}°",
+            "{:<9} {:>10.4} {:>10.4} {:>10.4} {:>9} {:>9} {:>9} {:>8} {:>9} {:>8.1}°",
             name,
             m.rmse_position_m,
             m.rmse_yaw_rad,
@@ -161,10 +181,24 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
             ms(m.solve_ms_p99),
             ms(m.solve_ms_max),
             m.solver_failures,
+            c.fallbacks.map_or("-".into(), |b| format!(
+                "{}+{}",
+                b.shifted_plan, b.safe_input
+            )),
             c.max_abs_pitch_deg
         );
+        for d in &c.degradations {
+            let _ = writeln!(
+                out,
+                "    degraded at t = {:.2} s: lost the {} ({})",
+                d.t, d.lost, d.error
+            );
+        }
     }
-    out.push_str("(yaw in rad, solve times in ms per control period)\n");
+    out.push_str(
+        "(yaw in rad, solve times in ms per control period; fallback = periods of the shifted \
+         plan + of the safe input)\n",
+    );
     out
 }
 

@@ -9,6 +9,8 @@
 
 pub mod controllers;
 pub mod cost;
+pub mod fallback;
+pub mod faults;
 pub mod figures;
 pub mod lemniscate;
 pub mod logs;
@@ -16,6 +18,8 @@ pub mod plots;
 pub mod training;
 pub mod truth;
 
+#[cfg(test)]
+mod fault_tests;
 #[cfg(test)]
 mod tests;
 
@@ -28,7 +32,8 @@ use oc_runtime::sim::{
     PidConfig, Plant, PlantConfig, SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
 };
 
-use controllers::{EstimateLog, Kind, MpcController, MpcSettings};
+use controllers::{DegradationEvent, EstimateLog, Kind, MpcController, MpcSettings, Records};
+use fallback::FallbackStats;
 
 /// The plant model.
 pub type PlantModel = bluerov2_plant::Model;
@@ -51,6 +56,8 @@ pub struct Scenario {
     pub mpc: MpcSettings,
     /// Duration (s); `None`: the trajectory's.
     pub duration: Option<f64>,
+    /// Faults during the run ([`faults`]; none in a training run).
+    pub faults: faults::Faults,
 }
 
 /// Period of the periodic disturbance force (s).
@@ -67,6 +74,7 @@ impl Scenario {
                 phase: [0.0, third, 2.0 * third],
             }),
             current: self.current.then(GaussMarkovCurrent::default),
+            step: self.faults.step,
             seed: self.seed,
             ..DisturbanceConfig::constant(self.disturbance)
         }
@@ -78,6 +86,8 @@ impl Scenario {
             control_dt: self.mpc.dt,
             disturbance: self.disturbance_config(),
             thrusters: ThrusterConfig::bluerov2(),
+            thruster_failure: self.faults.thruster,
+            payload: self.faults.payload,
             ..PlantConfig::default()
         }
     }
@@ -91,6 +101,7 @@ impl Scenario {
             } else {
                 SensorConfig::ideal()
             },
+            sensor_faults: self.faults.sensor_faults(self.seed),
             ..ClosedLoopConfig::default()
         }
     }
@@ -104,6 +115,7 @@ impl Scenario {
             noise: self.noise,
             seed: self.seed,
             acceleration: self.mpc.acceleration,
+            faults: self.faults,
         }
     }
 
@@ -128,6 +140,13 @@ pub struct Setup {
     pub seed: u64,
     /// The identification's acceleration regressor (`model`, `filtered`).
     pub acceleration: controllers::Acceleration,
+    /// The faults of the run (absent: none).
+    #[serde(skip_serializing_if = "faults_none")]
+    pub faults: faults::Faults,
+}
+
+fn faults_none(f: &faults::Faults) -> bool {
+    !f.any()
 }
 
 impl Setup {
@@ -143,6 +162,9 @@ impl Setup {
         if self.noise {
             s += &format!(", noisy sensors (seed {})", self.seed);
         }
+        if self.faults.any() {
+            s += &format!("; faults: {}", self.faults.describe());
+        }
         s
     }
 }
@@ -157,6 +179,10 @@ pub struct ControllerRun {
     pub status_counts: BTreeMap<String, usize>,
     /// Slots and λ (adaptive variants).
     pub estimates: EstimateLog,
+    /// Failed solves and what was applied instead (MPC variants).
+    pub fallbacks: Option<FallbackStats>,
+    /// Estimator failures (adaptive variants).
+    pub degradations: Vec<DegradationEvent>,
     /// Wall time of the run (s).
     pub wall_s: f64,
     /// The settings the controller was built with (MPC variants).
@@ -204,13 +230,17 @@ pub fn build(
                 && scenario.mpc.ampc_start == controllers::AmpcStart::Trained)
                 .then(|| training::train(scenario, scenario.mpc.estimator))
                 .transpose()?;
-            Box::new(MpcController::with_identifiers(
-                kind,
-                scenario.mpc,
-                &scenario.plant_config().disturbance,
-                scenario.duration_for(reference),
-                trained,
-            )?)
+            Box::new(
+                MpcController::with_identifiers(
+                    kind,
+                    scenario.mpc,
+                    &scenario.plant_config().disturbance,
+                    scenario.duration_for(reference),
+                    trained,
+                )?
+                .with_solver_outage(scenario.faults.solver_outage)
+                .with_payload(scenario.faults.payload),
+            )
         }
     })
 }
@@ -218,8 +248,8 @@ pub fn build(
 /// A controller of the experiments, with what the report reads from it afterwards.
 pub trait ControllerBox: Controller {
     /// Solver statuses and estimates (empty for the PID).
-    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
-        (BTreeMap::new(), EstimateLog::default())
+    fn take_records(&mut self) -> Records {
+        Records::default()
     }
 
     /// The settings an MPC variant was built with (`None` for the PID).
@@ -241,12 +271,14 @@ pub fn run_controller(
     let start = Instant::now();
     let run = run(controller, &mut plant, reference, &scenario.loop_config())?;
     let wall_s = start.elapsed().as_secs_f64();
-    let (status_counts, estimates) = controller.take_records();
+    let records = controller.take_records();
     Ok(ControllerRun {
         kind,
         run,
-        status_counts,
-        estimates,
+        status_counts: records.status_counts,
+        estimates: records.estimates,
+        fallbacks: records.fallbacks,
+        degradations: records.degradations,
         wall_s,
         settings: controller.mpc_settings().copied(),
     })

@@ -23,7 +23,7 @@ use oc_runtime::sim::{
 use serde::Serialize;
 
 use super::controllers::{
-    observer, DeliveredWrench, EstimateLog, Estimator, Kind, MpcController, Observer, ObserverModel,
+    observer, DeliveredWrench, Estimator, Kind, MpcController, Observer, ObserverModel,
 };
 use super::{run_controller, truth, ControllerBox, ControllerRun, Scenario};
 
@@ -166,7 +166,7 @@ impl Controller for TrainingController {
 }
 
 impl ControllerBox for TrainingController {
-    fn take_records(&mut self) -> (BTreeMap<String, usize>, EstimateLog) {
+    fn take_records(&mut self) -> super::controllers::Records {
         self.mpc.take_records()
     }
 
@@ -284,8 +284,10 @@ pub fn run(scenario: &Scenario) -> Result<(Summary, TrainingRun), SimError> {
 /// adaptive MPC starts the lemniscate from.
 pub fn train(scenario: &Scenario, estimator: Estimator) -> Result<[Identifier<4>; 4], SimError> {
     let reference = reference();
+    // The training run is the paper's, before the task: the task's faults are not in it.
     let scenario = Scenario {
         duration: None,
+        faults: super::faults::Faults::none(),
         ..*scenario
     };
     let duration = scenario.duration_for(&reference);

@@ -75,7 +75,25 @@ pub fn external(x: &[f64; 12], force_ned: &[f64; 3]) -> [f64; 4] {
 
 /// Every slot's truth at the state `x` under the inertial force `force_ned`.
 pub fn slots(x: &[f64; 12], force_ned: &[f64; 3]) -> SVector<f64, NP> {
+    slots_with_payload(x, force_ned, None)
+}
+
+/// [`slots`] of the plant carrying `payload` (if any): its inertia adds to the plant's, so the
+/// effective added mass drops by it (`m_ctrl − (m − X_u̇ + M_Δ)_plant`), and its quadratic
+/// damping adds to the plant's.
+pub fn slots_with_payload(
+    x: &[f64; 12],
+    force_ned: &[f64; 3],
+    payload: Option<&oc_runtime::sim::Payload>,
+) -> SVector<f64, NP> {
     let mut p = hydrodynamics();
+    if let Some(pl) = payload {
+        // Controller DOF surge, sway, heave, yaw are the plant's 0, 1, 2, 5.
+        for (g, dof) in [0, 1, 2, 5].into_iter().enumerate() {
+            p[4 * g] -= pl.inertia[dof];
+            p[4 * g + 2] += pl.quadratic_damping[dof];
+        }
+    }
     let ext = external(x, force_ned);
     for (g, e) in ext.iter().enumerate() {
         p[4 * g + 3] = *e;

@@ -3,9 +3,12 @@
 //! Per control period `k` (time `t_k = k · control_dt`): the sensors measure the true state, the
 //! controller returns a wrench `[X, Y, Z, N]`, the allocator turns it into thrust commands
 //! within the limits (the wrench actually commanded is reported back to the controller), and the
-//! plant advances one period. The log holds, per period, the true and measured state, the
+//! plant advances one period. Sensor faults ([`super::faults`]) act between the sensors and the
+//! controller: an outlier corrupts the sample, a dropout hands the controller the last sample
+//! through [`Controller::control_without_measurement`]. A thruster failure the allocator knows
+//! switches to an allocator without that thruster from the failure's time. The log holds, per period, the true and measured state, the
 //! reference, the commanded and allocated wrench, the thrust commands and actual thrusts, the
-//! disturbance and the solve time; every `Vec` is allocated once, before the loop.
+//! disturbance, the solve time and the sensor fault; every `Vec` is reserved before the loop.
 //!
 //! Metrics (over the logged samples `t_0 … t_{K−1}`): position RMSE `√(mean ‖p − p_ref‖²)` (3-D),
 //! yaw RMSE of the wrapped yaw error, maximum position error, solve-time median / p99 / max
@@ -14,6 +17,7 @@
 use crate::model::Dynamics;
 
 use super::controller::Controller;
+use super::faults::{FaultySensors, SensorFaults};
 use super::plant::{Plant, PLANT_NP, PLANT_NU, PLANT_NX};
 use super::reference::{ReferencePoint, Trajectory};
 use super::sensors::{SensorConfig, Sensors};
@@ -29,6 +33,8 @@ pub struct ClosedLoopConfig {
     pub allocation: AllocationMode,
     /// The sensors.
     pub sensors: SensorConfig,
+    /// Outliers and dropouts between the sensors and the controller.
+    pub sensor_faults: SensorFaults,
 }
 
 impl Default for ClosedLoopConfig {
@@ -39,6 +45,7 @@ impl Default for ClosedLoopConfig {
             duration: None,
             allocation: AllocationMode::Dof5,
             sensors: SensorConfig::ideal(),
+            sensor_faults: SensorFaults::none(),
         }
     }
 }
@@ -72,6 +79,9 @@ pub struct SimLog {
     pub solve_ms: Vec<f64>,
     /// Whether the controller's solver failed.
     pub solver_failed: Vec<bool>,
+    /// The sensor fault of the period ([`super::SensorFault::code`]: 0 none, 1 outlier, 2
+    /// dropout).
+    pub sensor_fault: Vec<u8>,
 }
 
 impl SimLog {
@@ -83,7 +93,8 @@ impl SimLog {
         + core::mem::size_of::<[f64; 6]>()
         + core::mem::size_of::<[f64; N_THRUSTERS]>() * 2
         + core::mem::size_of::<[f64; 3]>() * 2
-        + core::mem::size_of::<bool>();
+        + core::mem::size_of::<bool>()
+        + core::mem::size_of::<u8>();
 
     /// Periods reserved up front by [`run`] (one hour at 20 Hz); longer runs grow the log as
     /// they go, so a long `duration` costs memory only as it is simulated.
@@ -105,6 +116,7 @@ impl SimLog {
             current_ned: Vec::with_capacity(n),
             solve_ms: Vec::with_capacity(n),
             solver_failed: Vec::with_capacity(n),
+            sensor_fault: Vec::with_capacity(n),
         }
     }
 
@@ -225,19 +237,35 @@ where
     let dt = plant.config().control_dt;
     let steps = (duration / dt).round() as usize;
     let allocator = Allocator::new(plant.config().thrusters, config.allocation)?;
+    // The allocator that knows of a thruster failure, if it is told.
+    let informed = match plant.config().thruster_failure {
+        Some(f) if f.known => Some((
+            f,
+            Allocator::without_thruster(plant.config().thrusters, config.allocation, f.thruster)?,
+        )),
+        _ => None,
+    };
     let mut sensors = Sensors::new(config.sensors)?;
+    let mut faults = FaultySensors::new(config.sensor_faults)?;
     let mut log = SimLog::with_capacity(steps.min(SimLog::INITIAL_CAPACITY));
     for _ in 0..steps {
         let t = plant.time();
         let x = *plant.state();
-        let xm = sensors.measure(t, &x);
-        let out = controller.control(t, &xm, reference)?;
+        let (xm, fault) = faults.apply(t, &sensors.measure(t, &x));
+        let out = if fault == super::SensorFault::Dropout {
+            controller.control_without_measurement(t, &xm, reference)?
+        } else {
+            controller.control(t, &xm, reference)?
+        };
         check_finite("controller wrench", &out.wrench).map_err(|e| SimError::Controller {
             name: controller.name().to_string(),
             t,
             message: e.to_string(),
         })?;
-        let alloc = allocator.allocate4(&out.wrench)?;
+        let alloc = match &informed {
+            Some((f, a)) if f.active(t) => a.allocate4(&out.wrench)?,
+            _ => allocator.allocate4(&out.wrench)?,
+        };
         let w = &alloc.wrench;
         controller.applied(&[w[0], w[1], w[2], w[5]]);
 
@@ -254,6 +282,7 @@ where
         log.current_ned.push(plant.disturbance().current_ned());
         log.solve_ms.push(out.solve_ms.unwrap_or(f64::NAN));
         log.solver_failed.push(out.solver_failed);
+        log.sensor_fault.push(fault.code());
 
         plant.step(&alloc.thrust)?;
     }

@@ -35,6 +35,19 @@ pub trait Controller {
         reference: &dyn Trajectory,
     ) -> Result<ControlOutput, SimError>;
 
+    /// The wrench for the period starting at `t` when no new measurement arrived (a sensor
+    /// dropout): `x_held` is the last sample delivered. Default: [`Controller::control`] with
+    /// the held sample (what a controller without an observer can do); a controller with an
+    /// observer predicts instead.
+    fn control_without_measurement(
+        &mut self,
+        t: f64,
+        x_held: &[f64; 12],
+        reference: &dyn Trajectory,
+    ) -> Result<ControlOutput, SimError> {
+        self.control(t, x_held, reference)
+    }
+
     /// The wrench `[X, Y, Z, N]` the thrusters were commanded after allocation (equal to the
     /// command unless it saturated). Default: ignored.
     fn applied(&mut self, _wrench: &[f64; 4]) {}

@@ -3,6 +3,7 @@
 //!
 //! - a constant force in the inertial frame (the paper's 5 N / 10 N along NED x, y, z);
 //! - a periodic inertial force `a_i sin(ω t + φ_i)` per axis;
+//! - a step of the inertial force from a given time ([`ForceStep`], a fault scenario);
 //! - a Gauss–Markov ocean current in NED, `v̇_c = −μ v_c + σ ξ` per axis (white noise `ξ`), sampled
 //!   exactly at the plant's internal step,
 //!   `v_c,k+1 = e^{−μh} v_c,k + σ √((1 − e^{−2μh}) / (2μ)) n_k`, `n_k ~ N(0, 1)` from a seeded
@@ -15,6 +16,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::faults::ForceStep;
 use super::{check_finite, ned_to_body, rotation, SimError};
 
 /// A periodic inertial force `amplitude_i sin(omega t + phase_i)`.
@@ -61,6 +63,8 @@ pub struct DisturbanceConfig {
     pub periodic: Option<PeriodicForce>,
     /// An optional ocean current.
     pub current: Option<GaussMarkovCurrent>,
+    /// An optional step of the inertial force.
+    pub step: Option<ForceStep>,
     /// Seed of the current's noise.
     pub seed: u64,
 }
@@ -82,6 +86,9 @@ impl DisturbanceConfig {
     /// Checks the configuration.
     pub fn validate(&self) -> Result<(), SimError> {
         check_finite("constant force", &self.constant_force)?;
+        if let Some(s) = &self.step {
+            s.validate()?;
+        }
         if let Some(p) = &self.periodic {
             check_finite("periodic amplitude", &p.amplitude)?;
             check_finite("periodic phase", &p.phase)?;
@@ -135,6 +142,12 @@ impl Disturbance {
         if let Some(p) = &self.config.periodic {
             for (i, fi) in f.iter_mut().enumerate() {
                 *fi += p.amplitude[i] * (p.omega * t + p.phase[i]).sin();
+            }
+        }
+        if let Some(s) = &self.config.step {
+            let d = s.force_at(t);
+            for (fi, di) in f.iter_mut().zip(d) {
+                *fi += di;
             }
         }
         f

@@ -6,6 +6,7 @@
 //! - [`disturbance`]: constant and periodic inertial-frame forces and a Gauss–Markov ocean
 //!   current, given to the plant in the body frame;
 //! - [`sensors`]: noisy (or ideal) measurements of pose and velocity at their own rates;
+//! - [`faults`]: sensor outliers and dropouts, a failed thruster, a force step, a payload;
 //! - [`plant`]: a 6-DOF plant model (`M: Dynamics<12, 6, 9>`, e.g. `generated::bluerov2_plant`)
 //!   integrated by RK4 at a fine internal step, with thrusters and disturbances;
 //! - [`controller`]: the [`Controller`] trait every controller of the loop implements;
@@ -19,6 +20,7 @@
 pub mod closed_loop;
 pub mod controller;
 pub mod disturbance;
+pub mod faults;
 pub mod pid;
 pub mod plant;
 pub mod reference;
@@ -28,6 +30,10 @@ pub mod thrusters;
 pub use closed_loop::{run, ClosedLoopConfig, Metrics, SimLog, SimRun};
 pub use controller::{ControlOutput, Controller};
 pub use disturbance::{Disturbance, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce};
+pub use faults::{
+    Dropout, FaultySensors, ForceStep, OutlierBurst, Payload, SensorFault, SensorFaults,
+    ThrusterFailure,
+};
 pub use pid::{Pid, PidConfig};
 pub use plant::{Plant, PlantConfig, PLANT_NP, PLANT_NU, PLANT_NX};
 pub use reference::{Lemniscate, ReferencePoint, TrainingTrajectory, Trajectory};

@@ -10,7 +10,8 @@
 //! commands held, in internal steps of `inner_dt` (default 1 ms): per internal step the thrusters'
 //! lag advances exactly, then one RK4 step of the model is taken with the thrusters' wrench and
 //! the disturbance slots held over it (evaluated at the start of the step), then the current
-//! advances. A fine internal step means the discretisation error does not help the controllers,
+//! advances. Faults ([`super::faults`]): a failed thruster is stuck at zero from its time on; a
+//! payload adds its wrench to the external-wrench slots. A fine internal step means the discretisation error does not help the controllers,
 //! whose models use the 0.05 s interval.
 
 use std::marker::PhantomData;
@@ -19,6 +20,7 @@ use crate::integrator::rk4;
 use crate::model::Dynamics;
 
 use super::disturbance::{Disturbance, DisturbanceConfig};
+use super::faults::{Payload, ThrusterFailure};
 use super::thrusters::{ThrusterConfig, Thrusters};
 use super::{check_finite, SimError, N_THRUSTERS};
 
@@ -40,6 +42,10 @@ pub struct PlantConfig {
     pub thrusters: ThrusterConfig,
     /// The disturbances.
     pub disturbance: DisturbanceConfig,
+    /// A thruster that fails during the run.
+    pub thruster_failure: Option<ThrusterFailure>,
+    /// A payload picked up during the run.
+    pub payload: Option<Payload>,
 }
 
 impl Default for PlantConfig {
@@ -49,6 +55,8 @@ impl Default for PlantConfig {
             inner_dt: 0.001,
             thrusters: ThrusterConfig::bluerov2(),
             disturbance: DisturbanceConfig::none(),
+            thruster_failure: None,
+            payload: None,
         }
     }
 }
@@ -70,6 +78,12 @@ impl PlantConfig {
             ));
         }
         self.thrusters.validate()?;
+        if let Some(f) = &self.thruster_failure {
+            f.validate()?;
+        }
+        if let Some(p) = &self.payload {
+            p.validate()?;
+        }
         self.disturbance.validate()
     }
 }
@@ -84,6 +98,10 @@ pub struct Plant<M> {
     disturbance: Disturbance,
     /// The environment slots used in the last internal step.
     last_params: [f64; PLANT_NP],
+    /// Body velocity at the start of the last internal step and the acceleration over it (the
+    /// payload's inertia force uses it).
+    nu_prev: [f64; 6],
+    nu_dot: [f64; 6],
     _model: PhantomData<M>,
 }
 
@@ -104,6 +122,8 @@ where
             thrusters: Thrusters::new(config.thrusters)?,
             disturbance,
             last_params,
+            nu_prev: core::array::from_fn(|i| x0[6 + i]),
+            nu_dot: [0.0; 6],
             _model: PhantomData,
         })
     }
@@ -165,11 +185,27 @@ where
         let t0 = self.t;
         for k in 0..n {
             let t = t0 + k as f64 * h;
+            if let Some(f) = &self.config.thruster_failure {
+                if f.active(t) && !self.thrusters.failed()[f.thruster] {
+                    self.thrusters.fail(f.thruster);
+                }
+            }
             let tau = wrench(&mut self.thrusters, h);
             self.last_params = self.disturbance.params(t, &self.x);
+            if let Some(p) = self.config.payload.filter(|p| p.active(t)) {
+                let c = &self.last_params;
+                let x = &self.x;
+                let nu_r = [x[6] - c[6], x[7] - c[7], x[8] - c[8], x[9], x[10], x[11]];
+                let w = p.wrench(&nu_r, &self.nu_dot);
+                for (slot, wi) in self.last_params.iter_mut().zip(w) {
+                    *slot += wi;
+                }
+            }
+            self.nu_prev = core::array::from_fn(|i| self.x[6 + i]);
             self.x =
                 rk4::<M, f64, PLANT_NX, PLANT_NU, PLANT_NP>(&self.x, &tau, &self.last_params, h, 1);
             self.disturbance.step(h);
+            self.nu_dot = core::array::from_fn(|i| (self.x[6 + i] - self.nu_prev[i]) / h);
         }
         self.t = t0 + self.config.control_dt;
         if self.x.iter().any(|v| !v.is_finite()) {

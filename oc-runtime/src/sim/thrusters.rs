@@ -110,6 +110,7 @@ impl Default for ThrusterConfig {
 pub struct Thrusters {
     config: ThrusterConfig,
     thrust: [f64; N_THRUSTERS],
+    failed: [bool; N_THRUSTERS],
 }
 
 impl Thrusters {
@@ -119,6 +120,7 @@ impl Thrusters {
         Ok(Self {
             config,
             thrust: [0.0; N_THRUSTERS],
+            failed: [false; N_THRUSTERS],
         })
     }
 
@@ -142,6 +144,20 @@ impl Thrusters {
         self.config.wrench(&self.thrust)
     }
 
+    /// Thruster `i` fails: its thrust is zero from now on, whatever it is commanded (a fouled
+    /// propeller, a dead ESC). An index out of range is ignored.
+    pub fn fail(&mut self, i: usize) {
+        if i < N_THRUSTERS {
+            self.failed[i] = true;
+            self.thrust[i] = 0.0;
+        }
+    }
+
+    /// Which thrusters have failed.
+    pub fn failed(&self) -> &[bool; N_THRUSTERS] {
+        &self.failed
+    }
+
     /// Advances the lag by `h` seconds with the command `cmd` held (exact discretisation; the
     /// command is clamped to the limits first, and non-finite commands count as zero).
     pub fn step(&mut self, cmd: &[f64; N_THRUSTERS], h: f64) {
@@ -150,8 +166,10 @@ impl Thrusters {
         } else {
             0.0
         };
-        for (t, &c) in self.thrust.iter_mut().zip(cmd) {
-            let c = if c.is_finite() {
+        for ((t, &c), &failed) in self.thrust.iter_mut().zip(cmd).zip(&self.failed) {
+            let c = if failed {
+                0.0
+            } else if c.is_finite() {
                 self.config.clamp(c)
             } else {
                 0.0
@@ -257,6 +275,25 @@ impl Allocator {
             pinv,
             base,
         })
+    }
+
+    /// An allocator that knows thruster `failed` is dead: it allocates over the others (the
+    /// column of `failed` zeroed, its command always zero). Fails if the others cannot
+    /// reproduce the DOF of `mode` (on the standard frame in `Dof5`: a vertical thruster; a
+    /// horizontal one leaves three for `X, Y, N`).
+    pub fn without_thruster(
+        config: ThrusterConfig,
+        mode: AllocationMode,
+        failed: usize,
+    ) -> Result<Self, SimError> {
+        if failed >= N_THRUSTERS {
+            return Err(SimError::Config(format!("no thruster T{failed}")));
+        }
+        let mut reduced = config;
+        reduced.allocation.column_mut(failed).fill(0.0);
+        let mut a = Self::new(reduced, mode)?;
+        a.base[failed] = 0.0;
+        Ok(a)
     }
 
     /// The standard BlueROV2 in `Dof4` mode.
