@@ -226,6 +226,33 @@ fn bad_options_are_rejected_with_a_message() {
         vec!["sim", "lemniscate", "--duration", "-1", "--no-files"],
         vec!["sim", "training", "--disturbance", "nan", "--no-files"],
         vec!["sim", "lemniscate", "--controllers", "lqr", "--no-files"],
+        vec!["sim", "lemniscate", "--outliers", "-1", "--no-files"],
+        vec![
+            "sim",
+            "lemniscate",
+            "--payload",
+            "1",
+            "--payload-mass",
+            "nan",
+            "--no-files",
+        ],
+        vec![
+            "sim",
+            "lemniscate",
+            "--dropout",
+            "1",
+            "--dropout-duration",
+            "inf",
+        ],
+        vec![
+            "sim",
+            "lemniscate",
+            "--thruster-failure",
+            "1",
+            "--failed-thruster",
+            "6",
+        ],
+        vec!["sim", "faults", "--scenarios", "meteorite", "--no-files"],
     ] {
         let out = oc().args(&args).output().unwrap();
         assert!(!out.status.success(), "{args:?} succeeded");
@@ -323,5 +350,126 @@ fn ordinary_runs_reject_no_measurement() {
                 .sum();
             assert!(rls_rejected <= 5, "{extra:?} {name}: {}", c["rls"]);
         }
+    }
+}
+
+/// The fault flags of `oc sim lemniscate` combine, and the summary records the faults, the
+/// fallbacks and the observer's rejections; `oc sim faults` writes its table, CSV, JSON and
+/// per-scenario files, and every run completes.
+#[test]
+fn faults_run_to_the_end_and_are_in_the_summaries() {
+    let s = run_json(&[
+        "sim",
+        "lemniscate",
+        "--controllers",
+        "mpc,ampc",
+        "--ampc-start",
+        "cold",
+        "--duration",
+        "4",
+        "--outliers",
+        "1",
+        "--dropout",
+        "2",
+        "--thruster-failure",
+        "2.5",
+        "--allocator-knows",
+        "--payload",
+        "3",
+        "--solver-outage",
+        "3.5",
+        "--outage-duration",
+        "0.2",
+        "--no-files",
+        "--json",
+    ]);
+    for key in [
+        "outliers",
+        "dropout",
+        "thruster",
+        "payload",
+        "solver_outage",
+    ] {
+        assert!(s["faults"][key].is_object(), "{key}: {}", s["faults"]);
+    }
+    assert_eq!(s["faults"]["thruster"]["known"], true);
+    assert!(
+        s["controllers"]["ampc"]["observer"]["rejected"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    for name in ["mpc", "ampc"] {
+        let f = &s["controllers"][name]["fallbacks"];
+        assert!(f["shifted_plan"].as_u64().unwrap() >= 4, "{name}: {f}");
+        assert!(rmse(&s, name).is_finite());
+    }
+
+    let dir = scratch("faults");
+    let out = oc()
+        .args([
+            "sim",
+            "faults",
+            "--scenarios",
+            "none,dropout,solver_outage",
+            "--controllers",
+            "mpc,pid_tuned",
+            "--duration",
+            "6",
+            "--fault-time",
+            "1",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("solver_outage") && table.contains("goals:"),
+        "{table}"
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["goals"]["all_completed"], true);
+    let outage = &summary["scenarios"][2]["controllers"]["mpc"]["fallbacks"];
+    assert_eq!(outage["shifted_plan"], 59, "{outage}");
+    assert_eq!(outage["safe_input"], 21, "{outage}");
+    let csv = std::fs::read_to_string(dir.join("faults.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * 2, "{csv}");
+    for f in [
+        "none/mpc.csv",
+        "dropout/errors.svg",
+        "solver_outage/pid_tuned.csv",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // `--help` explains every fault option.
+    let help = oc().args(["sim", "lemniscate", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    for flag in [
+        "--outliers",
+        "--outlier-duration",
+        "--outlier-size",
+        "--dropout",
+        "--dropout-duration",
+        "--thruster-failure",
+        "--failed-thruster",
+        "--allocator-knows",
+        "--disturbance-step",
+        "--step-force",
+        "--payload",
+        "--payload-mass",
+        "--payload-drag",
+        "--solver-outage",
+        "--outage-duration",
+    ] {
+        assert!(help.contains(flag), "{flag} missing from --help");
     }
 }

@@ -275,3 +275,42 @@ fn constant_surge_forces_through_the_thrusters_pitch_the_plant_as_the_restoring_
     println!("10 N by hand: pitch moment {m_thr:.4} N m, pitch {theta_10:.3}°");
     assert!((theta_10 - 0.957).abs() < 0.01, "{theta_10}");
 }
+
+/// A payload (`oc_runtime::sim::Payload`): +50 % quadratic damping moves the steady surge speed
+/// to the root of `−X_u u − 1.5 X_u|u| u² = F`, and +2 kg of inertia slows the first
+/// acceleration from rest by `(m − X_u̇) / (m − X_u̇ + 2)`.
+#[test]
+fn a_payload_adds_its_drag_and_its_inertia() {
+    use oc_runtime::sim::Payload;
+    let payload = |mass: f64, drag: f64| Payload {
+        start: 0.0,
+        inertia: [mass, mass, mass, 0.0, 0.0, 0.0],
+        quadratic_damping: plant_model::D_QUAD.map(|d| drag * d),
+    };
+    let run = |p: Option<Payload>, periods: usize| {
+        let config = PlantConfig {
+            payload: p,
+            ..PlantConfig::default()
+        };
+        let mut plant = Plant::<Model>::new(config, &[0.0; PLANT_NX]).unwrap();
+        for _ in 0..periods {
+            plant
+                .step_wrench(&[20.0, 0.0, BUOYANCY, 0.0, 0.0, 0.0])
+                .unwrap();
+        }
+        plant.state()[6]
+    };
+    let expected = steady_speed(-plant_model::D_LIN[0], -1.5 * plant_model::D_QUAD[0], 20.0);
+    let u = run(Some(payload(0.0, 0.5)), 1200);
+    println!("steady surge speed with +50 % drag: {u:.6} m/s (analytic {expected:.6})");
+    assert!((u - expected).abs() < 1e-4, "{u} vs {expected}");
+    // One period from rest: u ≈ (F/m) t (1 − |X_u| t / 2m), so the speeds' ratio is the
+    // inertias' with that damping correction; what is left is the payload's first 1 ms step,
+    // which starts from the acceleration 0 (measured 0.3 %).
+    let ratio = run(Some(payload(2.0, 0.0)), 1) / run(None, 1);
+    let (m, t, c) = (plant_model::M_DIAG[0], 0.05, -plant_model::D_LIN[0]);
+    let mp = m + 2.0;
+    let expected = m / mp * (1.0 - c * t / (2.0 * mp)) / (1.0 - c * t / (2.0 * m));
+    println!("first-period speed ratio {ratio:.5} (expected {expected:.5})");
+    assert!((ratio - expected).abs() < 4e-3, "{ratio} vs {expected}");
+}

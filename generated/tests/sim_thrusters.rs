@@ -292,3 +292,34 @@ fn references_have_consistent_derivatives() {
     assert_eq!(tr.active_dof(15.0), Some(1));
     assert!(r.position[0] == 0.0 && r.position[1] != 0.0 && r.psi == 0.0);
 }
+
+/// A failed thruster produces nothing whatever it is commanded; an allocator that knows of it
+/// reproduces the wrench with the other five and commands it zero.
+#[test]
+fn a_failed_thruster_is_dead_and_the_informed_allocator_works_around_it() {
+    let cfg = ThrusterConfig::bluerov2();
+    let mut th = Thrusters::new(cfg).unwrap();
+    th.step(&[10.0; 6], 1.0);
+    th.fail(0);
+    th.step(&[30.0; 6], 1.0);
+    assert_eq!(th.thrust()[0], 0.0);
+    assert!(th.thrust()[1] > 20.0);
+    let a = Allocator::without_thruster(cfg, AllocationMode::Dof5, 0).unwrap();
+    let tau = [12.0, -8.0, 5.0, 1.5];
+    let out = a.allocate4(&tau).unwrap();
+    assert_eq!(out.thrust[0], 0.0);
+    assert_eq!(out.scale, 1.0);
+    // The five live thrusters, through the full matrix, give the commanded wrench.
+    let w = wrench_of(&out.thrust);
+    for (i, r) in [0, 1, 2, 5].into_iter().enumerate() {
+        assert!(
+            (w[r] - tau[i]).abs() < 1e-9,
+            "row {r}: {} vs {}",
+            w[r],
+            tau[i]
+        );
+    }
+    assert!(w[3].abs() < 1e-9, "roll moment {}", w[3]);
+    // A vertical thruster cannot be allocated around in Dof5 (Z and K need both).
+    assert!(Allocator::without_thruster(cfg, AllocationMode::Dof5, 4).is_err());
+}

@@ -29,12 +29,13 @@
 //! - the observer failed ([`Degradation::Observer`]): standard MPC, the prior in every slot and
 //!   the measurement as the initial state (unmeasured states from the solver's own prediction).
 //!
-//! **Suspect data.** A measurement the observer's gate rejects means the data stream is suspect
-//! for a while: glitches come in bursts, and the samples of a burst that pass the gate (an
-//! angle's glitch wraps into `(−π, π]` and can look plausible) move `x̂` and `ŵ` in a way that
-//! no hydrodynamic coefficient explains. With [`AdaptiveMpc::set_identification_hold_off`] the
-//! identifiers wait for that many periods after the last rejection before they learn again
-//! (default 0: no wait); the observer and the MPC carry on meanwhile.
+//! **No measurement.** A period without a measurement — none arrived (a dropout), or the
+//! observer's gate rejected it — is predicted by the prediction model (the solver's model with
+//! the slots of the last period, from the last initial state with the applied control): it
+//! predicts better than the observer, whose process model holds `ŵ` constant (with the paper's
+//! rigid-body observer, the whole damping at the last sample's velocity). The identifiers wait
+//! (the regression would fit a prediction), and after [`REACQUIRE_AFTER`] periods without any
+//! sample the observer starts again from the next one.
 //!
 //! A failed estimator is not trusted again in the run: re-initialising it is a decision for
 //! whoever runs the vehicle, not for the control loop. Input the caller should not have passed
@@ -192,10 +193,6 @@ pub struct AdaptiveMpc<
     forced: Degradation,
     /// Fault injection: the next step runs no solve (a time budget of zero).
     skip_solve: bool,
-    /// Periods the identifiers wait after a rejected measurement.
-    hold_off: usize,
-    /// Periods since the observer last rejected a measurement.
-    since_rejection: usize,
     /// Periods in a row without a measurement.
     unmeasured: usize,
     /// The observer's rejection count at the last step.
@@ -251,8 +248,6 @@ where
             failure: None,
             forced: Degradation::None,
             skip_solve: false,
-            hold_off: 0,
-            since_rejection: usize::MAX,
             unmeasured: 0,
             rejections_seen: 0,
         })
@@ -271,7 +266,7 @@ where
 
     /// One control period (Algorithm 1, lines 4–13) with the measurement `z` (`None`: none
     /// arrived: the observer only predicts, the identifiers wait, and the MPC starts from its own
-    /// prediction; after [`REACQUIRE_AFTER`] such periods the observer starts again from the
+    /// prediction, as after a measurement the observer's gate rejected; after [`REACQUIRE_AFTER`] such periods the observer starts again from the
     /// next measurement). References and weights are set on
     /// [`AdaptiveMpc::solver_mut`] before the call (in RTI mode, before [`AdaptiveMpc::prepare`]).
     /// In RTI mode the identified slots reach the QP of the next period. A rejected measurement
@@ -327,28 +322,25 @@ where
         }
         self.started = true;
         let rejected = self.observer.stats().rejected;
-        if rejected > self.rejections_seen {
-            self.since_rejection = 0;
-        } else {
-            self.since_rejection = self.since_rejection.saturating_add(1);
-        }
+        let rejected_now = rejected > self.rejections_seen;
         self.rejections_seen = rejected;
         let p_obs = self.observer.params();
-        // Without a measurement the prediction model (the solver's, with the slots written last
-        // period) predicts better than the observer, whose process model holds ŵ — with the
-        // paper's rigid-body observer the whole damping at the last sample's velocity — constant.
-        let x_hat = if self.degradation < Degradation::Observer && z.is_some() {
+        // Without a measurement — none arrived, or the gate rejected it — the prediction model
+        // (the solver's, with the slots written last period) predicts better than the observer,
+        // whose process model holds ŵ — with the paper's rigid-body observer the whole damping
+        // at the last sample's velocity — constant.
+        let measured = z.is_some() && !rejected_now;
+        let x_hat = if self.degradation >= Degradation::Observer {
+            self.measured_state(z)
+        } else if measured {
             self.observer.state()
         } else {
-            self.measured_state(z)
+            self.measured_state(None)
         };
         self.x_last = x_hat;
-        // Lines 7–11: identification, only on a measurement: without one the regression would
-        // fit the observer's own prediction.
-        if self.degradation < Degradation::Identification
-            && z.is_some()
-            && self.since_rejection >= self.hold_off
-        {
+        // Lines 7–11: identification, only on an accepted measurement: without one the
+        // regression would fit a prediction.
+        if self.degradation < Degradation::Identification && measured {
             for id in self.identifiers.iter_mut() {
                 let r = if self.forced == Degradation::Identification {
                     Err(EstimationError::Diverged)
@@ -481,12 +473,6 @@ where
             self.degradation = to;
             self.failure = Some(e);
         }
-    }
-
-    /// The identifiers wait `periods` periods after a measurement the observer rejected before
-    /// they learn again (module docs, "Suspect data"; 0: no wait).
-    pub fn set_identification_hold_off(&mut self, periods: usize) {
-        self.hold_off = periods;
     }
 
     /// Which estimators are still in use (module docs, "Degraded operation").

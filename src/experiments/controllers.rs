@@ -210,13 +210,6 @@ pub enum ObserverModel {
     Prior,
 }
 
-/// How long the identifiers wait after a measurement the observer rejected (s): a burst of
-/// glitches lasts about that long, and the samples of a burst that pass the gate (an angle's
-/// glitch of 1000 rad wraps to 0.97 rad, `d²` ≈ 3e5, inside the gate) would otherwise teach
-/// the identification nonsense (measured with `oc sim lemniscate --outliers 20`: the surge
-/// damping estimate went from −11 to −59 and the adaptive MPC's RMSE from 0.035 to 0.136 m).
-pub const IDENTIFICATION_HOLD_OFF_S: f64 = 1.0;
-
 /// Innovation gate of the experiments' observer (`d²`, see [`observer`]).
 pub const OBSERVER_GATE: f64 = 1e5;
 
@@ -239,9 +232,9 @@ pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
     // so the χ² gate of 33 would reject most measurements. The gate sits five times above all
     // of those, where it rejects absurd samples (a DVL glitch of 1e10 m/s has d² ≈ 1e23, one of
     // 1000 m/s ≈ 3e11) and most angle glitches, which wrap into (−π, π]: a glitch of 1000 rad
-    // is one of 0.97 rad, d² ≈ 3e5. An earlier gate of 1e8 let those through: `oc sim faults`,
-    // scenario `outliers`, measured 5 of 20 glitches accepted and the adaptive MPC at 0.299 m
-    // against 0.075 m with 1e5 (2 accepted); the other runs above are unchanged by it.
+    // is one of 0.97 rad, d² ≈ 1e5. An earlier gate of 1e8 let those through: `oc sim faults`,
+    // scenario `outliers`, measured 5 of 20 glitches accepted and the adaptive MPC at 0.898 m
+    // against 0.0358 m with 1e5 (2 accepted); the other runs above are unchanged by it.
     cfg.gate = OBSERVER_GATE;
     Observer::new(cfg).map_err(config_error)
 }
@@ -581,11 +574,7 @@ impl MpcController {
                     settings.mode,
                 )
                 .map_err(config_error)?;
-                let mut a = Box::new(a);
-                a.set_identification_hold_off(
-                    (IDENTIFICATION_HOLD_OFF_S / settings.dt).round() as usize
-                );
-                Engine::Adaptive(a)
+                Engine::Adaptive(Box::new(a))
             }
         };
         // Reserved for the run's periods up to an hour; longer runs grow the log as they go.

@@ -292,6 +292,8 @@ impl Allocator {
         let mut reduced = config;
         reduced.allocation.column_mut(failed).fill(0.0);
         let mut a = Self::new(reduced, mode)?;
+        // Exactly zero, not the pseudo-inverse's rounding of it.
+        a.pinv.row_mut(failed).fill(0.0);
         a.base[failed] = 0.0;
         Ok(a)
     }
