@@ -3,6 +3,9 @@
 //! Run `oc --help` for the commands; the conventions (frames, signs, units, cost scaling) are in
 //! `docs/conventions.md`.
 
+// `!(a <= b)` rejects NaN together with out-of-range values (as in oc-runtime).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod commands;
 mod experiments;
 mod problem;

@@ -270,7 +270,7 @@ fn constant_surge_forces_through_the_thrusters_pitch_the_plant_as_the_restoring_
     }
     // The 10 N case by hand: four horizontal thrusters of 10 / (4 · 0.7071) N at 0.0513 m lever,
     // the vertical ones holding the 1.0155 N of buoyancy at 0.0025 m.
-    let m_thr = 4.0 * 0.0513 * 10.0 / (4.0 * 0.7071) - 0.0025 * BUOYANCY;
+    let m_thr = 4.0 * 0.0513 * 10.0 / (4.0 * std::f64::consts::FRAC_1_SQRT_2) - 0.0025 * BUOYANCY;
     let theta_10 = (m_thr / STIFFNESS).asin().to_degrees();
     println!("10 N by hand: pitch moment {m_thr:.4} N m, pitch {theta_10:.3}°");
     assert!((theta_10 - 0.957).abs() < 0.01, "{theta_10}");

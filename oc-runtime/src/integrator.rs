@@ -20,6 +20,9 @@
 //! In the closed loop of `oc bench` (N = 20) the RTI preparation went from 0.135 to 0.084 ms
 //! when the width went from 8 to 16. `∂F/∂p` and the continuous Jacobians use scalar sweeps.
 
+// Matrix code indexes as the formulas it implements (and as the compiler unrolls it).
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
 

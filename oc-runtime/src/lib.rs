@@ -2,7 +2,7 @@
 //!
 //! Everything of oc that does not depend on a particular vehicle:
 //!
-//! - [`model`]: the contract between the code `#[oc::model]` generates and the runtime — the
+//! - [`mod@model`]: the contract between the code `#[oc::model]` generates and the runtime — the
 //!   [`Scalar`] trait the model is written against, and the [`model::Dynamics`] /
 //!   [`model::LeastSquares`] traits a generated model implements;
 //! - [`integrator`]: the RK4 map of a model and its exact Jacobians by forward-mode dual numbers;
@@ -13,6 +13,9 @@
 //!
 //! Conventions (frames, signs, units) are in `docs/conventions.md` of the repository.
 #![deny(missing_docs)]
+// `!(a <= b)` is how this crate rejects NaN together with out-of-range values; the
+// `partial_cmp` form clippy suggests hides that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adaptive;
 pub mod adjoint;

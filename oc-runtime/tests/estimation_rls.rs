@@ -262,10 +262,12 @@ fn f_test_stationary_well_fitted_regression_returns_lambda_towards_one() {
 
 #[test]
 fn wind_up_is_bounded_and_bad_input_is_rejected() {
-    let mut s = VffSettings::default();
-    s.lambda_initial = 0.5;
-    s.lambda_min = 0.5;
-    s.lambda_max = 0.5;
+    let s = VffSettings {
+        lambda_initial: 0.5,
+        lambda_min: 0.5,
+        lambda_max: 0.5,
+        ..VffSettings::default()
+    };
     let mut settings = RlsSettings::variable(s);
     settings.max_trace = 1e4;
     let mut rls = Rls::<2>::new(settings).unwrap();
@@ -286,8 +288,10 @@ fn wind_up_is_bounded_and_bad_input_is_rejected() {
     assert_eq!(rls.theta(), before.theta());
     assert_eq!(rls.covariance(), before.covariance());
     // Settings are checked.
-    let mut bad = VffSettings::default();
-    bad.long_window = 100;
+    let bad = VffSettings {
+        long_window: 100,
+        ..VffSettings::default()
+    };
     assert!(Rls::<2, 64>::new(RlsSettings::variable(bad)).is_err());
     assert!(Rls::<2>::new(RlsSettings::constant(1.5)).is_err());
 }

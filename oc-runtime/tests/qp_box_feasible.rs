@@ -74,8 +74,8 @@ fn overflowing_factorisation_fails_quickly_instead_of_hanging() {
     let t = std::time::Instant::now();
     let result = solver.solve(&qp, &mut sol);
     assert!(t.elapsed().as_secs_f64() < 5.0, "took {:?}", t.elapsed());
-    match result {
-        Ok(info) => assert_ne!(info.status, QpStatus::Solved, "{info:?}"),
-        Err(_) => {} // rejected as invalid data is also an answer
+    // Rejected as invalid data (`Err`) is also an answer.
+    if let Ok(info) = result {
+        assert_ne!(info.status, QpStatus::Solved, "{info:?}");
     }
 }

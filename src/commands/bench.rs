@@ -22,7 +22,7 @@ use oc_runtime::sqp::{SolverConfig, SqpError};
 use serde::Serialize;
 
 /// Counts heap allocations of the whole program, so the benchmark can report them per step,
-/// and of each thread ([`thread_allocations`], for the tests: the test harness allocates on its
+/// and of each thread (`thread_allocations`, for the tests: the test harness allocates on its
 /// own threads while a test runs, which the program-wide count would pick up at random).
 pub struct CountingAllocator;
 

@@ -258,6 +258,8 @@ pub fn identifiers(
 }
 
 /// The estimators of the experiments.
+// The variants are the CLI's and the logs' names (`rls_ff`, `rls_vff`, …).
+#[allow(clippy::enum_variant_names)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[value(rename_all = "snake_case")]
 #[serde(rename_all = "snake_case")]

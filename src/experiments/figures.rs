@@ -44,6 +44,9 @@ fn controller_line(r: &ControllerRun, f: impl Fn(usize) -> f64) -> Series {
     Series::line(r.kind.name(), kind_color(r.kind), time_series(r, f))
 }
 
+/// A quantity of a log at a period (a state, a reference, an estimate).
+type LogSignal<'a> = &'a dyn Fn(&SimLog, usize) -> f64;
+
 /// A panel over time with one line per run of `f(log, period)`, and the reference `g` (dashed)
 /// if given.
 fn time_panel(
@@ -51,7 +54,7 @@ fn time_panel(
     y_label: &str,
     runs: &[ControllerRun],
     f: impl Fn(&SimLog, usize) -> f64,
-    reference: Option<&dyn Fn(&SimLog, usize) -> f64>,
+    reference: Option<LogSignal>,
 ) -> Panel {
     let mut series: Vec<Series> = runs
         .iter()

@@ -240,10 +240,13 @@ pub fn write_training(
         &identification_csv(&run.identification),
     )?;
     write(dir, "summary.json", &json(summary)?)?;
-    let title = match summary.setup.disturbance_n {
-        d if d == 0.0 => "Training without disturbance (Fig. 3)".to_string(),
-        d if d == 5.0 => "Training with 5 N along NED x, y, z (Fig. 4)".to_string(),
-        d => format!("Training with {d} N along NED x, y, z"),
+    let d = summary.setup.disturbance_n;
+    let title = if d == 0.0 {
+        "Training without disturbance (Fig. 3)".to_string()
+    } else if d == 5.0 {
+        "Training with 5 N along NED x, y, z (Fig. 4)".to_string()
+    } else {
+        format!("Training with {d} N along NED x, y, z")
     };
     for (name, fig) in super::figures::training(run, &title) {
         write(dir, name, &fig.render())?;

@@ -307,10 +307,9 @@ where
         if config.gate.is_nan() || config.gate <= 0.0 {
             return Err(EstimationError::InvalidSetting("the gate must be positive"));
         }
-        if !(config.inflation >= 1.0 && config.inflation.is_finite())
-            || !(config.max_variance > 0.0 && config.max_variance.is_finite())
-            || config.recover_after == 0
-        {
+        let inflation_ok = config.inflation >= 1.0 && config.inflation.is_finite();
+        let variance_ok = config.max_variance > 0.0 && config.max_variance.is_finite();
+        if !inflation_ok || !variance_ok || config.recover_after == 0 {
             return Err(EstimationError::InvalidSetting(
                 "inflation must be finite and >= 1, max_variance positive, recover_after >= 1",
             ));

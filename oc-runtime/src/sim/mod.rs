@@ -11,7 +11,7 @@
 //!   integrated by RK4 at a fine internal step, with thrusters and disturbances;
 //! - [`controller`]: the [`Controller`] trait every controller of the loop implements;
 //!   [`pid`]: the paper's PID baseline;
-//! - [`reference`]: the lemniscate and the 40 s training trajectory;
+//! - [`mod@reference`]: the lemniscate and the 40 s training trajectory;
 //! - [`closed_loop`]: runs a controller against the plant and logs and scores the run.
 //!
 //! State vector and frames everywhere: `[x, y, z, phi, theta, psi, u, v, w, p, q, r]`, NED / FRD

@@ -11,26 +11,28 @@
 //! Each SQP iteration linearises every interval (RK4 map and exact Jacobians by dual numbers,
 //! `linearise`), builds the stage-wise QP with the Gauss–Newton Hessian `dt·J'WJ` or the exact
 //! Hessian of the Lagrangian ([`Hessian`]), convexifies the exact one where the Riccati
-//! recursion finds it indefinite ([`regularise`]), solves the QP with the configured back end
-//! ([`crate::qp`]), and takes a step: full in RTI, with an ℓ1-merit line search and a
-//! second-order correction in the SQP ([`globalisation`]). It stops on scaled KKT residuals
-//! ([`termination`]). The real-time iteration splits one iteration into [`Solver::prepare`]
+//! recursion finds it indefinite (`regularise`), solves the QP with the configured back end
+//! ([`crate::qp`]), and takes a step: full in RTI; in the SQP after a filter line search with a
+//! second-order correction and, where it fails, a restoration by the rollout of the controls
+//! (`globalisation`, `solve`). It stops on scaled KKT residuals (`termination`). The
+//! algorithm, its settings and statuses, and the measurements behind its choices are in
+//! `docs/solver.md`. The real-time iteration splits one iteration into [`Solver::prepare`]
 //! (linearise and build the QP at the current guess) and [`Solver::feedback`] (embed the measured
 //! state, solve the QP, step), as in acados.
 //!
 //! [`Solver`] owns all memory, sized at construction; solve, prepare, feedback, shift and the
 //! setters do not allocate.
 
-pub mod globalisation;
+pub(crate) mod globalisation;
 mod linearise;
 mod ocp;
-pub mod regularise;
+pub(crate) mod regularise;
 mod rti;
 mod settings;
 mod solve;
 mod solver;
 mod statistics;
-pub mod termination;
+pub(crate) mod termination;
 
 pub use ocp::Ocp;
 pub use settings::{Hessian, SolverConfig, SqpSettings, AUTO_CONTRACTION};

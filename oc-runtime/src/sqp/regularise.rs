@@ -192,7 +192,7 @@ fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
 /// Whether input `i` of a stage with shifted bounds `lb = lower − u`, `ub = upper − u` sits at
 /// one of its bounds.
 fn pinned(lb: f64, ub: f64) -> bool {
-    let tol = ACTIVE_TOL * (ub - lb).min(1e300).max(1.0);
+    let tol = ACTIVE_TOL * (ub - lb).clamp(1.0, 1e300);
     lb >= -tol || ub <= tol
 }
 

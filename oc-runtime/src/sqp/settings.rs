@@ -13,7 +13,7 @@ pub enum Hessian {
     GaussNewton,
     /// The exact Hessian `∇²f + Σ_k π_k'∇²F_k`, second derivatives by forward-over-reverse
     /// automatic differentiation ([`crate::adjoint`]), convexified only when the Riccati
-    /// recursion finds the reduced Hessian not positive definite (see [`super::regularise`]).
+    /// recursion finds the reduced Hessian not positive definite (see `sqp::regularise`, docs/solver.md).
     Exact,
     /// Gauss–Newton while it converges fast (the scaled stationarity falls by at least
     /// [`AUTO_CONTRACTION`] per iteration, as on warm-started MPC problems), the exact Hessian
@@ -57,7 +57,7 @@ pub struct SqpSettings {
     /// Maximum SQP iterations of [`super::Solver::solve`] (at least 1).
     pub max_iter: usize,
     /// Tolerances of the scaled KKT residuals for [`super::SqpStatus::Converged`]
-    /// ([`super::termination`] gives the scaling).
+    /// (`sqp::termination` (docs/solver.md) gives the scaling).
     pub tol: KktTolerances,
     /// Tolerances below which a solve that reaches the iteration limit is still usable
     /// ([`super::SqpStatus::Acceptable`]). At least `tol`.

@@ -150,7 +150,7 @@ pub struct SolveStats {
     /// Second-order corrections tried by the line search.
     pub soc_steps: usize,
     /// Iterations of an exact-Hessian solve that took the Gauss–Newton Hessian because the
-    /// exact one was not convex enough ([`super::regularise`]).
+    /// exact one was not convex enough (`sqp::regularise`, docs/solver.md).
     pub gauss_newton_steps: usize,
     /// Steps replaced by a quarter of themselves because the QP at their end failed.
     pub step_backs: usize,
@@ -161,7 +161,7 @@ pub struct SolveStats {
     pub kkt: KktResiduals,
     /// The same residuals scaled as the termination test sees them (stationarity and
     /// complementarity divided by the size of the multipliers and gradients, see
-    /// [`super::termination`]).
+    /// `sqp::termination` (docs/solver.md)).
     pub kkt_scaled: KktResiduals,
     /// Objective at the returned iterate.
     pub cost: f64,

@@ -5,6 +5,9 @@
 //! so no kernel needs dot products (horizontal reductions). All take and return fixed-size
 //! values and never allocate.
 
+// Matrix code indexes as the formulas it implements (and as the compiler unrolls it).
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::SMatrix;
 
 /// `C += A B`.

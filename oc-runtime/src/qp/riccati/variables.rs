@@ -171,7 +171,8 @@ impl<const D: usize> BoxVars<D> {
 
     /// Slacks and multipliers pushed at least `thr` into the interior for the primal point `z`:
     /// `s = max(gap, thr)`, `lam = max(lam_guess, thr)`; masked-out entries get `s = 1`,
-    /// `lam = 0`.
+    /// `lam = 0`. With `mu0 > 0` (a cold start) also `lam ≥ mu0 / s`.
+    #[allow(clippy::too_many_arguments)]
     pub fn init(
         &mut self,
         z: &SVector<f64, D>,
