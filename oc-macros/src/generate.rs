@@ -29,7 +29,9 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
         params.fields.len(),
     );
 
-    let items = model.items.iter().map(|item| match item {
+    let module_doc = crate::docs::module_doc(model);
+    let items = crate::docs::documented_items(model);
+    let items = items.iter().map(|item| match item {
         Item::Struct(s) if model.var_named(&s.ident).is_some() => {
             quote!(#[derive(Clone, Copy, Debug, PartialEq)] #s)
         }
@@ -128,6 +130,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
     );
 
     quote! {
+        #module_doc
         #(#attrs)*
         #vis mod #ident {
             #(#items)*

@@ -15,6 +15,7 @@
 mod attr;
 mod check;
 mod ctxt;
+mod docs;
 mod generate;
 mod parse;
 

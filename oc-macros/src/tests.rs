@@ -30,19 +30,21 @@ fn expand_file(src: &str) -> String {
     prettyplease::unparse(&file)
 }
 
-#[test]
-fn every_model_expansion_is_pinned() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
-    let mut files: Vec<_> = std::fs::read_dir(dir)
-        .expect("models/ exists")
+/// The `.rs` files of `dir` (relative to this crate) whose name starts with `prefix`, sorted.
+fn rust_files(dir: &str, prefix: &str) -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{} exists: {e}", dir.display()))
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "rs"))
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(prefix))
         .collect();
     files.sort();
-    assert!(
-        files.len() >= 2,
-        "models/ holds at least the BlueROV2 and a second model"
-    );
+    files
+}
+
+/// Expands every file and compares it with its snapshot.
+fn pin_expansions(files: Vec<std::path::PathBuf>) {
     for path in files {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         let src = std::fs::read_to_string(&path).unwrap();
@@ -53,6 +55,25 @@ fn every_model_expansion_is_pinned() {
         );
         insta::assert_snapshot!(name, expanded);
     }
+}
+
+#[test]
+fn every_model_expansion_is_pinned() {
+    let files = rust_files("../models", "");
+    assert!(
+        files.len() >= 2,
+        "models/ holds at least the BlueROV2 and a second model"
+    );
+    pin_expansions(files);
+}
+
+/// The models of `generated/tests/dsl_*.rs` (the DSL's conveniences, compiled there under
+/// `#![deny(warnings)]`): their expansions show what the macro adds.
+#[test]
+fn every_dsl_test_model_expansion_is_pinned() {
+    let files = rust_files("../generated/tests", "dsl_");
+    assert!(!files.is_empty(), "generated/tests/dsl_*.rs exist");
+    pin_expansions(files);
 }
 
 /// Errors of `check` are reported at once and each at its token.
