@@ -32,8 +32,9 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
     let module_doc = crate::docs::module_doc(model);
     let items = crate::docs::documented_items(model);
     let items = items.iter().map(|item| match item {
+        // Field names are the model's variable names, in the case the user writes them (`X`, `N`).
         Item::Struct(s) if model.var_named(&s.ident).is_some() => {
-            quote!(#[derive(Clone, Copy, Debug, PartialEq)] #s)
+            quote!(#[derive(Clone, Copy, Debug, PartialEq)] #[allow(non_snake_case)] #s)
         }
         other => quote!(#other),
     });
@@ -152,6 +153,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
 
             #(#conversions)*
 
+            #[automatically_derived]
             impl #params_t<f64> {
                 /// The default value of every slot (`#[default]`).
                 pub const DEFAULTS: Self = Self { #(#param_fields: #defaults),* };
@@ -159,12 +161,14 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
                 pub const DOCS: [&str; NP] = [#(#param_docs),*];
             }
 
+            #[automatically_derived]
             impl ::core::default::Default for #params_t<f64> {
                 fn default() -> Self {
                     Self::DEFAULTS
                 }
             }
 
+            #[automatically_derived]
             impl #control_t<f64> {
                 /// Lower bounds (`#[bounds]`; `-inf` where none is given).
                 pub const LOWER: Self = Self { #(#control_fields: #lower),* };
@@ -177,6 +181,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
             pub struct Model;
 
+            #[automatically_derived]
             impl #rt::model::Dynamics<NX, NU, NP> for Model {
                 const NAME: &'static str = #name;
                 const STATE_NAMES: [&'static str; NX] = [#(#state_names),*];
@@ -194,6 +199,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
                 }
             }
 
+            #[automatically_derived]
             impl #rt::model::LeastSquares<NX, NU, NP, NY, NYN> for Model {
                 const OUTPUT_NAMES: [&'static str; NY] = OUTPUT_NAMES;
                 const TERMINAL_OUTPUT_NAMES: [&'static str; NYN] = TERMINAL_OUTPUT_NAMES;
@@ -218,6 +224,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             /// The RK4 map of this model linearised at a point.
             pub type Linearisation = #rt::integrator::Linearisation<NX, NU>;
 
+            #[automatically_derived]
             impl Model {
                 /// One RK4 interval of length `dt` (with the model's default substeps).
                 pub fn rk4(x: &#state_t<f64>, u: &#control_t<f64>, p: &#params_t<f64>, dt: f64) -> #state_t<f64> {
@@ -245,9 +252,11 @@ fn conversions(rt: &TokenStream, var: &VarStruct) -> TokenStream {
     let t = &var.ident;
     let n = Literal::usize_unsuffixed(var.fields.len());
     let fields: Vec<&Ident> = var.fields.iter().map(|f| &f.ident).collect();
+    let indices = (0..var.fields.len()).map(Literal::usize_unsuffixed);
     let names = names(var);
     let s = format_ident!("S");
     quote! {
+        #[automatically_derived]
         impl<#s: ::core::marker::Copy> #t<#s> {
             /// Field names, in vector order.
             pub const NAMES: [&'static str; #n] = [#(#names),*];
@@ -255,8 +264,9 @@ fn conversions(rt: &TokenStream, var: &VarStruct) -> TokenStream {
             /// From an array in vector order.
             #[inline(always)]
             pub fn from_array(a: [#s; #n]) -> Self {
-                let [#(#fields),*] = a;
-                Self { #(#fields),* }
+                // Indexing, not `let [pos, vel] = a`: no binding named after a field (`X` would
+                // be `non_snake_case`, `G` the module's constant `G` as a pattern).
+                Self { #(#fields: a[#indices]),* }
             }
 
             /// To an array in vector order.
@@ -266,6 +276,7 @@ fn conversions(rt: &TokenStream, var: &VarStruct) -> TokenStream {
             }
         }
 
+        #[automatically_derived]
         impl #t<f64> {
             /// From a fixed-size vector in vector order.
             #[inline(always)]
