@@ -30,7 +30,9 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
     );
 
     let module_doc = crate::docs::module_doc(model);
-    let items = crate::docs::documented_items(model);
+    let mut items = crate::docs::documented_items(model);
+    let literal_wrapper =
+        crate::literals::rewrite(&mut items).then(|| crate::literals::wrapper(&rt));
     let items = items.iter().map(|item| match item {
         // Field names are the model's variable names, in the case the user writes them (`X`, `N`).
         Item::Struct(s) if model.var_named(&s.ident).is_some() => {
@@ -135,6 +137,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
         #(#attrs)*
         #vis mod #ident {
             #(#items)*
+            #literal_wrapper
 
             /// Number of states.
             pub const NX: usize = #nx_l;

@@ -17,6 +17,7 @@ mod check;
 mod ctxt;
 mod docs;
 mod generate;
+mod literals;
 mod parse;
 
 #[cfg(test)]
