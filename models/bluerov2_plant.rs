@@ -101,10 +101,13 @@ pub mod bluerov2_plant {
         /// Down (m).
         pub z: S,
         /// Roll (rad).
+        #[angle]
         pub phi: S,
         /// Pitch (rad).
+        #[angle]
         pub theta: S,
         /// Yaw (rad).
+        #[angle]
         pub psi: S,
         /// Surge velocity (m/s).
         pub u: S,

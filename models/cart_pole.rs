@@ -17,6 +17,7 @@ pub mod cart_pole {
         /// Cart position (m).
         pub pos: S,
         /// Pole angle from upright (rad).
+        #[angle]
         pub theta: S,
         /// Cart velocity (m/s).
         pub vel: S,

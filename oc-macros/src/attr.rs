@@ -1,5 +1,5 @@
 //! The attribute grammar of a model: the macro's arguments, the struct markers and the field
-//! attributes `#[bounds(lower, upper)]` and `#[default(value)]`.
+//! attributes `#[bounds(lower, upper)]`, `#[default(value)]` and `#[angle]`.
 
 use proc_macro2::Span;
 use syn::punctuated::Punctuated;
@@ -104,6 +104,8 @@ pub(crate) struct FieldAttrs {
     pub(crate) default: Option<f64>,
     /// Whether a `#[default]` attribute was written (even one that failed to parse).
     pub(crate) default_written: bool,
+    /// `#[angle]` on a state: the observer wraps its innovation to `(−π, π]`.
+    pub(crate) angle: bool,
     /// Attributes that are kept on the field as written (`allow`, `cfg_attr`, …).
     pub(crate) passthrough: Vec<Attribute>,
 }
@@ -126,44 +128,36 @@ pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> F
             }
             out.passthrough.push(attr.clone());
         } else if path.is_ident("bounds") {
-            if role != Role::Controls {
-                cx.error_spanned_by(
-                    attr,
-                    format!(
-                        "`#[bounds]` belongs on a control; a {} has no bounds here",
-                        role.noun()
-                    ),
-                );
-                continue;
+            if placed(
+                cx,
+                attr,
+                role,
+                Role::Controls,
+                "has no bounds here",
+                out.bounds.is_some(),
+            ) {
+                out.bounds = parse_bounds(cx, attr);
             }
-            if out.bounds.is_some() {
-                cx.error_spanned_by(attr, "duplicate `#[bounds]` attribute");
-                continue;
-            }
-            out.bounds = parse_bounds(cx, attr);
         } else if path.is_ident("default") {
-            if role != Role::Params {
-                cx.error_spanned_by(
-                    attr,
-                    format!(
-                        "`#[default]` belongs on a parameter slot; a {} has no default here",
-                        role.noun()
-                    ),
-                );
-                continue;
+            let first = !out.default_written;
+            if placed(cx, attr, role, Role::Params, "has no default here", !first) {
+                out.default_written = true;
+                out.default = parse_numbers::<1>(cx, attr, "default(value)").map(|[v]| v);
             }
-            if out.default_written {
-                cx.error_spanned_by(attr, "duplicate `#[default]` attribute");
-                continue;
+        } else if path.is_ident("angle") {
+            if placed(cx, attr, role, Role::States, "is not wrapped", out.angle) {
+                if !matches!(attr.meta, syn::Meta::Path(_)) {
+                    cx.error_spanned_by(attr, "`#[angle]` takes no arguments");
+                }
+                out.angle = true;
             }
-            out.default_written = true;
-            out.default = parse_numbers::<1>(cx, attr, "default(value)").map(|[v]| v);
         } else if PASSTHROUGH.iter().any(|p| path.is_ident(p)) {
             out.passthrough.push(attr.clone());
         } else {
             let expected = match role {
                 Role::Controls => "`#[bounds(lower, upper)]` or a doc comment",
                 Role::Params => "`#[default(value)]` or a doc comment",
+                Role::States => "`#[angle]` or a doc comment",
                 _ => "a doc comment",
             };
             cx.error_spanned_by(
@@ -179,6 +173,35 @@ pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> F
         }
     }
     out
+}
+
+/// Whether a field attribute stands where it belongs: on a field of the `belongs` struct (else
+/// "`#[name]` belongs on a …; a {role's noun} {otherwise}") and for the first time (`seen`).
+fn placed(
+    cx: &Ctxt,
+    attr: &Attribute,
+    role: Role,
+    belongs: Role,
+    otherwise: &str,
+    seen: bool,
+) -> bool {
+    let name = quote::ToTokens::to_token_stream(attr.path()).to_string();
+    if role != belongs {
+        cx.error_spanned_by(
+            attr,
+            format!(
+                "`#[{name}]` belongs on a {}; a {} {otherwise}",
+                belongs.noun(),
+                role.noun()
+            ),
+        );
+        false
+    } else if seen {
+        cx.error_spanned_by(attr, format!("duplicate `#[{name}]` attribute"));
+        false
+    } else {
+        true
+    }
 }
 
 fn parse_bounds(cx: &Ctxt, attr: &Attribute) -> Option<Bounds> {

@@ -64,6 +64,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
         .map(|f| number(f.attrs.bounds.map_or(f64::INFINITY, |b| b.upper)))
         .collect();
     let control_fields: Vec<&Ident> = controls.fields.iter().map(|f| &f.ident).collect();
+    let angles = states.fields.iter().map(|f| f.attrs.angle);
     let substeps = Literal::usize_unsuffixed(model.args.substeps);
 
     // Stage output: the user's `output`, or y = [x; u].
@@ -195,6 +196,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
                 const CONTROL_LOWER: [f64; NU] = [#(#lower),*];
                 const CONTROL_UPPER: [f64; NU] = [#(#upper),*];
                 const SUBSTEPS: usize = #substeps;
+                const ANGLE_STATES: [bool; NX] = [#(#angles),*];
 
                 #[inline(always)]
                 fn rhs<S: #rt::Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NX] {

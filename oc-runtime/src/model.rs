@@ -45,6 +45,9 @@ pub trait Dynamics<const NX: usize, const NU: usize, const NP: usize>:
     const CONTROL_UPPER: [f64; NU];
     /// Default number of RK4 substeps per shooting interval (`#[oc::model(substeps = n)]`).
     const SUBSTEPS: usize;
+    /// Which states are angles (`#[angle]` in the model): the observer wraps their innovation to
+    /// `(−π, π]`. None by default.
+    const ANGLE_STATES: [bool; NX] = [false; NX];
 
     /// The right-hand side `f(x, u, p)`, evaluated with any [`Scalar`].
     fn rhs<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NX];

@@ -169,7 +169,8 @@ impl<const NX: usize, const NP: usize, const NW: usize, const NZ: usize>
     /// A configuration from names: `disturbance` slots hold `w`, `zeroed` slots are set to
     /// zero, the others keep the model's defaults; `measured` are state names. Noise levels get
     /// neutral defaults (`R = 1e-4 I`, `Q_x = 1e-6`, `Q_w = 10`, `P_0 = 1` for states, `100` for
-    /// disturbances); angles named `phi`, `theta` or `psi` are wrapped. Unknown names are errors.
+    /// disturbances); the model's angle states (`#[angle]`, [`Dynamics::ANGLE_STATES`]) are
+    /// wrapped. Unknown names are errors.
     pub fn from_names<M, const NU: usize>(
         dt: f64,
         disturbance: [&str; NW],
@@ -191,7 +192,7 @@ impl<const NX: usize, const NP: usize, const NW: usize, const NZ: usize>
         let mut wrap = [false; NZ];
         for i in 0..NZ {
             meas[i] = lookup(&M::STATE_NAMES, measured[i], "state")?;
-            wrap[i] = matches!(measured[i], "phi" | "theta" | "psi");
+            wrap[i] = M::ANGLE_STATES[meas[i]];
         }
         Ok(Self {
             dt,
