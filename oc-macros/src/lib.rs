@@ -15,7 +15,9 @@
 mod attr;
 mod check;
 mod ctxt;
+mod docs;
 mod generate;
+mod literals;
 mod parse;
 
 #[cfg(test)]
