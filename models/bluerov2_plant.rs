@@ -16,7 +16,7 @@
 /// - `g(η)` (Fossen 2011, eq. 4.6) from the weight `W = m g` at the origin and the buoyancy
 ///   `B = ρ V g` at `r_b = [0, 0, −Z_B]` (FRD: `Z_B` above the origin):
 ///   `g = [(W − B) sθ, −(W − B) cθ sφ, −(W − B) cθ cφ, Z_B B cθ sφ, Z_B B sθ, 0]`. The restoring
-///   stiffness of roll and pitch is [`RESTORING_STIFFNESS`] `= Z_B B` = 43.2 N m/rad.
+///   stiffness of roll and pitch is `RESTORING_STIFFNESS = Z_B B` = 43.2 N m/rad.
 ///
 /// States `[x, y, z, phi, theta, psi, u, v, w, p, q, r]` as in `bluerov2` (NED position, Z-Y-X
 /// Euler angles, FRD body velocities). Controls: the full body wrench `[X, Y, Z, K, M, N]` (named

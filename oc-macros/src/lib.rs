@@ -7,10 +7,13 @@
 //! solvers).
 //!
 //! The macro runs in three stages, each in its own module and testable outside the compiler:
-//! [`parse`] (syntax → the macro's own model description, keeping spans), [`check`] (one function
-//! per rule, every error reported at its token) and [`generate`] (`quote!` only).
+//! `parse` (syntax → the macro's own model description, keeping spans), `check` (one function
+//! per rule, every error reported at its token) and `generate` (`quote!` only).
 //!
 //! The grammar is documented on [`model`].
+
+// `!(a <= b)` rejects NaN together with the out-of-order values (as in oc-runtime).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod attr;
 mod check;
