@@ -147,6 +147,12 @@ struct Output {
     converged: bool,
     iterations: usize,
     qp_iterations: usize,
+    /// Second-order corrections, Gauss–Newton fallbacks of the exact Hessian, step-backs and
+    /// restorations by rollout (docs/solver.md).
+    soc_steps: usize,
+    gauss_newton_steps: usize,
+    step_backs: usize,
+    restorations: usize,
     cost: Num,
     kkt: Kkt,
     kkt_scaled: Kkt,
@@ -247,6 +253,10 @@ where
         converged: stats.status == oc_runtime::sqp::SqpStatus::Converged,
         iterations: stats.iterations,
         qp_iterations: stats.qp_iterations,
+        soc_steps: stats.soc_steps,
+        gauss_newton_steps: stats.gauss_newton_steps,
+        step_backs: stats.step_backs,
+        restorations: stats.restorations,
         cost: Num(s.cost()),
         kkt: stats.kkt.into(),
         kkt_scaled: stats.kkt_scaled.into(),
