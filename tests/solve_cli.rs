@@ -1,5 +1,5 @@
 //! `oc solve` as a user runs it: exit statuses (0 converged, 3 not converged, 2 bad input),
-//! validated options, and no `null` in the output.
+//! validated options, and no `null` in the output; and `oc model`'s list of declared angle states.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -135,4 +135,28 @@ fn every_model_solves_its_example_problem() {
         err.contains("submarine") && err.contains("cart_pole"),
         "{err}"
     );
+}
+
+#[test]
+fn oc_model_lists_the_angle_states_each_model_declares() {
+    let expected = [
+        ("bluerov2", vec!["phi", "theta", "psi"]),
+        ("bluerov2_plant", vec!["phi", "theta", "psi"]),
+        ("cart_pole", vec!["theta"]),
+    ];
+    for (name, angles) in expected {
+        let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+            .args(["model", name, "--json"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{name}: {out:?}");
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let got: Vec<&str> = v["angle_states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        assert_eq!(got, angles, "{name}");
+    }
 }

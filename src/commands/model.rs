@@ -72,6 +72,8 @@ struct Description {
     nyn: usize,
     rk4_substeps: usize,
     states: Vec<&'static str>,
+    /// The states declared `#[angle]` (the observer wraps their innovations).
+    angle_states: Vec<&'static str>,
     controls: Vec<Control>,
     params: Vec<Param>,
     outputs: Vec<&'static str>,
@@ -187,6 +189,10 @@ where
         nyn: NYN,
         rk4_substeps: M::SUBSTEPS,
         states: M::STATE_NAMES.to_vec(),
+        angle_states: (0..NX)
+            .filter(|&i| M::ANGLE_STATES[i])
+            .map(|i| M::STATE_NAMES[i])
+            .collect(),
         controls: (0..NU)
             .map(|i| Control {
                 name: M::CONTROL_NAMES[i],
@@ -220,6 +226,9 @@ fn print_text(d: &Description) {
         d.model, d.nx, d.nu, d.np, d.ny, d.nyn, d.rk4_substeps
     );
     println!("states:   {}", d.states.join(", "));
+    if !d.angle_states.is_empty() {
+        println!("angles:   {} (#[angle])", d.angle_states.join(", "));
+    }
     println!("controls:");
     for c in &d.controls {
         let f = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), |v| format!("{v}"));
