@@ -171,22 +171,21 @@ where
                     }
                     // Crawling along short steps: the iterate is stuck off the dynamics (the
                     // filter accepts tiny decreases). Restore as after a failed search.
-                    if short_steps >= SHORT_STEPS && !restored && self.restore_by_rollout() {
-                        stats.restorations += 1;
+                    if short_steps >= SHORT_STEPS
+                        && !restored
+                        && self.restore_by_rollout(&mut stats)
+                    {
                         (restored, short_steps) = (true, 0);
-                        self.filter.clear();
                     }
                 }
                 Search::Failed => {
                     // Nothing acceptable from here: the iterate is somewhere the local models
                     // do not help (typically states far off the dynamics, where RK4 is
-                    // unstable). Restore feasibility by the rollout of the controls, once per
-                    // accepted step, with a fresh filter; else step back to a quarter of the
-                    // last step.
-                    if !restored && self.restore_by_rollout() {
-                        stats.restorations += 1;
+                    // unstable). Restore feasibility by the rollout of the controls (once until
+                    // a step of at least `SHORT_STEP` is accepted); else step back to a quarter
+                    // of the last step.
+                    if !restored && self.restore_by_rollout(&mut stats) {
                         restored = true;
-                        self.filter.clear();
                         continue;
                     }
                     if self.step_back() {
@@ -234,9 +233,10 @@ where
     }
 
     /// Replaces the states by the rollout of the current controls from `x̂_0` (the multipliers
-    /// kept); `false`, with nothing changed, if the rollout is not finite. No step to step
-    /// back to afterwards: the rollout is the new reference point.
-    fn restore_by_rollout(&mut self) -> bool {
+    /// kept), clears the filter and counts the restoration; `false`, with nothing changed, if
+    /// the rollout is not finite. No step to step back to afterwards: the rollout is the new
+    /// reference point.
+    fn restore_by_rollout(&mut self, stats: &mut SolveStats) -> bool {
         if !rollout::<M, NX, NU, NP, NY, NYN>(
             &self.ocp,
             &self.x0,
@@ -249,6 +249,8 @@ where
         }
         self.xs.copy_from_slice(&self.xs_trial);
         self.back_alpha = 0.0;
+        self.filter.clear();
+        stats.restorations += 1;
         true
     }
 

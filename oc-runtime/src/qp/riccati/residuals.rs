@@ -91,13 +91,10 @@ impl ResNorms {
             self.ineq / tol.ineq,
             self.comp_max / tol.comp,
         ];
-        r.iter().fold(0.0, |m, &x| {
-            if x.is_nan() || m.is_nan() {
-                f64::NAN
-            } else {
-                m.max(x)
-            }
-        })
+        if r.iter().any(|x| x.is_nan()) {
+            return f64::NAN;
+        }
+        r.iter().fold(0.0, |m, &x| m.max(x))
     }
 
     /// Whether the primal residuals meet `tol` (as in [`ResNorms::meet`]).
