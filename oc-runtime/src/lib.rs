@@ -22,6 +22,7 @@ pub mod adjoint;
 pub mod estimation;
 mod finite;
 pub mod integrator;
+pub mod kkt;
 pub mod model;
 pub mod qp;
 pub mod sim;

@@ -33,7 +33,7 @@ fn reference<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> QpSolution
     let mut cla = ClarabelQpSolver::<NX, NU>::new(
         n,
         ClarabelQpSettings {
-            tol: 1e-10,
+            tol: oc_runtime::qp::KktTolerances::uniform(1e-10),
             max_iter: 200,
             verbose: false,
         },

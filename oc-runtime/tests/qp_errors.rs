@@ -2,7 +2,9 @@
 
 mod qp_common;
 
-use oc_runtime::qp::{AnyQpSolver, OcpQp, QpBackend, QpError, QpSolution, QpSolver, QpStatus};
+use oc_runtime::qp::{
+    AnyQpSolver, KktTolerances, OcpQp, QpBackend, QpError, QpSolution, QpSolver, QpStatus,
+};
 use qp_common::{random_qp, Gen};
 
 const G: Gen = Gen {
@@ -13,8 +15,8 @@ const G: Gen = Gen {
 
 fn solvers(n: usize) -> [AnyQpSolver<4, 2>; 2] {
     [
-        AnyQpSolver::new(QpBackend::Riccati, n, 1e-8, 50),
-        AnyQpSolver::new(QpBackend::Clarabel, n, 1e-8, 100),
+        AnyQpSolver::new(QpBackend::Riccati, n, KktTolerances::uniform(1e-8), 50),
+        AnyQpSolver::new(QpBackend::Clarabel, n, KktTolerances::uniform(1e-8), 100),
     ]
 }
 
@@ -22,7 +24,7 @@ fn solvers(n: usize) -> [AnyQpSolver<4, 2>; 2] {
 fn solved(n: usize) -> QpSolution<4, 2> {
     let qp = random_qp::<4, 2>(n, 7, G);
     let mut sol = QpSolution::new(n);
-    let mut s = AnyQpSolver::<4, 2>::new(QpBackend::Riccati, n, 1e-8, 50);
+    let mut s = AnyQpSolver::<4, 2>::new(QpBackend::Riccati, n, KktTolerances::uniform(1e-8), 50);
     let info = s.solve(&qp, &mut sol).expect("valid");
     assert_eq!(info.status, QpStatus::Solved);
     sol

@@ -4,24 +4,21 @@
 mod qp_common;
 
 use oc_runtime::qp::{
-    ClarabelQpSettings, ClarabelQpSolver, OcpQp, QpSolution, QpSolver, QpStatus, RiccatiSettings,
-    RiccatiSolver,
+    ClarabelQpSettings, ClarabelQpSolver, KktTolerances, OcpQp, QpSolution, QpSolver, QpStatus,
+    RiccatiSettings, RiccatiSolver,
 };
 use qp_common::{active_count, kkt_residuals, primal_diff, random_qp, Gen};
 
 fn tight() -> RiccatiSettings {
     RiccatiSettings {
-        tol_stat: 1e-10,
-        tol_eq: 1e-10,
-        tol_ineq: 1e-10,
-        tol_comp: 1e-10,
+        tol: KktTolerances::uniform(1e-10),
         ..RiccatiSettings::default()
     }
 }
 
 fn clarabel_tight() -> ClarabelQpSettings {
     ClarabelQpSettings {
-        tol: 1e-10,
+        tol: KktTolerances::uniform(1e-10),
         max_iter: 200,
         verbose: false,
     }

@@ -34,7 +34,7 @@ fn check<const NX: usize, const NU: usize>(n: usize, seed: u64) {
     let mut cla = ClarabelQpSolver::<NX, NU>::new(
         n,
         ClarabelQpSettings {
-            tol: 1e-10,
+            tol: oc_runtime::qp::KktTolerances::uniform(1e-10),
             ..ClarabelQpSettings::default()
         },
     );

@@ -16,15 +16,16 @@ use clarabel::solver::{
     ZeroConeT,
 };
 
-use super::{OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// Options of [`ClarabelQpSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClarabelQpSettings {
-    /// Tolerance for clarabel's absolute and relative gap and feasibility tests.
-    pub tol: f64,
+    /// Tolerances: clarabel's primal and dual feasibility tests take the smallest of
+    /// stationarity, dynamics and bounds, its absolute and relative gap tests complementarity.
+    pub tol: KktTolerances,
     /// Maximum number of clarabel iterations.
-    pub max_iter: u32,
+    pub max_iter: usize,
     /// Print clarabel's log.
     pub verbose: bool,
 }
@@ -32,7 +33,7 @@ pub struct ClarabelQpSettings {
 impl Default for ClarabelQpSettings {
     fn default() -> Self {
         Self {
-            tol: 1e-8,
+            tol: KktTolerances::uniform(1e-8),
             max_iter: 100,
             verbose: false,
         }
@@ -81,11 +82,11 @@ impl<const NX: usize, const NU: usize> ClarabelQpSolver<NX, NU> {
     fn clarabel_settings(&self) -> DefaultSettings<f64> {
         let s = self.settings;
         DefaultSettings::<f64> {
-            max_iter: s.max_iter,
+            max_iter: u32::try_from(s.max_iter).unwrap_or(u32::MAX),
             verbose: s.verbose,
-            tol_gap_abs: s.tol,
-            tol_gap_rel: s.tol,
-            tol_feas: s.tol,
+            tol_gap_abs: s.tol.comp,
+            tol_gap_rel: s.tol.comp,
+            tol_feas: s.tol.stat.min(s.tol.eq).min(s.tol.ineq),
             ..DefaultSettings::default()
         }
     }

@@ -48,6 +48,7 @@ mod problem;
 pub mod riccati;
 
 pub use self::clarabel::{ClarabelQpSettings, ClarabelQpSolver};
+pub use crate::kkt::KktTolerances;
 pub use problem::{OcpQp, QpSolution, QpStage, QpTerminal};
 pub use riccati::{ReducedHessianCheck, RiccatiSettings, RiccatiSolver};
 
@@ -127,6 +128,18 @@ pub enum QpError {
     Backend(String),
 }
 
+/// The convexity a back end needs of the QP's Hessian to solve it (the SQP's inertia correction,
+/// `sqp::regularise`, makes the exact Hessian so).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Convexity {
+    /// Positive definite on the null space of the dynamics, with `x_0` fixed: what a Riccati
+    /// recursion over the stages needs (its pivots are the reduced Hessian's).
+    Reduced,
+    /// Every stage block `[Q S'; S R]` and `Q_N` positive definite: what a generic conic solver
+    /// needs, which sees the whole Hessian.
+    Stagewise,
+}
+
 /// A QP back end for the optimal-control QP with `NX` states and `NU` inputs.
 pub trait QpSolver<const NX: usize, const NU: usize>: Send {
     /// Solves `qp`; `sol` holds the warm start on entry (used if the solver's settings ask for a
@@ -165,6 +178,11 @@ pub trait QpSolver<const NX: usize, const NU: usize>: Send {
 
     /// The horizon `N` the solver was built for.
     fn horizon(&self) -> usize;
+
+    /// The convexity this back end needs of the Hessian; a generic solver needs it stagewise.
+    fn convexity(&self) -> Convexity {
+        Convexity::Stagewise
+    }
 }
 
 /// The choice of QP back end (a configuration option).
@@ -212,15 +230,12 @@ pub enum AnyQpSolver<const NX: usize, const NU: usize> {
 impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
     /// A solver of `backend` for horizon `n`, with all tolerances set to `tol` and at most
     /// `max_iter` iterations (other settings at their defaults).
-    pub fn new(backend: QpBackend, n: usize, tol: f64, max_iter: usize) -> Self {
+    pub fn new(backend: QpBackend, n: usize, tol: KktTolerances, max_iter: usize) -> Self {
         match backend {
             QpBackend::Riccati => Self::Riccati(RiccatiSolver::new(
                 n,
                 RiccatiSettings {
-                    tol_stat: tol,
-                    tol_eq: tol,
-                    tol_ineq: tol,
-                    tol_comp: tol,
+                    tol,
                     max_iter,
                     ..RiccatiSettings::default()
                 },
@@ -229,7 +244,7 @@ impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
                 n,
                 ClarabelQpSettings {
                     tol,
-                    max_iter: u32::try_from(max_iter).unwrap_or(u32::MAX),
+                    max_iter,
                     verbose: false,
                 },
             )),
@@ -286,6 +301,13 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
         match self {
             Self::Riccati(s) => QpSolver::horizon(s),
             Self::Clarabel(s) => QpSolver::horizon(s),
+        }
+    }
+
+    fn convexity(&self) -> Convexity {
+        match self {
+            Self::Riccati(s) => s.convexity(),
+            Self::Clarabel(s) => s.convexity(),
         }
     }
 }

@@ -34,10 +34,11 @@ mod solver;
 mod statistics;
 pub(crate) mod termination;
 
+pub use crate::kkt::{KktResiduals, KktTolerances};
 pub use ocp::Ocp;
 pub use settings::{Hessian, SolverConfig, SqpSettings, AUTO_CONTRACTION};
 pub use solver::Solver;
-pub use statistics::{KktResiduals, KktTolerances, SolveStats, SqpStatus};
+pub use statistics::{SolveStats, SqpStatus};
 
 use crate::qp::QpError;
 

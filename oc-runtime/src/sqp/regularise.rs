@@ -46,16 +46,7 @@
 
 use nalgebra::SMatrix;
 
-use crate::qp::{OcpQp, ReducedHessianCheck};
-
-/// Which convexity the QP back end needs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Convexity {
-    /// Positive definite on the null space of the dynamics (the Riccati back end).
-    Reduced,
-    /// Every stage block positive definite (generic conic back ends).
-    Stagewise,
-}
+use crate::qp::{Convexity, OcpQp, ReducedHessianCheck};
 
 /// First shift, relative to the Hessian's size.
 const DELTA_FIRST: f64 = 1e-8;

@@ -1,7 +1,7 @@
 //! Construction-time configuration and per-solve options, validated when they are set.
 
-use super::statistics::KktTolerances;
 use super::SqpError;
+use crate::kkt::KktTolerances;
 use crate::qp::QpBackend;
 
 /// The Hessian of the Lagrangian in the QP.
@@ -168,8 +168,8 @@ pub struct SolverConfig {
     pub substeps: Option<usize>,
     /// QP back end.
     pub qp: QpBackend,
-    /// QP tolerance.
-    pub qp_tol: f64,
+    /// Tolerances of the QP back end (the same four residuals as the SQP's, of the QP).
+    pub qp_tol: KktTolerances,
     /// QP iteration limit (at least 1).
     pub qp_max_iter: usize,
     /// SQP options.
@@ -184,7 +184,7 @@ impl SolverConfig {
             dt,
             substeps: None,
             qp: QpBackend::Riccati,
-            qp_tol: 1e-9,
+            qp_tol: KktTolerances::uniform(1e-9),
             qp_max_iter: 100,
             sqp: SqpSettings::default(),
         }
@@ -208,9 +208,9 @@ impl SolverConfig {
         if self.substeps == Some(0) {
             return Err(SqpError::Config("substeps must be at least 1"));
         }
-        if !(self.qp_tol.is_finite() && self.qp_tol > 0.0) {
+        if !self.qp_tol.is_valid() {
             return Err(SqpError::Config(
-                "the QP tolerance must be finite and positive",
+                "the QP tolerances must be finite and positive",
             ));
         }
         if self.qp_max_iter == 0 {

@@ -11,7 +11,7 @@ use nalgebra::{SMatrix, SVector};
 use super::globalisation::Filter;
 use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
-use super::regularise::{Convexity, InertiaCorrection};
+use super::regularise::InertiaCorrection;
 use super::settings::{Hessian, SolverConfig, SqpSettings};
 use super::statistics::{SolveStats, SqpStatus};
 use super::termination::{kkt_residuals, Residuals};
@@ -527,10 +527,7 @@ where
     /// Inertia correction of the exact-Hessian QP for the back end in use
     /// ([`super::regularise`]): the shift applied, or `None` if none made it convex.
     pub(super) fn convexify(&mut self, max_global: f64) -> Option<f64> {
-        let convexity = match self.qp_solver.backend() {
-            QpBackend::Riccati => Convexity::Reduced,
-            QpBackend::Clarabel => Convexity::Stagewise,
-        };
+        let convexity = self.qp_solver.convexity();
         self.inertia.apply(&mut self.qp, convexity, max_global)
     }
 

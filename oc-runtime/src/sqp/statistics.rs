@@ -1,5 +1,6 @@
 //! What every call reports.
 
+use crate::kkt::KktResiduals;
 use crate::qp::QpStatus;
 
 /// Outcome of a solve / feedback.
@@ -62,76 +63,6 @@ impl std::fmt::Display for SqpStatus {
             SqpStatus::QpFailure(q) => write!(f, "qp_failure ({q:?})"),
             s => f.write_str(s.name()),
         }
-    }
-}
-
-/// ∞-norms of the KKT conditions of the NLP at an iterate and its multipliers.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
-pub struct KktResiduals {
-    /// Stationarity of the Lagrangian.
-    pub stat: f64,
-    /// Dynamics (continuity) residual, with the initial-state embedding.
-    pub eq: f64,
-    /// Bound violation.
-    pub ineq: f64,
-    /// Complementarity (largest `λ_i · slack_i`).
-    pub comp: f64,
-}
-
-impl KktResiduals {
-    /// Whether every residual is finite and at most its tolerance (NaN never is).
-    pub fn within(&self, tol: &KktTolerances) -> bool {
-        self.stat <= tol.stat && self.eq <= tol.eq && self.ineq <= tol.ineq && self.comp <= tol.comp
-    }
-
-    /// Whether every residual is finite.
-    pub fn is_finite(&self) -> bool {
-        self.stat.is_finite()
-            && self.eq.is_finite()
-            && self.ineq.is_finite()
-            && self.comp.is_finite()
-    }
-}
-
-/// Tolerances on the four KKT residuals ([`KktResiduals`]).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct KktTolerances {
-    /// Stationarity.
-    pub stat: f64,
-    /// Dynamics residual.
-    pub eq: f64,
-    /// Bound violation.
-    pub ineq: f64,
-    /// Complementarity.
-    pub comp: f64,
-}
-
-impl KktTolerances {
-    /// All four at `tol`.
-    pub const fn uniform(tol: f64) -> Self {
-        Self {
-            stat: tol,
-            eq: tol,
-            ineq: tol,
-            comp: tol,
-        }
-    }
-
-    /// Every tolerance multiplied by `factor`.
-    pub fn scaled(self, factor: f64) -> Self {
-        Self {
-            stat: self.stat * factor,
-            eq: self.eq * factor,
-            ineq: self.ineq * factor,
-            comp: self.comp * factor,
-        }
-    }
-
-    /// Whether every tolerance is finite and positive.
-    pub fn is_valid(&self) -> bool {
-        [self.stat, self.eq, self.ineq, self.comp]
-            .iter()
-            .all(|t| t.is_finite() && *t > 0.0)
     }
 }
 

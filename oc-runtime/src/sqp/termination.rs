@@ -25,7 +25,7 @@
 
 use nalgebra::SVector;
 
-use super::statistics::KktResiduals;
+use crate::kkt::KktResiduals;
 use crate::qp::{OcpQp, QpSolution};
 
 /// IPOPT's `s_max`: the mean multiplier size from which residuals are scaled.

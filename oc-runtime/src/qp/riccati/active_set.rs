@@ -72,7 +72,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 v.bu.clamp_nonnegative();
             }
             let nr = self.residuals(qp, m);
-            if nr.absolute_ratio(&self.tolerances()) <= 1.0 {
+            if nr.absolute_ratio(&self.settings.tol) <= 1.0 {
                 self.last_reg = reg;
                 self.write_solution(sol);
                 return Some(info(QpStatus::Solved, rounds, &nr, qp.objective(sol), true));
@@ -195,7 +195,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// stationarity residual) is released, a free input beyond a bound is held there. Returns
     /// whether the set changed.
     fn update_active_set(&mut self) -> bool {
-        let (tol_lam, tol_s) = (self.settings.tol_stat, self.settings.tol_ineq);
+        let (tol_lam, tol_s) = (self.settings.tol.stat, self.settings.tol.ineq);
         let mut changed = false;
         for k in 0..self.n {
             let (v, r, b, f) = (&self.it[k], &self.res[k], &self.bu[k], &mut self.fixed[k]);

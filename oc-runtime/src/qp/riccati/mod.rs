@@ -35,22 +35,18 @@ pub(crate) mod variables;
 
 use self::factor::{FixedInputs, NewtonStage, StageData, StageFactor};
 pub use self::inertia::ReducedHessianCheck;
-use self::residuals::{DataScale, ResNorms, StageRes, Tolerances};
+use self::residuals::{DataScale, ResNorms, StageRes};
 use self::variables::{BoxData, StageVars};
 
-use super::{OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{Convexity, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// Options of [`RiccatiSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RiccatiSettings {
-    /// Tolerance on the infinity norm of stationarity.
-    pub tol_stat: f64,
-    /// Tolerance on the infinity norm of the dynamics residual.
-    pub tol_eq: f64,
-    /// Tolerance on the infinity norm of the bound residual.
-    pub tol_ineq: f64,
-    /// Tolerance on the largest complementarity product `lam_i s_i`.
-    pub tol_comp: f64,
+    /// Tolerances on the infinity norms of stationarity, the dynamics residual and the bound
+    /// residual, and on the largest complementarity product `λ_i s_i` (absolute first, then
+    /// relative to the data, see `ResNorms::meet`).
+    pub tol: KktTolerances,
     /// Maximum number of interior-point iterations.
     pub max_iter: usize,
     /// Start from the primal–dual guess passed in the solution (pushed into the interior)
@@ -75,10 +71,7 @@ pub const GUESS_ROUNDS: usize = 3;
 impl Default for RiccatiSettings {
     fn default() -> Self {
         Self {
-            tol_stat: 1e-8,
-            tol_eq: 1e-8,
-            tol_ineq: 1e-8,
-            tol_comp: 1e-8,
+            tol: KktTolerances::uniform(1e-8),
             max_iter: 50,
             warm_start: false,
             reg: 1e-12,
@@ -105,7 +98,7 @@ const WARM_PUSH: f64 = 1e-2;
 /// 10·scale needs a median of about 30 iterations, 1e2·scale 25, unit multipliers over 60;
 /// on well-scaled ones, 1e2·scale about 10).
 const COLD_MU: f64 = 1e2;
-/// Smallest centring target `σμ`, relative to `tol_comp`.
+/// Smallest centring target `σμ`, relative to `tol.comp`.
 const MU_FLOOR: f64 = 0.1;
 /// Step length below which an iteration counts as stalled.
 const STALL_STEP: f64 = 1e-8;
@@ -440,16 +433,6 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         )
     }
 
-    fn tolerances(&self) -> Tolerances {
-        let s = &self.settings;
-        Tolerances {
-            stat: s.tol_stat,
-            eq: s.tol_eq,
-            ineq: s.tol_ineq,
-            comp: s.tol_comp,
-        }
-    }
-
     /// The sizes of the data that scale the relative tolerances, computed when first needed
     /// after the setup (a pass over every Hessian block: not on the RTI's usual path).
     fn data_scale(&mut self, qp: &OcpQp<NX, NU>) -> DataScale {
@@ -460,12 +443,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
 
     fn converged(&mut self, qp: &OcpQp<NX, NU>, nr: &ResNorms) -> bool {
         let scale = self.data_scale(qp);
-        nr.meet(&self.tolerances(), &scale)
+        nr.meet(&self.settings.tol, &scale)
     }
 
     fn primal_converged(&mut self, qp: &OcpQp<NX, NU>, nr: &ResNorms) -> bool {
         let scale = self.data_scale(qp);
-        nr.primal_meet(&self.tolerances(), &scale)
+        nr.primal_meet(&self.settings.tol, &scale)
     }
 
     /// The interior-point loop, on validated data of the right horizon.
@@ -495,7 +478,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let mut ratios = [f64::INFINITY; 2];
         let (status, nr) = loop {
             let nr = self.residuals(qp, m);
-            let ratio = nr.absolute_ratio(&self.tolerances());
+            let ratio = nr.absolute_ratio(&self.settings.tol);
             // Absolute tolerances while they are reachable; the relative ones (`ResNorms::meet`)
             // once the iterates stop improving, or at the iteration limit.
             let stagnant = ratio > STAGNATION * ratios[0] || iterations >= self.settings.max_iter;
@@ -563,7 +546,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 // Corrector.
                 // Do not drive complementarity far below its tolerance: tiny slacks make the
                 // condensed Hessian ill-conditioned and stall stationarity.
-                let sigma_mu = (sigma * nr.mu).max(MU_FLOOR * self.settings.tol_comp);
+                let sigma_mu = (sigma * nr.mu).max(MU_FLOOR * self.settings.tol.comp);
                 self.assemble(sigma_mu, true);
                 TAU * self.newton_step(qp, sigma_mu, true, 1.0 / TAU)
             };
@@ -643,5 +626,10 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for RiccatiSolver<NX, NU
 
     fn horizon(&self) -> usize {
         self.n
+    }
+
+    /// The recursion's pivots are the reduced Hessian's: it needs no more than that.
+    fn convexity(&self) -> Convexity {
+        Convexity::Reduced
     }
 }

@@ -5,6 +5,7 @@ use nalgebra::SVector;
 use super::factor::StageData;
 use super::kernels::{amax, fmax, gemm_acc};
 use super::variables::{BoxData, StageVars};
+use crate::kkt::KktTolerances;
 use crate::qp::OcpQp;
 
 /// Residuals of one stage `k = 0..=N`.
@@ -67,14 +68,14 @@ impl ResNorms {
     /// (OSQP's and IPOPT's rule; `data` from [`DataScale::of`]):
     ///
     /// ```text
-    /// stat ≤ tol_stat · max(1, |q, r|, |π|, |λ|),   eq   ≤ tol_eq   · max(1, |c|, |x, u|),
-    /// ineq ≤ tol_ineq · max(1, |bounds|, |x, u|),   comp ≤ tol_comp · max(1, |λ|),
+    /// stat ≤ tol.stat · max(1, |q, r|, |π|, |λ|),   eq   ≤ tol.eq   · max(1, |c|, |x, u|),
+    /// ineq ≤ tol.ineq · max(1, |bounds|, |x, u|),   comp ≤ tol.comp · max(1, |λ|),
     /// ```
     ///
     /// all infinity norms. An absolute tolerance is out of reach in floating point once the
     /// terms are large: stationarity sums `B'π` and bound forces of `1e9` on badly scaled MPC
     /// QPs, and cancels them to a rounding error of about `1e-16 · 1e9`.
-    pub fn meet(&self, tol: &Tolerances, data: &DataScale) -> bool {
+    pub fn meet(&self, tol: &KktTolerances, data: &DataScale) -> bool {
         let z = self.z_max;
         self.stat <= tol.stat * data.grad.max(self.pi_max).max(self.lam_max).max(1.0)
             && self.eq <= tol.eq * data.offset.max(z).max(1.0)
@@ -84,7 +85,7 @@ impl ResNorms {
 
     /// The largest residual relative to its absolute tolerance (`≤ 1`: all four met as
     /// absolute tolerances; NaN if a residual is).
-    pub fn absolute_ratio(&self, tol: &Tolerances) -> f64 {
+    pub fn absolute_ratio(&self, tol: &KktTolerances) -> f64 {
         let r = [
             self.stat / tol.stat,
             self.eq / tol.eq,
@@ -98,20 +99,11 @@ impl ResNorms {
     }
 
     /// Whether the primal residuals meet `tol` (as in [`ResNorms::meet`]).
-    pub fn primal_meet(&self, tol: &Tolerances, data: &DataScale) -> bool {
+    pub fn primal_meet(&self, tol: &KktTolerances, data: &DataScale) -> bool {
         let z = self.z_max;
         self.eq <= tol.eq * data.offset.max(z).max(1.0)
             && self.ineq <= tol.ineq * data.bound.max(z).max(1.0)
     }
-}
-
-/// The four tolerances of [`ResNorms::meet`].
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Tolerances {
-    pub stat: f64,
-    pub eq: f64,
-    pub ineq: f64,
-    pub comp: f64,
 }
 
 /// Sizes of a QP's data that scale its residuals' tolerances (infinity norms).
