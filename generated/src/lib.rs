@@ -22,5 +22,7 @@ include!("../../models/bluerov2.rs");
 include!("../../models/bluerov2_plant.rs");
 include!("../../models/cart_pole.rs");
 
+pub mod bluerov2_vehicle;
+
 /// The file name (in `models/`) of every model expanded here.
 pub const MODEL_FILES: [&str; 3] = ["bluerov2.rs", "bluerov2_plant.rs", "cart_pole.rs"];

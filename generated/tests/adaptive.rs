@@ -3,11 +3,11 @@
 //! parameters into every stage and removes the steady-state offset that standard MPC keeps.
 
 use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
+use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::adaptive::{AdaptiveMpc, Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
-    bluerov2_groups, observer_config_for_groups, AccelerationSource, Eaob, Identifier, Rls,
-    RlsSettings, VffSettings,
+    observer_config_for_groups, AccelerationSource, Eaob, Identifier, Rls, RlsSettings, VffSettings,
 };
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
@@ -70,7 +70,7 @@ fn final_error(mut control: impl FnMut(&SVector<f64, NX>) -> SVector<f64, NU>) -
 }
 
 fn adaptive(injection: Injection) -> AdaptiveMpc<Model, NX, NU, NP, NY, NYN, 4, 16, NX, 4> {
-    let groups = bluerov2_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
     let mut cfg = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(DT, &groups).unwrap();
     cfg.r = SMatrix::identity() * 1e-8;
     cfg.q_state = [1e-4; NX];

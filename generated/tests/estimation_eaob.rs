@@ -3,10 +3,9 @@
 //! from the plant: the w that makes the observer's acceleration equal the plant's.
 
 use generated::bluerov2::{Model, NP, NU, NX};
+use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
-use oc_runtime::estimation::{
-    bluerov2_groups, observer_config_for_groups, Eaob, EaobConfig, EstimationError,
-};
+use oc_runtime::estimation::{observer_config_for_groups, Eaob, EaobConfig, EstimationError};
 use oc_runtime::integrator::{rhs_linearise, rk4_step};
 use oc_runtime::model::Dynamics;
 use rand::{Rng, SeedableRng};
@@ -40,7 +39,7 @@ fn true_lumped(x: &SVector<f64, NX>, u: &SVector<f64, NU>, p_obs0: &SVector<f64,
 }
 
 fn config(noise: bool) -> EaobConfig<NX, NP, 4, NX> {
-    let groups = bluerov2_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
     let mut c = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(DT, &groups).unwrap();
     let sd = sensor_sd();
     c.r = SMatrix::from_diagonal(&SVector::from(sd.map(

@@ -2,10 +2,10 @@
 //! BlueROV2 model recover the four surge parameters (truth: the plant's slots).
 
 use generated::bluerov2::{Model, NP, NU, NX};
+use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::estimation::{
-    bluerov2_groups, observer_config_for_groups, AccelerationSource, Eaob, Identifier, Rls,
-    RlsSettings, VffSettings,
+    observer_config_for_groups, AccelerationSource, Eaob, Identifier, Rls, RlsSettings, VffSettings,
 };
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
@@ -21,7 +21,7 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
 
 fn identify(noise: bool, settings: RlsSettings, source: AccelerationSource) -> [f64; 4] {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let groups = bluerov2_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
     let mut cfg = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(DT, &groups).unwrap();
     let sd = [
         0.02, 0.02, 0.02, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005, 0.005,

@@ -26,11 +26,12 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
+use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::adaptive::{AdaptiveMpc, Degradation, Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
-    bluerov2_groups, observer_config_for_groups, AccelerationSource, Eaob, EaobConfig, Identifier,
-    Rls, RlsSettings, VffSettings,
+    observer_config_for_groups, AccelerationSource, Eaob, EaobConfig, Identifier, Rls, RlsSettings,
+    VffSettings,
 };
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
@@ -215,7 +216,7 @@ pub const OBSERVER_GATE: f64 = 1e5;
 
 /// The observer: every state measured, the groups' external-force slots as disturbance states.
 pub fn observer(dt: f64, model: ObserverModel) -> Result<Observer, SimError> {
-    let groups = bluerov2_groups::<Model, NX, NU, NP>().map_err(config_error)?;
+    let groups = identification_groups::<Model, NX, NU, NP>().map_err(config_error)?;
     let mut cfg: EaobConfig<NX, NP, 4, NX> =
         observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(dt, &groups).map_err(config_error)?;
     if model == ObserverModel::Prior {
@@ -246,7 +247,7 @@ pub fn identifiers(
     p0: f64,
     source: AccelerationSource,
 ) -> Result<[Identifier<4>; 4], SimError> {
-    let groups = bluerov2_groups::<Model, NX, NU, NP>().map_err(config_error)?;
+    let groups = identification_groups::<Model, NX, NU, NP>().map_err(config_error)?;
     let mut out = Vec::with_capacity(4);
     for g in groups {
         let rls = Rls::<4>::with_initial(settings, SVector::zeros(), SMatrix::identity() * p0)

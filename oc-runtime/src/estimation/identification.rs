@@ -39,9 +39,9 @@
 //! `T`). Filtering both sides of a linear regression with constant `Θ` preserves it, so the lag
 //! of the filter causes no bias; the noise in `Φ_a` is then independent of the noise in `ŵ`.
 //!
-//! The BlueROV2 groups are [`BLUEROV2_GROUP_NAMES`], built by [`bluerov2_groups`] from the slot
-//! names of any model that has them (an unknown name is an error), and
-//! [`observer_config_for_groups`] derives the observer's slot roles from groups (reference slots
+//! A vehicle's groups are built by [`IdentificationGroup::from_names`] from its model's state and
+//! slot names (an unknown name is an error; the BlueROV2's are in
+//! `generated::bluerov2_vehicle::identification`), and [`observer_config_for_groups`] derives the observer's slot roles from groups (reference slots
 //! are disturbance states, the others are zeroed).
 
 use nalgebra::SVector;
@@ -64,39 +64,6 @@ pub struct IdentificationGroup<const K: usize> {
     /// Position in `slots` of the added-mass slot, whose regressor is the acceleration
     /// (needed by [`AccelerationSource::FilteredDifference`]).
     pub inertia: Option<usize>,
-}
-
-/// Slot names of the BlueROV2 groups (`models/bluerov2.rs`): `(state, [added mass, linear
-/// damping, quadratic damping, external force])` for surge, sway, heave and yaw. The external
-/// force is the reference slot, the added mass the inertia slot.
-pub const BLUEROV2_GROUP_NAMES: [(&str, [&str; 4]); 4] = [
-    ("u", ["x_udot", "x_u", "x_uu", "x_ext"]),
-    ("v", ["y_vdot", "y_v", "y_vv", "y_ext"]),
-    ("w", ["z_wdot", "z_w", "z_ww", "z_ext"]),
-    ("r", ["n_rdot", "n_r", "n_rr", "n_ext"]),
-];
-
-/// The four BlueROV2 groups looked up by name in `M`'s state and slot names.
-pub fn bluerov2_groups<M, const NX: usize, const NU: usize, const NP: usize>(
-) -> Result<[IdentificationGroup<4>; 4], EstimationError>
-where
-    M: Dynamics<NX, NU, NP>,
-{
-    let mut out = [IdentificationGroup {
-        state: 0,
-        slots: [0; 4],
-        reference: 3,
-        inertia: Some(0),
-    }; 4];
-    for (g, (state, slots)) in out.iter_mut().zip(BLUEROV2_GROUP_NAMES) {
-        *g = IdentificationGroup::from_names::<M, NX, NU, NP>(
-            state,
-            slots,
-            slots[3],
-            Some(slots[0]),
-        )?;
-    }
-    Ok(out)
 }
 
 /// An observer configuration measuring every state, with the groups' reference slots as

@@ -32,8 +32,7 @@ pub mod rls;
 
 pub use eaob::{chi2_quantile_999, Eaob, EaobConfig, EaobStats};
 pub use identification::{
-    bluerov2_groups, observer_config_for_groups, AccelerationSource, IdentificationGroup,
-    Identifier, BLUEROV2_GROUP_NAMES,
+    observer_config_for_groups, AccelerationSource, IdentificationGroup, Identifier,
 };
 pub use rls::{Forgetting, Rls, RlsGate, RlsSettings, RlsStats, SampleOutcome, VffSettings};
 
