@@ -1,9 +1,9 @@
-//! Thrusters, allocation, disturbances, sensors and references of `oc_runtime::sim`, against
-//! values computed by hand (with the table's four digits, 0.7071).
+//! Thrusters, allocation, disturbances, sensors and references of `generated::bluerov2_vehicle`,
+//! against values computed by hand (with the table's four digits, 0.7071).
 #![allow(clippy::approx_constant, clippy::needless_range_loop)]
 
-use oc_runtime::sim::thrusters::BLUEROV2_ALLOCATION;
-use oc_runtime::sim::{
+use generated::bluerov2_vehicle::thrusters::BLUEROV2_ALLOCATION;
+use generated::bluerov2_vehicle::{
     AllocationMode, Allocator, Disturbance, DisturbanceConfig, GaussMarkovCurrent, Lemniscate,
     PeriodicForce, SensorConfig, Sensors, ThrusterConfig, Thrusters, TrainingTrajectory,
     Trajectory,

@@ -9,7 +9,9 @@
 //! - [`qp`]: the optimal-control-structured QP and its back ends (`riccati`, `clarabel`);
 //! - [`sqp`]: the multiple-shooting SQP / SQP-RTI solver over a generated model;
 //! - [`estimation`]: the EAOB observer, RLS-FF / RLS-VFF and identification groups;
-//! - [`adaptive`]: Algorithm 1 — observer + identifiers + injection into the solver's slots.
+//! - [`adaptive`]: Algorithm 1 — observer + identifiers + injection into the solver's slots;
+//! - [`sim`]: what a closed-loop simulation of any vehicle shares (its error type, the NED / FRD
+//!   kinematics); the BlueROV2's simulator is `generated::bluerov2_vehicle`.
 //!
 //! Conventions (frames, signs, units) are in `docs/conventions.md` of the repository.
 #![deny(missing_docs)]

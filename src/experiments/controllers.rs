@@ -27,6 +27,9 @@ use std::time::Instant;
 
 use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
 use generated::bluerov2_vehicle::identification_groups;
+use generated::bluerov2_vehicle::{
+    ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
+};
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::adaptive::{AdaptiveMpc, Degradation, Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
@@ -36,9 +39,6 @@ use oc_runtime::estimation::{
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
 use oc_runtime::qp::QpBackend;
-use oc_runtime::sim::{
-    ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
-};
 use oc_runtime::sqp::{SolveStats, SolverConfig, SqpStatus};
 use serde::Serialize;
 
@@ -501,7 +501,7 @@ pub struct MpcController {
     /// The force disturbance the oracle is told about.
     oracle: Option<Disturbance>,
     /// The payload the oracle is told about.
-    oracle_payload: Option<oc_runtime::sim::Payload>,
+    oracle_payload: Option<generated::bluerov2_vehicle::Payload>,
     started: bool,
     delivered: DeliveredWrench,
     status_counts: [usize; STATUS_NAMES.len()],
@@ -582,7 +582,7 @@ impl MpcController {
         };
         // Reserved for the run's periods up to an hour; longer runs grow the log as they go.
         let periods = ((duration / settings.dt).ceil() as usize + 1)
-            .min(oc_runtime::sim::SimLog::INITIAL_CAPACITY);
+            .min(generated::bluerov2_vehicle::SimLog::INITIAL_CAPACITY);
         let estimates = if matches!(engine, Engine::Adaptive(_)) {
             EstimateLog {
                 params: Vec::with_capacity(periods),
@@ -604,7 +604,7 @@ impl MpcController {
             oracle_payload: None,
             started: false,
             delivered: DeliveredWrench::new(
-                oc_runtime::sim::ThrusterConfig::bluerov2().time_constant,
+                generated::bluerov2_vehicle::ThrusterConfig::bluerov2().time_constant,
                 settings.dt,
             ),
             status_counts: [0; STATUS_NAMES.len()],
@@ -628,7 +628,7 @@ impl MpcController {
     }
 
     /// The oracle is also told about `payload` (the plant's truth includes it from its time).
-    pub fn with_payload(mut self, payload: Option<oc_runtime::sim::Payload>) -> Self {
+    pub fn with_payload(mut self, payload: Option<generated::bluerov2_vehicle::Payload>) -> Self {
         self.oracle_payload = payload;
         self
     }

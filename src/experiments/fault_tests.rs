@@ -3,8 +3,10 @@
 //! allocating), a failed estimator degrades the adaptive MPC, and a failed thruster the
 //! allocator knows of costs less than one it does not.
 
+use generated::bluerov2_vehicle::{
+    AllocationMode, Allocator, Controller, Plant, ThrusterConfig, Trajectory,
+};
 use oc_runtime::adaptive::Degradation;
-use oc_runtime::sim::{AllocationMode, Allocator, Controller, Plant, ThrusterConfig, Trajectory};
 
 use super::controllers::{AmpcStart, Kind, MpcController, MpcSettings, SolverOutage};
 use super::fallback::SAFE_WRENCH;

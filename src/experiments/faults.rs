@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 
 use generated::bluerov2_plant as plant;
-use oc_runtime::sim::{
+use generated::bluerov2_vehicle::{
     Dropout, ForceStep, OutlierBurst, Payload, SensorFaults, SimError, ThrusterFailure,
 };
 use serde::Serialize;

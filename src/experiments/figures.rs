@@ -4,8 +4,8 @@
 //! paper's "benchmark" lines, and λ over time). Drawn by [`super::plots`].
 
 use generated::bluerov2::{Model, NP};
+use generated::bluerov2_vehicle::SimLog;
 use oc_runtime::model::Dynamics;
-use oc_runtime::sim::SimLog;
 
 use super::controllers::{Estimator, Kind};
 use super::plots::{Content, Figure, Panel, Series, Series3, PALETTE};

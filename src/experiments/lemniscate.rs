@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use oc_runtime::sim::{Lemniscate, Metrics, SimError, Trajectory};
+use generated::bluerov2_vehicle::{Lemniscate, Metrics, SimError, Trajectory};
 use serde::Serialize;
 
 use super::controllers::Kind;

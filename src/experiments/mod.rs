@@ -27,7 +27,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use generated::bluerov2_plant;
-use oc_runtime::sim::{
+use generated::bluerov2_vehicle::{
     run, ClosedLoopConfig, Controller, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce, Pid,
     PidConfig, Plant, PlantConfig, SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
 };

@@ -14,12 +14,12 @@
 use std::collections::BTreeMap;
 
 use generated::bluerov2::{Model, NP, NU, NX};
+use generated::bluerov2_vehicle::{
+    ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
+};
 use nalgebra::SVector;
 use oc_runtime::estimation::Identifier;
 use oc_runtime::model::Dynamics;
-use oc_runtime::sim::{
-    ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
-};
 use serde::Serialize;
 
 use super::controllers::{
@@ -66,7 +66,7 @@ impl TrainingController {
         let cfg = scenario.plant_config();
         // Reserved up to an hour of periods; longer runs grow the logs as they go.
         let periods = ((duration / scenario.mpc.dt).ceil() as usize + 1)
-            .min(oc_runtime::sim::SimLog::INITIAL_CAPACITY);
+            .min(generated::bluerov2_vehicle::SimLog::INITIAL_CAPACITY);
         let source = scenario.mpc.acceleration.source(scenario.mpc.dt);
         Ok(Self {
             mpc: MpcController::new(Kind::Mpc, scenario.mpc, &cfg.disturbance, duration)?,

@@ -84,7 +84,7 @@ pub fn slots(x: &[f64; 12], force_ned: &[f64; 3]) -> SVector<f64, NP> {
 pub fn slots_with_payload(
     x: &[f64; 12],
     force_ned: &[f64; 3],
-    payload: Option<&oc_runtime::sim::Payload>,
+    payload: Option<&generated::bluerov2_vehicle::Payload>,
 ) -> SVector<f64, NP> {
     let mut p = hydrodynamics();
     if let Some(pl) = payload {

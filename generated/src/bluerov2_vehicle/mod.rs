@@ -1,10 +1,56 @@
 //! What oc knows about the BlueROV2 beyond its two models (`bluerov2`, the controller's model,
-//! and `bluerov2_plant`, the simulated vehicle): the pieces `oc-runtime` keeps out because they
-//! hold the vehicle's names and sizes.
+//! and `bluerov2_plant`, the simulated vehicle): the pieces that hold the vehicle's names and
+//! sizes, kept out of the vehicle-independent `oc-runtime` (`docs/architecture.md`, "Where the
+//! vehicle lives").
 //!
 //! - [`identification`]: the four identification groups of the paper (surge, sway, heave, yaw)
-//!   by the slot names of `models/bluerov2.rs`.
+//!   by the slot names of `models/bluerov2.rs`;
+//! - [`thrusters`]: six T200 thrusters — allocation matrix, asymmetric limits, first-order lag —
+//!   and the allocator from a commanded body wrench to thrusts within the limits (also what a
+//!   controller embedding the BlueROV2 solver needs to drive the real vehicle);
+//! - [`disturbance`]: constant and periodic inertial-frame forces and a Gauss–Markov ocean
+//!   current, given to the plant in the body frame;
+//! - [`sensors`]: noisy (or ideal) measurements of pose and velocity at their own rates;
+//! - [`faults`]: sensor outliers and dropouts, a failed thruster, a force step, a payload;
+//! - [`plant`]: the simulated vehicle (`M: Dynamics<12, 6, 9>`, `crate::bluerov2_plant`)
+//!   integrated by RK4 at a fine internal step, with thrusters and disturbances;
+//! - [`controller`]: the [`Controller`] trait every controller of the loop implements (the
+//!   wrench of the four commanded DOF `[X, Y, Z, N]`); [`pid`]: the paper's PID baseline;
+//! - [`mod@reference`]: the lemniscate and the 40 s training trajectory;
+//! - [`closed_loop`]: runs a controller against the plant and logs and scores the run.
+//!
+//! State vector and frames everywhere: `[x, y, z, phi, theta, psi, u, v, w, p, q, r]`, NED / FRD
+//! (`docs/conventions.md`). Everything is seeded and deterministic. The error type and the
+//! frames' kinematics are vehicle independent: [`oc_runtime::sim`].
 
+pub mod closed_loop;
+pub mod controller;
+pub mod disturbance;
+pub mod faults;
 pub mod identification;
+pub mod pid;
+pub mod plant;
+pub mod reference;
+pub mod sensors;
+pub mod thrusters;
 
+pub use closed_loop::{run, ClosedLoopConfig, Metrics, SimLog, SimRun};
+pub use controller::{ControlOutput, Controller};
+pub use disturbance::{Disturbance, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce};
+pub use faults::{
+    Dropout, FaultySensors, ForceStep, OutlierBurst, Payload, SensorFault, SensorFaults,
+    ThrusterFailure,
+};
 pub use identification::{identification_groups, GROUP_NAMES};
+pub use oc_runtime::sim::SimError;
+pub use pid::{Pid, PidConfig};
+pub use plant::{Plant, PlantConfig, PLANT_NP, PLANT_NU, PLANT_NX};
+pub use reference::{Lemniscate, ReferencePoint, TrainingTrajectory, Trajectory};
+pub use sensors::{SensorConfig, Sensors};
+pub use thrusters::{Allocation, AllocationMode, Allocator, ThrusterConfig, Thrusters};
+
+// The submodules' helpers from the runtime (`super::…`).
+use oc_runtime::sim::{check_finite, ned_to_body, rotation, wrap_angle};
+
+/// Number of thrusters of the standard BlueROV2.
+pub const N_THRUSTERS: usize = 6;

@@ -41,8 +41,9 @@
 //!
 //! A vehicle's groups are built by [`IdentificationGroup::from_names`] from its model's state and
 //! slot names (an unknown name is an error; the BlueROV2's are in
-//! `generated::bluerov2_vehicle::identification`), and [`observer_config_for_groups`] derives the observer's slot roles from groups (reference slots
-//! are disturbance states, the others are zeroed).
+//! `generated::bluerov2_vehicle::identification`), and [`observer_config_for_groups`] derives
+//! the observer's slot roles from groups (reference slots are disturbance states, the others are
+//! zeroed).
 
 use nalgebra::SVector;
 use num_dual::Dual64;

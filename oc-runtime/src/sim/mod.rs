@@ -1,49 +1,13 @@
-//! Closed-loop simulation: a realistic plant, the controllers' common interface, references and
-//! the loop that runs them and measures the result.
+//! What a closed-loop simulation of any vehicle shares: its error type and the kinematics of
+//! the NED / FRD frames (`docs/conventions.md`).
 //!
-//! - [`thrusters`]: six T200 thrusters — allocation matrix, asymmetric limits, first-order lag —
-//!   and the allocator from a commanded body wrench to thrusts within the limits;
-//! - [`disturbance`]: constant and periodic inertial-frame forces and a Gauss–Markov ocean
-//!   current, given to the plant in the body frame;
-//! - [`sensors`]: noisy (or ideal) measurements of pose and velocity at their own rates;
-//! - [`faults`]: sensor outliers and dropouts, a failed thruster, a force step, a payload;
-//! - [`plant`]: a 6-DOF plant model (`M: Dynamics<12, 6, 9>`, e.g. `generated::bluerov2_plant`)
-//!   integrated by RK4 at a fine internal step, with thrusters and disturbances;
-//! - [`controller`]: the [`Controller`] trait every controller of the loop implements;
-//!   [`pid`]: the paper's PID baseline;
-//! - [`mod@reference`]: the lemniscate and the 40 s training trajectory;
-//! - [`closed_loop`]: runs a controller against the plant and logs and scores the run.
-//!
-//! State vector and frames everywhere: `[x, y, z, phi, theta, psi, u, v, w, p, q, r]`, NED / FRD
-//! (`docs/conventions.md`). Everything is seeded and deterministic.
+//! The simulator of the BlueROV2 — its plant wrapper, six thrusters and their allocation,
+//! disturbances, sensors, faults, the controllers' interface, the PID, the paper's references
+//! and the closed loop — is sized for that vehicle (12 states, 9 environment slots, 4 commanded
+//! DOF, 6 thrusters) and lives next to its models, in `generated::bluerov2_vehicle`
+//! (`docs/architecture.md`, "Where the vehicle lives").
 
-pub mod closed_loop;
-pub mod controller;
-pub mod disturbance;
-pub mod faults;
-pub mod pid;
-pub mod plant;
-pub mod reference;
-pub mod sensors;
-pub mod thrusters;
-
-pub use closed_loop::{run, ClosedLoopConfig, Metrics, SimLog, SimRun};
-pub use controller::{ControlOutput, Controller};
-pub use disturbance::{Disturbance, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce};
-pub use faults::{
-    Dropout, FaultySensors, ForceStep, OutlierBurst, Payload, SensorFault, SensorFaults,
-    ThrusterFailure,
-};
-pub use pid::{Pid, PidConfig};
-pub use plant::{Plant, PlantConfig, PLANT_NP, PLANT_NU, PLANT_NX};
-pub use reference::{Lemniscate, ReferencePoint, TrainingTrajectory, Trajectory};
-pub use sensors::{SensorConfig, Sensors};
-pub use thrusters::{Allocation, AllocationMode, Allocator, ThrusterConfig, Thrusters};
-
-/// Number of thrusters of the standard BlueROV2.
-pub const N_THRUSTERS: usize = 6;
-
-/// Errors of the simulator.
+/// Errors of a closed-loop simulation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// A configuration value is out of range.
@@ -116,7 +80,9 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<(), SimError> {
+/// `Ok` if every value of `v` is finite, else [`SimError::NonFinite`] naming `what` and the
+/// first bad index (the simulator's check of every input it takes).
+pub fn check_finite(what: &'static str, v: &[f64]) -> Result<(), SimError> {
     match v.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(SimError::NonFinite { what, index }),
         None => Ok(()),

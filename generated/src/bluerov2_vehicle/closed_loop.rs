@@ -14,7 +14,7 @@
 //! yaw RMSE of the wrapped yaw error, maximum position error, solve-time median / p99 / max
 //! (nearest rank) when the controller reports them, solver failures and saturated periods.
 
-use crate::model::Dynamics;
+use oc_runtime::model::Dynamics;
 
 use super::controller::Controller;
 use super::faults::{FaultySensors, SensorFaults};

@@ -16,8 +16,8 @@
 
 use std::marker::PhantomData;
 
-use crate::integrator::rk4;
-use crate::model::Dynamics;
+use oc_runtime::integrator::rk4;
+use oc_runtime::model::Dynamics;
 
 use super::disturbance::{Disturbance, DisturbanceConfig};
 use super::faults::{Payload, ThrusterFailure};
