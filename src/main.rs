@@ -14,7 +14,8 @@ use clap::{Parser, Subcommand};
 
 /// oc — optimal-control compiler and runtime for adaptive NMPC of the BlueROV2.
 #[derive(Parser)]
-#[command(version, about, long_about = None)]
+// `name`: the binary, not the package (`oc-cli`).
+#[command(name = "oc", version, about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

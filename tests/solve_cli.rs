@@ -160,3 +160,16 @@ fn oc_model_lists_the_angle_states_each_model_declares() {
         assert_eq!(got, angles, "{name}");
     }
 }
+
+/// The program calls itself `oc` although its package is `oc-cli` (the name `oc` is the facade
+/// crate's, docs/architecture.md).
+#[test]
+fn the_program_is_called_oc() {
+    let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+        .arg("--version")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let version = String::from_utf8_lossy(&out.stdout);
+    assert!(version.starts_with("oc "), "{version}");
+}

@@ -2,7 +2,7 @@
 //!
 //! Every model of `models/` expanded by `#[oc::model]`. Each module holds the model's named
 //! structs (`State`, `Control`, `Params`, …), its dimension constants, and a zero-sized `Model`
-//! type implementing `oc_runtime::model::{Dynamics, LeastSquares}`, from which the runtime builds
+//! type implementing `oc::model::{Dynamics, LeastSquares}`, from which the runtime builds
 //! RK4, the exact Jacobians and the solvers.
 //!
 //! ```
@@ -14,9 +14,6 @@
 //! assert!(lin.b[(6, 0)] > 0.0);
 //! ```
 #![deny(missing_docs)]
-
-// `oc` is the name model files use for the runtime (`#[oc::model]`, `use oc::Scalar`).
-extern crate oc_runtime as oc;
 
 include!("../../models/bluerov2.rs");
 include!("../../models/bluerov2_plant.rs");

@@ -2,8 +2,6 @@
 //! exactly those, whatever their names.
 #![deny(warnings)]
 
-extern crate oc_runtime as oc;
-
 use oc::estimation::EaobConfig;
 use oc::model::Dynamics;
 

@@ -2,8 +2,6 @@
 //! warning from the expansion: this crate denies every warning.
 #![deny(warnings)]
 
-extern crate oc_runtime as oc;
-
 /// Surge and yaw of a vessel, named as in Fossen.
 #[oc::model]
 pub mod fossen {

@@ -3,8 +3,6 @@
 //! `f64` arithmetic and method arguments as they are.
 #![deny(warnings)]
 
-extern crate oc_runtime as oc;
-
 /// One state per form of a number on the left.
 #[oc::model]
 pub mod numbers {

@@ -2,8 +2,6 @@
 //! every warning: docs are the user's choice, and the expansion documents what it generates.
 #![deny(missing_docs, warnings)]
 
-extern crate oc_runtime as oc;
-
 #[oc::model]
 pub mod plain {
     use oc::Scalar;

@@ -59,15 +59,23 @@ impl Role {
 pub(crate) struct ModelArgs {
     /// RK4 substeps per shooting interval.
     pub(crate) substeps: usize,
+    /// The path the expansion names the runtime by: `::oc` unless `crate = "…"` says otherwise
+    /// (as serde's `#[serde(crate = "…")]`, for a crate that reaches oc through a re-export).
+    pub(crate) krate: syn::Path,
 }
 
 pub(crate) fn parse_model_args(cx: &Ctxt, args: proc_macro2::TokenStream) -> ModelArgs {
-    let mut out = ModelArgs { substeps: 1 };
+    let mut out = ModelArgs {
+        substeps: 1,
+        krate: syn::parse_quote!(::oc),
+    };
     if args.is_empty() {
         return out;
     }
+    let (mut substeps_seen, mut crate_seen) = (false, false);
     let parser = syn::meta::parser(|meta| {
         if meta.path.is_ident("substeps") {
+            once(&meta, &mut substeps_seen)?;
             let lit: syn::LitInt = meta.value()?.parse()?;
             let n: usize = lit.base10_parse()?;
             if n == 0 {
@@ -78,14 +86,54 @@ pub(crate) fn parse_model_args(cx: &Ctxt, args: proc_macro2::TokenStream) -> Mod
             }
             out.substeps = n;
             Ok(())
+        } else if meta.path.is_ident("crate") {
+            once(&meta, &mut crate_seen)?;
+            let lit: syn::LitStr = meta.value()?.parse()?;
+            out.krate = crate_path(&lit)?;
+            Ok(())
         } else {
-            Err(meta.error("unknown model argument; expected `substeps = <integer>`"))
+            Err(meta.error(
+                "unknown model argument; expected `substeps = <integer>` or `crate = \"<path>\"`",
+            ))
         }
     });
     if let Err(e) = syn::parse::Parser::parse2(parser, args) {
         cx.syn_error(e);
     }
     out
+}
+
+/// An error at the argument's name if it was given before.
+fn once(meta: &syn::meta::ParseNestedMeta, seen: &mut bool) -> syn::Result<()> {
+    if std::mem::replace(seen, true) {
+        let name = quote::ToTokens::to_token_stream(&meta.path).to_string();
+        return Err(meta.error(format!("duplicate model argument `{name}`")));
+    }
+    Ok(())
+}
+
+/// The value of `crate = "…"`: a plain path (`::oc`, `my_reexport::oc`, `crate::oc`), without
+/// generic arguments. Errors point at the string.
+fn crate_path(lit: &syn::LitStr) -> syn::Result<syn::Path> {
+    let bad = |why: &str| {
+        syn::Error::new_spanned(
+            lit,
+            format!(
+                "`crate` must be the path of the oc crate, such as `crate = \"::my_reexport::oc\"`; {why}"
+            ),
+        )
+    };
+    let path: syn::Path = lit
+        .parse()
+        .map_err(|_| bad(&format!("`{}` is not a path", lit.value())))?;
+    if path
+        .segments
+        .iter()
+        .any(|s| !matches!(s.arguments, syn::PathArguments::None))
+    {
+        return Err(bad("it takes no generic arguments"));
+    }
+    Ok(path)
 }
 
 /// `#[bounds(lower, upper)]` of a control.

@@ -11,7 +11,9 @@ use crate::attr::Role;
 use crate::parse::{Model, VarStruct};
 
 pub(crate) fn generate(model: &Model) -> TokenStream {
-    let rt = quote!(::oc_runtime);
+    // `::oc` or the path of `crate = "…"`.
+    let krate = &model.args.krate;
+    let rt = quote!(#krate);
     let module = &model.module;
     let (attrs, vis, ident) = (&module.attrs, &module.vis, &module.ident);
     let name = ident.to_string();
@@ -223,7 +225,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             }
 
             /// The multiple-shooting SQP / SQP-RTI solver of this model:
-            /// `Solver::new(oc_runtime::sqp::SolverConfig::new(horizon, dt))`.
+            /// `Solver::new(oc::sqp::SolverConfig::new(horizon, dt))`.
             pub type Solver = #rt::sqp::Solver<Model, NX, NU, NP, NY, NYN>;
 
             /// The RK4 map of this model linearised at a point.

@@ -2,7 +2,7 @@
 //!
 //! `#[oc::model]`: turns a vehicle model written as a plain Rust module into the glue the runtime
 //! needs — dimension constants, names, bounds and defaults, conversions between the named structs
-//! and fixed-size vectors, and a zero-sized `Model` type implementing `oc_runtime::model::Dynamics`
+//! and fixed-size vectors, and a zero-sized `Model` type implementing `oc::model::Dynamics`
 //! and `LeastSquares` (from which the runtime derives RK4, the dual-number Jacobians and the
 //! solvers).
 //!
@@ -49,6 +49,16 @@ use proc_macro::TokenStream;
 /// terminal output `y_N = x` (acados' linear least squares with identity selection).
 /// `terminal_output` may return the `#[states]` struct, the `#[output]` struct or a struct marked
 /// `#[terminal_output]`.
+///
+/// Arguments, all optional, separated by commas:
+///
+/// - `substeps = <integer>`: RK4 substeps per shooting interval (default 1);
+/// - `crate = "<path>"`: the path by which the expansion names the `oc` crate (default `::oc`),
+///   as serde's `#[serde(crate = "…")]`: `#[oc::model(crate = "::my_reexport::oc")]` in a crate
+///   that depends on oc only through `my_reexport`.
+///
+/// The expansion names the runtime as `::oc::…`: the crate that writes a model depends on the
+/// `oc` crate (which re-exports this attribute and the runtime) or passes `crate = "…"`.
 #[proc_macro_attribute]
 pub fn model(args: TokenStream, input: TokenStream) -> TokenStream {
     expand(args.into(), input.into()).into()

@@ -7,19 +7,17 @@ use syn::{Item, Meta};
 /// Expands the `#[oc::model]` module of a model file and pretty-prints the result.
 fn expand_file(src: &str) -> String {
     let file: syn::File = syn::parse_str(src).expect("model file parses");
+    let is_model =
+        |a: &syn::Attribute| a.path().segments.last().is_some_and(|s| s.ident == "model");
     let mut module = file
         .items
         .into_iter()
         .find_map(|item| match item {
-            Item::Mod(m) => Some(m),
+            Item::Mod(m) if m.attrs.iter().any(is_model) => Some(m),
             _ => None,
         })
-        .expect("model file holds a module");
-    let at = module
-        .attrs
-        .iter()
-        .position(|a| a.path().segments.last().is_some_and(|s| s.ident == "model"))
-        .expect("module carries #[oc::model]");
+        .expect("model file holds a module with #[oc::model]");
+    let at = module.attrs.iter().position(is_model).unwrap();
     let attr = module.attrs.remove(at);
     let args = match attr.meta {
         Meta::List(list) => list.tokens,
@@ -97,4 +95,57 @@ fn errors_are_collected_not_first_only() {
     assert!(out.contains("expected a number"));
     assert!(out.contains("duplicated name `a`"));
     assert!(out.contains("no `dynamics` function"));
+}
+
+/// `crate = "…"` replaces `::oc` in every path of the expansion (the runtime's traits and
+/// functions, `Scalar`, `nalgebra`), and the default is `::oc`. Compared as token strings
+/// (`:: oc ::`), since the pretty-printer breaks lines by length.
+#[test]
+fn crate_argument_names_the_runtime() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../generated/tests/dsl_numbers_left.rs");
+    let src = std::fs::read_to_string(path).unwrap();
+    let file: syn::File = syn::parse_str(&src).unwrap();
+    let Some(Item::Mod(mut module)) = file.items.into_iter().find(|i| matches!(i, Item::Mod(_)))
+    else {
+        panic!("the file holds a module")
+    };
+    module.attrs.retain(|a| a.path().segments.len() == 1); // without `#[oc::model]`
+    let expand =
+        |args: &str| crate::expand(args.parse().unwrap(), module.to_token_stream()).to_string();
+    let default = expand("");
+    let renamed = expand("crate = \"::wrap::oc\"");
+    assert!(!renamed.contains("compile_error"), "{renamed}");
+    // The model's own `use oc::Scalar;` is the user's code and stays; every generated path moves.
+    let runtime_paths = default.matches(":: oc ::").count();
+    assert!(runtime_paths > 10, "{default}");
+    assert_eq!(renamed.matches(":: wrap :: oc ::").count(), runtime_paths);
+    assert_eq!(
+        renamed.matches(":: oc ::").count(),
+        runtime_paths,
+        "only below `wrap`"
+    );
+    // Nothing else changes.
+    assert_eq!(renamed.replace(":: wrap :: oc ::", ":: oc ::"), default);
+}
+
+/// A value of `crate` that is not a plain path is an error that says what to write.
+#[test]
+fn crate_argument_must_be_a_path() {
+    let module: syn::ItemMod = syn::parse_str("mod m {}").unwrap();
+    let must = "`crate` must be the path of the oc crate";
+    for (bad, says) in [
+        ("crate = \"1 + 2\"", must),
+        ("crate = \"::oc<f64>\"", "it takes no generic arguments"),
+        ("crate = \"\"", must),
+        ("crate = ::oc", "expected string literal"),
+        (
+            "crate = \"::a\", crate = \"::b\"",
+            "duplicate model argument `crate`",
+        ),
+    ] {
+        let args: proc_macro2::TokenStream = bad.parse().unwrap();
+        let out = crate::expand(args, module.to_token_stream()).to_string();
+        assert!(out.contains(says), "{bad}: {out}");
+    }
 }

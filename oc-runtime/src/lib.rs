@@ -30,7 +30,9 @@ pub mod sqp;
 mod test_model;
 
 pub use model::Scalar;
-/// The model attribute: `#[oc::model]` with `use oc_runtime as oc;`.
+/// The model attribute, which users reach as `oc::model` through the facade crate `oc` (the name
+/// the expansion uses for the runtime); with this crate alone, `#[oc_runtime::model(crate =
+/// "::oc_runtime")]`.
 pub use oc_macros::model;
 
 pub use nalgebra;

@@ -1,0 +1,265 @@
+//! A model in a crate of its own, with `oc` as its only oc dependency: a point mass in the plane
+//! with quadratic drag, written with `#[oc::model]`; a full SQP to convergence and an RTI closed
+//! loop, each checked against a computation of its own. Exits with status 1 when a check fails.
+//!
+//! - The full SQP (no bound active at its solution) is a stationary point of the single-shooting
+//!   cost `J(U)`, computed here from `Model::rk4` alone: every central finite difference of `J`
+//!   over the controls vanishes, while at the start they do not; the solver's states are the
+//!   rollout of its controls and its cost is `J`.
+//! - The RTI loop, on a plant integrated ten times finer, reaches a farther setpoint with the
+//!   force bounds active at the start and never exceeded.
+
+use oc::nalgebra::{SMatrix, SVector};
+use oc::sqp::{SolverConfig, SqpStatus};
+
+#[oc::model]
+pub mod point_mass {
+    use oc::Scalar;
+
+    /// Position (m) and velocity (m/s) in the plane.
+    #[states]
+    pub struct State<S> {
+        pub px: S,
+        pub py: S,
+        pub vx: S,
+        pub vy: S,
+    }
+
+    /// Force (N) along x and y.
+    #[controls]
+    pub struct Control<S> {
+        #[bounds(-5.0, 5.0)]
+        pub fx: S,
+        #[bounds(-5.0, 5.0)]
+        pub fy: S,
+    }
+
+    #[params]
+    pub struct Params<S> {
+        /// Mass (kg).
+        #[default(2.0)]
+        pub mass: S,
+        /// Quadratic drag coefficient (N s²/m²).
+        #[default(0.5)]
+        pub drag: S,
+    }
+
+    /// Newton's law with the drag `−c ‖v‖ v` (the speed smoothed at rest).
+    pub fn dynamics<S: Scalar>(x: &State<S>, u: &Control<S>, p: &Params<S>) -> State<S> {
+        let speed = (x.vx * x.vx + x.vy * x.vy + 1e-6).sqrt();
+        State {
+            px: x.vx,
+            py: x.vy,
+            vx: (u.fx - p.drag * speed * x.vx) / p.mass,
+            vy: (u.fy - p.drag * speed * x.vy) / p.mass,
+        }
+    }
+}
+
+use point_mass::{Control, Model, Params, Solver, State, NU, NX, NY, NYN};
+
+const HORIZON: usize = 30;
+const DT: f64 = 0.1;
+/// Weights of `y = [px, py, vx, vy, fx, fy]` and of the terminal `y_N = x`.
+const W: [f64; NY] = [10.0, 10.0, 1.0, 1.0, 1.0, 1.0];
+const W_N: [f64; NYN] = [20.0, 20.0, 2.0, 2.0];
+
+type Failure = Box<dyn std::error::Error>;
+
+fn check(ok: bool, what: String) -> Result<(), Failure> {
+    if ok {
+        println!("ok: {what}");
+        Ok(())
+    } else {
+        Err(format!("check failed: {what}").into())
+    }
+}
+
+/// A solver with the weights above and the reference "at rest at `target`".
+fn solver_to(target: [f64; 2]) -> Result<Solver, Failure> {
+    let mut solver = Solver::new(SolverConfig::new(HORIZON, DT))?;
+    solver.set_params_all(&Params::DEFAULTS.to_vector())?;
+    solver.set_weight_all(&SMatrix::from_diagonal(&SVector::from(W)))?;
+    solver.set_terminal_weight(&SMatrix::from_diagonal(&SVector::from(W_N)))?;
+    let rest = State {
+        px: target[0],
+        py: target[1],
+        vx: 0.0,
+        vy: 0.0,
+    };
+    let mut y_ref = SVector::<f64, NY>::zeros();
+    y_ref.fixed_rows_mut::<NX>(0).copy_from(&rest.to_vector());
+    solver.set_reference_all(&y_ref)?;
+    solver.set_terminal_reference(&rest.to_vector())?;
+    Ok(solver)
+}
+
+/// The single-shooting cost of the controls `us` from `x0`, as the solver defines it
+/// (`Σ dt·½‖y_k − y_ref‖²_W + ½‖x_N − x_ref‖²_{W_N}`), by `Model::rk4` alone.
+fn single_shooting_cost(x0: &State<f64>, us: &[[f64; NU]], target: [f64; 2]) -> f64 {
+    let rest = [target[0], target[1], 0.0, 0.0];
+    let p = Params::DEFAULTS;
+    let mut x = *x0;
+    let mut cost = 0.0;
+    for u in us {
+        let u = Control::from_array(*u);
+        let (xa, ua) = (x.to_array(), u.to_array());
+        for i in 0..NX {
+            cost += DT * 0.5 * W[i] * (xa[i] - rest[i]).powi(2);
+        }
+        for i in 0..NU {
+            cost += DT * 0.5 * W[NX + i] * ua[i].powi(2);
+        }
+        x = Model::rk4(&x, &u, &p, DT);
+    }
+    let xa = x.to_array();
+    cost + (0..NX)
+        .map(|i| 0.5 * W_N[i] * (xa[i] - rest[i]).powi(2))
+        .sum::<f64>()
+}
+
+/// Central finite differences of the single-shooting cost over every control, `∞`-norm.
+fn gradient_norm(x0: &State<f64>, us: &[[f64; NU]], target: [f64; 2]) -> f64 {
+    let h = 1e-6;
+    let mut largest = 0.0_f64;
+    let mut trial = us.to_vec();
+    for k in 0..us.len() {
+        for i in 0..NU {
+            trial[k][i] = us[k][i] + h;
+            let up = single_shooting_cost(x0, &trial, target);
+            trial[k][i] = us[k][i] - h;
+            let down = single_shooting_cost(x0, &trial, target);
+            trial[k][i] = us[k][i];
+            largest = largest.max(((up - down) / (2.0 * h)).abs());
+        }
+    }
+    largest
+}
+
+/// The full SQP from rest at the origin to rest at (1, −0.5) m.
+fn full_sqp() -> Result<(), Failure> {
+    let target = [1.0, -0.5];
+    let x0 = State {
+        px: 0.0,
+        py: 0.0,
+        vx: 0.0,
+        vy: 0.0,
+    };
+    let mut solver = solver_to(target)?;
+    solver.set_x0(&x0.to_vector())?;
+    let start: Vec<[f64; NU]> = solver
+        .controls()
+        .iter()
+        .map(|u| Control::from_vector(u).to_array())
+        .collect();
+    let stats = solver.solve();
+    println!(
+        "full SQP: {} after {} iterations, cost {:.6}, first force {:?} N",
+        stats.status.name(),
+        stats.iterations,
+        solver.cost(),
+        solver.first_control().as_slice()
+    );
+    check(
+        stats.status == SqpStatus::Converged,
+        format!("the SQP converges ({})", stats.status.name()),
+    )?;
+    let us: Vec<[f64; NU]> = solver
+        .controls()
+        .iter()
+        .map(|u| Control::from_vector(u).to_array())
+        .collect();
+
+    // First-order optimality holds in this form only with every bound inactive.
+    let largest_force = us.iter().flatten().fold(0.0_f64, |m, f| m.max(f.abs()));
+    check(
+        largest_force < Control::UPPER.fx - 1e-3,
+        format!("no force bound is active (largest |force| {largest_force:.3} N)"),
+    )?;
+
+    // The multiple-shooting states are the rollout of the controls.
+    let mut x = x0;
+    let mut defect = 0.0_f64;
+    for (k, u) in us.iter().enumerate() {
+        x = Model::rk4(&x, &Control::from_array(*u), &Params::DEFAULTS, DT);
+        defect = defect.max((solver.states()[k + 1] - x.to_vector()).amax());
+    }
+    check(
+        defect < 1e-8,
+        format!("the states are the rollout of the controls (largest gap {defect:.1e})"),
+    )?;
+
+    let cost = single_shooting_cost(&x0, &us, target);
+    check(
+        (cost - solver.cost()).abs() <= 1e-9 * cost.max(1.0),
+        format!(
+            "the solver's cost {:.9} is the single-shooting cost {cost:.9}",
+            solver.cost()
+        ),
+    )?;
+
+    let at_start = gradient_norm(&x0, &start, target);
+    let at_solution = gradient_norm(&x0, &us, target);
+    check(
+        at_start > 1.0 && at_solution < 1e-6,
+        format!(
+            "finite-difference gradient of the cost over the controls: {at_start:.2e} at the \
+             start, {at_solution:.1e} at the solution"
+        ),
+    )?;
+    Ok(())
+}
+
+/// SQP-RTI in a closed loop from rest at the origin to rest at (2, −1) m.
+fn rti_loop() -> Result<(), Failure> {
+    let target = [2.0, -1.0];
+    let mut solver = solver_to(target)?;
+    let p = Params::DEFAULTS;
+    let mut x = State {
+        px: 0.0,
+        py: 0.0,
+        vx: 0.0,
+        vy: 0.0,
+    };
+    let (mut failures, mut largest_force) = (0, 0.0_f64);
+    solver.prepare();
+    for _ in 0..100 {
+        let stats = solver.feedback(&x.to_vector())?; // measurement in, control out
+        if !stats.status.is_usable() {
+            failures += 1;
+        }
+        let u = Control::from_vector(solver.first_control());
+        largest_force = largest_force.max(u.fx.abs()).max(u.fy.abs());
+        for _ in 0..10 {
+            x = Model::rk4(&x, &u, &p, DT / 10.0); // the plant, integrated finely
+        }
+        solver.shift();
+        solver.prepare(); // linearise for the next period while the plant moves
+    }
+    let miss = (x.px - target[0]).hypot(x.py - target[1]);
+    let speed = x.vx.hypot(x.vy);
+    println!(
+        "RTI loop, 10 s: at ({:.4}, {:.4}) m, speed {speed:.1e} m/s, largest |force| {largest_force:.4} N",
+        x.px, x.py
+    );
+    check(
+        failures == 0,
+        format!("every RTI step is usable ({failures} failed)"),
+    )?;
+    check(
+        miss < 1e-2 && speed < 1e-2,
+        format!("the loop reaches the setpoint (miss {miss:.1e} m, speed {speed:.1e} m/s)"),
+    )?;
+    check(
+        (largest_force - Control::UPPER.fx).abs() < 1e-6,
+        format!("the force bound is reached and kept ({largest_force:.6} N)"),
+    )?;
+    Ok(())
+}
+
+fn main() -> Result<(), Failure> {
+    full_sqp()?;
+    rti_loop()?;
+    println!("own_model: all checks passed");
+    Ok(())
+}
