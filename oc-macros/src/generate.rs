@@ -10,13 +10,26 @@ use syn::{Ident, Item};
 use crate::attr::Role;
 use crate::parse::{Model, VarStruct};
 
+/// What every generated item needs: the runtime's path and the three required structs.
+struct Ctx<'a> {
+    /// `::oc` or the path of `crate = "…"`.
+    rt: TokenStream,
+    model: &'a Model,
+    states: &'a VarStruct,
+    controls: &'a VarStruct,
+    params: &'a VarStruct,
+}
+
+/// A least-squares output (stage or terminal): its size, names, the body of the trait method,
+/// and whether it is the identity (`y = [x; u]`, `y_N = x`).
+struct Output {
+    n: usize,
+    names: Vec<String>,
+    body: TokenStream,
+    identity: bool,
+}
+
 pub(crate) fn generate(model: &Model) -> TokenStream {
-    // `::oc` or the path of `crate = "…"`.
-    let krate = &model.args.krate;
-    let rt = quote!(#krate);
-    let module = &model.module;
-    let (attrs, vis, ident) = (&module.attrs, &module.vis, &module.ident);
-    let name = ident.to_string();
     // `check` has guaranteed these three exist.
     let (Some(states), Some(controls), Some(params)) = (
         model.var(Role::States),
@@ -25,76 +38,110 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
     ) else {
         unreachable!("checked: states, controls and params are declared")
     };
-    let (nx, nu, np) = (
-        states.fields.len(),
-        controls.fields.len(),
-        params.fields.len(),
-    );
-
+    let krate = &model.args.krate;
+    let cx = Ctx {
+        rt: quote!(#krate),
+        model,
+        states,
+        controls,
+        params,
+    };
+    let module = &model.module;
+    let (attrs, vis, ident) = (&module.attrs, &module.vis, &module.ident);
     let module_doc = crate::docs::module_doc(model);
+    let (items, literal_wrapper) = user_items(&cx);
+    let (stage, terminal) = (stage_output(&cx), terminal_output(&cx));
+    let dimensions = dimensions(&cx, &stage, &terminal);
+    let conversions = model.vars.iter().map(|v| conversions(&cx.rt, v));
+    let slot_defaults = slot_defaults(&cx);
+    let control_bounds = control_bounds(&cx);
+    let dynamics = dynamics_impl(&cx);
+    let least_squares = least_squares_impl(&cx, &stage, &terminal);
+    let aliases = aliases(&cx.rt);
+    let methods = model_methods(&cx);
+    quote! {
+        #module_doc
+        #(#attrs)*
+        #vis mod #ident {
+            #(#items)*
+            #literal_wrapper
+
+            #dimensions
+
+            #(#conversions)*
+
+            #slot_defaults
+
+            #control_bounds
+
+            /// The model as a type: the runtime's integrators, Jacobians and solvers are generic
+            /// over it.
+            #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+            pub struct Model;
+
+            #dynamics
+
+            #least_squares
+
+            #aliases
+
+            #methods
+        }
+    }
+}
+
+/// The user's items (documented where the user did not, `crate::docs`), the marked structs with
+/// their derives, and the wrapper of float literals on the left of an operator if any was
+/// rewritten (`crate::literals`).
+fn user_items(cx: &Ctx) -> (Vec<TokenStream>, Option<TokenStream>) {
+    let model = cx.model;
     let mut items = crate::docs::documented_items(model);
     let literal_wrapper =
-        crate::literals::rewrite(&mut items).then(|| crate::literals::wrapper(&rt));
-    let items = items.iter().map(|item| match item {
-        // Field names are the model's variable names, in the case the user writes them (`X`, `N`).
-        Item::Struct(s) if model.var_named(&s.ident).is_some() => {
-            quote!(#[derive(Clone, Copy, Debug, PartialEq)] #[allow(non_snake_case)] #s)
-        }
-        other => quote!(#other),
-    });
-    let conversions = model.vars.iter().map(|v| conversions(&rt, v));
+        crate::literals::rewrite(&mut items).then(|| crate::literals::wrapper(&cx.rt));
+    let items = items
+        .iter()
+        .map(|item| match item {
+            // Field names are the model's variable names, in the case the user writes them
+            // (`X`, `N`).
+            Item::Struct(s) if model.var_named(&s.ident).is_some() => {
+                quote!(#[derive(Clone, Copy, Debug, PartialEq)] #[allow(non_snake_case)] #s)
+            }
+            other => quote!(#other),
+        })
+        .collect();
+    (items, literal_wrapper)
+}
 
-    let (state_t, control_t, params_t) = (&states.ident, &controls.ident, &params.ident);
-    let state_names = names(states);
-    let control_names = names(controls);
-    let param_names = names(params);
-    let param_docs = params.fields.iter().map(|f| f.attrs.docs.join(" "));
-    let defaults: Vec<TokenStream> = params
-        .fields
-        .iter()
-        .map(|f| number(f.attrs.default.unwrap_or(0.0)))
-        .collect();
-    let param_fields: Vec<&Ident> = params.fields.iter().map(|f| &f.ident).collect();
-    let lower: Vec<TokenStream> = controls
-        .fields
-        .iter()
-        .map(|f| number(f.attrs.bounds.map_or(f64::NEG_INFINITY, |b| b.lower)))
-        .collect();
-    let upper: Vec<TokenStream> = controls
-        .fields
-        .iter()
-        .map(|f| number(f.attrs.bounds.map_or(f64::INFINITY, |b| b.upper)))
-        .collect();
-    let control_fields: Vec<&Ident> = controls.fields.iter().map(|f| &f.ident).collect();
-    let angles = states.fields.iter().map(|f| f.attrs.angle);
-    let substeps = Literal::usize_unsuffixed(model.args.substeps);
-
-    // Stage output: the user's `output`, or y = [x; u].
-    let (ny, output_names, output_body, identity_output) = match (
-        &model.output,
-        model.var(Role::Output),
-    ) {
-        (Some(_), Some(out)) => (
-            out.fields.len(),
-            names(out),
-            quote!(output(&#state_t::from_array(*x), &#control_t::from_array(*u), &#params_t::from_array(*p)).to_array()),
-            false,
-        ),
+/// The stage output: the user's `output`, or `y = [x; u]`.
+fn stage_output(cx: &Ctx) -> Output {
+    let (state_t, control_t, params_t) = (&cx.states.ident, &cx.controls.ident, &cx.params.ident);
+    match (&cx.model.output, cx.model.var(Role::Output)) {
+        (Some(_), Some(out)) => Output {
+            n: out.fields.len(),
+            names: names(out),
+            body: quote!(output(&#state_t::from_array(*x), &#control_t::from_array(*u), &#params_t::from_array(*p)).to_array()),
+            identity: false,
+        },
         _ => {
-            let mut all = names(states);
-            all.extend(names(controls));
-            (
-                nx + nu,
-                all,
-                quote!({
+            let mut all = names(cx.states);
+            all.extend(names(cx.controls));
+            Output {
+                n: cx.states.fields.len() + cx.controls.fields.len(),
+                names: all,
+                body: quote!({
                     let _ = p;
                     ::core::array::from_fn(|i| if i < NX { x[i] } else { u[i - NX] })
                 }),
-                true,
-            )
+                identity: true,
+            }
         }
-    };
-    // Terminal output: the user's `terminal_output`, or y_N = x.
+    }
+}
+
+/// The terminal output: the user's `terminal_output`, or `y_N = x`.
+fn terminal_output(cx: &Ctx) -> Output {
+    let model = cx.model;
+    let (state_t, params_t) = (&cx.states.ident, &cx.params.ident);
     let terminal_var = model
         .terminal_output
         .as_ref()
@@ -109,146 +156,219 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             },
             syn::ReturnType::Default => None,
         });
-    let (nyn, terminal_names, terminal_body, identity_terminal) = match terminal_var {
-        Some(var) => (
-            var.fields.len(),
-            names(var),
-            quote!(terminal_output(&#state_t::from_array(*x), &#params_t::from_array(*p)).to_array()),
-            false,
-        ),
-        None => (
-            nx,
-            names(states),
-            quote!({
+    match terminal_var {
+        Some(var) => Output {
+            n: var.fields.len(),
+            names: names(var),
+            body: quote!(terminal_output(&#state_t::from_array(*x), &#params_t::from_array(*p)).to_array()),
+            identity: false,
+        },
+        None => Output {
+            n: cx.states.fields.len(),
+            names: names(cx.states),
+            body: quote!({
                 let _ = p;
                 *x
             }),
-            true,
-        ),
-    };
+            identity: true,
+        },
+    }
+}
 
-    let (nx_l, nu_l, np_l, ny_l, nyn_l) = (
-        Literal::usize_unsuffixed(nx),
-        Literal::usize_unsuffixed(nu),
-        Literal::usize_unsuffixed(np),
-        Literal::usize_unsuffixed(ny),
-        Literal::usize_unsuffixed(nyn),
-    );
-
+/// The dimension constants and the output names.
+fn dimensions(cx: &Ctx, stage: &Output, terminal: &Output) -> TokenStream {
+    let [nx, nu, np, ny, nyn] = [
+        cx.states.fields.len(),
+        cx.controls.fields.len(),
+        cx.params.fields.len(),
+        stage.n,
+        terminal.n,
+    ]
+    .map(Literal::usize_unsuffixed);
+    let (output_names, terminal_names) = (&stage.names, &terminal.names);
     quote! {
-        #module_doc
-        #(#attrs)*
-        #vis mod #ident {
-            #(#items)*
-            #literal_wrapper
+        /// Number of states.
+        pub const NX: usize = #nx;
+        /// Number of controls.
+        pub const NU: usize = #nu;
+        /// Number of parameter slots.
+        pub const NP: usize = #np;
+        /// Number of stage outputs of the least-squares cost.
+        pub const NY: usize = #ny;
+        /// Number of terminal outputs of the least-squares cost.
+        pub const NYN: usize = #nyn;
+        /// Names of the stage outputs, in vector order.
+        pub const OUTPUT_NAMES: [&str; NY] = [#(#output_names),*];
+        /// Names of the terminal outputs, in vector order.
+        pub const TERMINAL_OUTPUT_NAMES: [&str; NYN] = [#(#terminal_names),*];
+    }
+}
 
-            /// Number of states.
-            pub const NX: usize = #nx_l;
-            /// Number of controls.
-            pub const NU: usize = #nu_l;
-            /// Number of parameter slots.
-            pub const NP: usize = #np_l;
-            /// Number of stage outputs of the least-squares cost.
-            pub const NY: usize = #ny_l;
-            /// Number of terminal outputs of the least-squares cost.
-            pub const NYN: usize = #nyn_l;
-            /// Names of the stage outputs, in vector order.
-            pub const OUTPUT_NAMES: [&str; NY] = [#(#output_names),*];
-            /// Names of the terminal outputs, in vector order.
-            pub const TERMINAL_OUTPUT_NAMES: [&str; NYN] = [#(#terminal_names),*];
+/// The default of every slot (`#[default]`, else 0).
+fn defaults(params: &VarStruct) -> Vec<TokenStream> {
+    params
+        .fields
+        .iter()
+        .map(|f| number(f.attrs.default.unwrap_or(0.0)))
+        .collect()
+}
 
-            #(#conversions)*
+/// The lower or upper bound of every control (`#[bounds]`, else ∓inf).
+fn control_bound(controls: &VarStruct, upper: bool) -> Vec<TokenStream> {
+    controls
+        .fields
+        .iter()
+        .map(|f| {
+            number(match (f.attrs.bounds, upper) {
+                (Some(b), false) => b.lower,
+                (Some(b), true) => b.upper,
+                (None, false) => f64::NEG_INFINITY,
+                (None, true) => f64::INFINITY,
+            })
+        })
+        .collect()
+}
 
-            #[automatically_derived]
-            impl #params_t<f64> {
-                /// The default value of every slot (`#[default]`).
-                pub const DEFAULTS: Self = Self { #(#param_fields: #defaults),* };
-                /// The doc comment of every slot, in vector order.
-                pub const DOCS: [&str; NP] = [#(#param_docs),*];
+/// `Params::DEFAULTS`, `Params::DOCS` and `Default for Params<f64>`.
+fn slot_defaults(cx: &Ctx) -> TokenStream {
+    let params_t = &cx.params.ident;
+    let param_fields = cx.params.fields.iter().map(|f| &f.ident);
+    let param_docs = cx.params.fields.iter().map(|f| f.attrs.docs.join(" "));
+    let defaults = defaults(cx.params);
+    quote! {
+        #[automatically_derived]
+        impl #params_t<f64> {
+            /// The default value of every slot (`#[default]`).
+            pub const DEFAULTS: Self = Self { #(#param_fields: #defaults),* };
+            /// The doc comment of every slot, in vector order.
+            pub const DOCS: [&str; NP] = [#(#param_docs),*];
+        }
+
+        #[automatically_derived]
+        impl ::core::default::Default for #params_t<f64> {
+            fn default() -> Self {
+                Self::DEFAULTS
+            }
+        }
+    }
+}
+
+/// `Control::LOWER` and `Control::UPPER`.
+fn control_bounds(cx: &Ctx) -> TokenStream {
+    let control_t = &cx.controls.ident;
+    let control_fields: Vec<&Ident> = cx.controls.fields.iter().map(|f| &f.ident).collect();
+    let (lower, upper) = (
+        control_bound(cx.controls, false),
+        control_bound(cx.controls, true),
+    );
+    quote! {
+        #[automatically_derived]
+        impl #control_t<f64> {
+            /// Lower bounds (`#[bounds]`; `-inf` where none is given).
+            pub const LOWER: Self = Self { #(#control_fields: #lower),* };
+            /// Upper bounds (`#[bounds]`; `+inf` where none is given).
+            pub const UPPER: Self = Self { #(#control_fields: #upper),* };
+        }
+    }
+}
+
+/// `impl Dynamics for Model`: names, bounds, defaults, substeps, angle states and the
+/// right-hand side (the user's `dynamics`).
+fn dynamics_impl(cx: &Ctx) -> TokenStream {
+    let rt = &cx.rt;
+    let name = cx.model.module.ident.to_string();
+    let (state_t, control_t, params_t) = (&cx.states.ident, &cx.controls.ident, &cx.params.ident);
+    let (state_names, control_names, param_names) =
+        (names(cx.states), names(cx.controls), names(cx.params));
+    let defaults = defaults(cx.params);
+    let (lower, upper) = (
+        control_bound(cx.controls, false),
+        control_bound(cx.controls, true),
+    );
+    let substeps = Literal::usize_unsuffixed(cx.model.args.substeps);
+    let angles = cx.states.fields.iter().map(|f| f.attrs.angle);
+    quote! {
+        #[automatically_derived]
+        impl #rt::model::Dynamics<NX, NU, NP> for Model {
+            const NAME: &'static str = #name;
+            const STATE_NAMES: [&'static str; NX] = [#(#state_names),*];
+            const CONTROL_NAMES: [&'static str; NU] = [#(#control_names),*];
+            const PARAM_NAMES: [&'static str; NP] = [#(#param_names),*];
+            const PARAM_DOCS: [&'static str; NP] = #params_t::<f64>::DOCS;
+            const PARAM_DEFAULTS: [f64; NP] = [#(#defaults),*];
+            const CONTROL_LOWER: [f64; NU] = [#(#lower),*];
+            const CONTROL_UPPER: [f64; NU] = [#(#upper),*];
+            const SUBSTEPS: usize = #substeps;
+            const ANGLE_STATES: [bool; NX] = [#(#angles),*];
+
+            #[inline(always)]
+            fn rhs<S: #rt::Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NX] {
+                dynamics(&#state_t::from_array(*x), &#control_t::from_array(*u), &#params_t::from_array(*p)).to_array()
+            }
+        }
+    }
+}
+
+/// `impl LeastSquares for Model`: the stage and terminal outputs of the cost.
+fn least_squares_impl(cx: &Ctx, stage: &Output, terminal: &Output) -> TokenStream {
+    let rt = &cx.rt;
+    let (output_body, terminal_body) = (&stage.body, &terminal.body);
+    let (identity_output, identity_terminal) = (stage.identity, terminal.identity);
+    quote! {
+        #[automatically_derived]
+        impl #rt::model::LeastSquares<NX, NU, NP, NY, NYN> for Model {
+            const OUTPUT_NAMES: [&'static str; NY] = OUTPUT_NAMES;
+            const TERMINAL_OUTPUT_NAMES: [&'static str; NYN] = TERMINAL_OUTPUT_NAMES;
+            const IDENTITY_OUTPUT: bool = #identity_output;
+            const IDENTITY_TERMINAL_OUTPUT: bool = #identity_terminal;
+
+            #[inline(always)]
+            fn output<S: #rt::Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NY] {
+                #output_body
             }
 
-            #[automatically_derived]
-            impl ::core::default::Default for #params_t<f64> {
-                fn default() -> Self {
-                    Self::DEFAULTS
-                }
+            #[inline(always)]
+            fn terminal_output<S: #rt::Scalar>(x: &[S; NX], p: &[S; NP]) -> [S; NYN] {
+                #terminal_body
+            }
+        }
+    }
+}
+
+/// The `Solver` and `Linearisation` aliases.
+fn aliases(rt: &TokenStream) -> TokenStream {
+    quote! {
+        /// The multiple-shooting SQP / SQP-RTI solver of this model:
+        /// `Solver::new(oc::sqp::SolverConfig::new(horizon, dt))`.
+        pub type Solver = #rt::sqp::Solver<Model, NX, NU, NP, NY, NYN>;
+
+        /// The RK4 map of this model linearised at a point.
+        pub type Linearisation = #rt::integrator::Linearisation<NX, NU>;
+    }
+}
+
+/// `Model::rk4` and `Model::linearise` on the named structs.
+fn model_methods(cx: &Ctx) -> TokenStream {
+    let rt = &cx.rt;
+    let (state_t, control_t, params_t) = (&cx.states.ident, &cx.controls.ident, &cx.params.ident);
+    quote! {
+        #[automatically_derived]
+        impl Model {
+            /// One RK4 interval of length `dt` (with the model's default substeps).
+            pub fn rk4(x: &#state_t<f64>, u: &#control_t<f64>, p: &#params_t<f64>, dt: f64) -> #state_t<f64> {
+                #state_t::from_array(#rt::integrator::rk4::<Model, f64, NX, NU, NP>(
+                    &x.to_array(), &u.to_array(), &p.to_array(), dt, <Model as #rt::model::Dynamics<NX, NU, NP>>::SUBSTEPS,
+                ))
             }
 
-            #[automatically_derived]
-            impl #control_t<f64> {
-                /// Lower bounds (`#[bounds]`; `-inf` where none is given).
-                pub const LOWER: Self = Self { #(#control_fields: #lower),* };
-                /// Upper bounds (`#[bounds]`; `+inf` where none is given).
-                pub const UPPER: Self = Self { #(#control_fields: #upper),* };
-            }
-
-            /// The model as a type: the runtime's integrators, Jacobians and solvers are generic
-            /// over it.
-            #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-            pub struct Model;
-
-            #[automatically_derived]
-            impl #rt::model::Dynamics<NX, NU, NP> for Model {
-                const NAME: &'static str = #name;
-                const STATE_NAMES: [&'static str; NX] = [#(#state_names),*];
-                const CONTROL_NAMES: [&'static str; NU] = [#(#control_names),*];
-                const PARAM_NAMES: [&'static str; NP] = [#(#param_names),*];
-                const PARAM_DOCS: [&'static str; NP] = #params_t::<f64>::DOCS;
-                const PARAM_DEFAULTS: [f64; NP] = [#(#defaults),*];
-                const CONTROL_LOWER: [f64; NU] = [#(#lower),*];
-                const CONTROL_UPPER: [f64; NU] = [#(#upper),*];
-                const SUBSTEPS: usize = #substeps;
-                const ANGLE_STATES: [bool; NX] = [#(#angles),*];
-
-                #[inline(always)]
-                fn rhs<S: #rt::Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NX] {
-                    dynamics(&#state_t::from_array(*x), &#control_t::from_array(*u), &#params_t::from_array(*p)).to_array()
-                }
-            }
-
-            #[automatically_derived]
-            impl #rt::model::LeastSquares<NX, NU, NP, NY, NYN> for Model {
-                const OUTPUT_NAMES: [&'static str; NY] = OUTPUT_NAMES;
-                const TERMINAL_OUTPUT_NAMES: [&'static str; NYN] = TERMINAL_OUTPUT_NAMES;
-                const IDENTITY_OUTPUT: bool = #identity_output;
-                const IDENTITY_TERMINAL_OUTPUT: bool = #identity_terminal;
-
-                #[inline(always)]
-                fn output<S: #rt::Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NY] {
-                    #output_body
-                }
-
-                #[inline(always)]
-                fn terminal_output<S: #rt::Scalar>(x: &[S; NX], p: &[S; NP]) -> [S; NYN] {
-                    #terminal_body
-                }
-            }
-
-            /// The multiple-shooting SQP / SQP-RTI solver of this model:
-            /// `Solver::new(oc::sqp::SolverConfig::new(horizon, dt))`.
-            pub type Solver = #rt::sqp::Solver<Model, NX, NU, NP, NY, NYN>;
-
-            /// The RK4 map of this model linearised at a point.
-            pub type Linearisation = #rt::integrator::Linearisation<NX, NU>;
-
-            #[automatically_derived]
-            impl Model {
-                /// One RK4 interval of length `dt` (with the model's default substeps).
-                pub fn rk4(x: &#state_t<f64>, u: &#control_t<f64>, p: &#params_t<f64>, dt: f64) -> #state_t<f64> {
-                    #state_t::from_array(#rt::integrator::rk4::<Model, f64, NX, NU, NP>(
-                        &x.to_array(), &u.to_array(), &p.to_array(), dt, <Model as #rt::model::Dynamics<NX, NU, NP>>::SUBSTEPS,
-                    ))
-                }
-
-                /// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u` at a point.
-                pub fn linearise(x: &#state_t<f64>, u: &#control_t<f64>, p: &#params_t<f64>, dt: f64) -> Linearisation {
-                    let mut out = Linearisation::default();
-                    #rt::integrator::rk4_linearise::<Model, NX, NU, NP>(
-                        &x.to_vector(), &u.to_vector(), &p.to_vector(), dt,
-                        <Model as #rt::model::Dynamics<NX, NU, NP>>::SUBSTEPS, &mut out,
-                    );
-                    out
-                }
+            /// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u` at a point.
+            pub fn linearise(x: &#state_t<f64>, u: &#control_t<f64>, p: &#params_t<f64>, dt: f64) -> Linearisation {
+                let mut out = Linearisation::default();
+                #rt::integrator::rk4_linearise::<Model, NX, NU, NP>(
+                    &x.to_vector(), &u.to_vector(), &p.to_vector(), dt,
+                    <Model as #rt::model::Dynamics<NX, NU, NP>>::SUBSTEPS, &mut out,
+                );
+                out
             }
         }
     }
