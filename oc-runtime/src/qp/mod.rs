@@ -228,8 +228,8 @@ pub enum AnyQpSolver<const NX: usize, const NU: usize> {
 }
 
 impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
-    /// A solver of `backend` for horizon `n`, with all tolerances set to `tol` and at most
-    /// `max_iter` iterations (other settings at their defaults).
+    /// A solver of `backend` for horizon `n`, with the tolerances `tol` and at most `max_iter`
+    /// iterations (other settings at their defaults).
     pub fn new(backend: QpBackend, n: usize, tol: KktTolerances, max_iter: usize) -> Self {
         match backend {
             QpBackend::Riccati => Self::Riccati(RiccatiSolver::new(
