@@ -105,25 +105,40 @@ fn a_model_that_evaluates_to_nan_is_not_converged_and_writes_no_null() {
     assert!(!text.contains("null"), "null in the output: {text}");
 }
 
-/// Every model has an example problem in `tests/data/`, and `oc solve` solves it with that
-/// model (the output names it); an unknown model is bad input.
+/// Every model of `models/` has an example problem in `tests/data/` (a JSON file whose `problem`
+/// names it), and `oc solve` solves each with that model (the output names it); an unknown
+/// model is bad input.
 #[test]
 fn every_model_solves_its_example_problem() {
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    for (file, model) in [
-        ("bluerov2_open_loop_N20.json", "bluerov2"),
-        ("bluerov2_plant_station_keeping.json", "bluerov2_plant"),
-        ("cart_pole_swing_up.json", "cart_pole"),
-    ] {
-        let out = solve(&[data.join(file).to_str().unwrap(), "--max-iter", "200"]);
+    let mut examples: Vec<(PathBuf, String)> = std::fs::read_dir(&data)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .filter_map(|p| {
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).ok()?;
+            let model = v["problem"]["model"].as_str()?.to_string();
+            Some((p, model))
+        })
+        .collect();
+    examples.sort();
+    for name in generated::MODEL_NAMES {
+        assert!(
+            examples.iter().any(|(_, m)| m == name),
+            "model {name} has no example problem in tests/data/"
+        );
+    }
+    for (file, model) in &examples {
+        let out = solve(&[file.to_str().unwrap(), "--max-iter", "200"]);
         assert_eq!(
             out.status.code(),
             Some(0),
-            "{file}: {}",
+            "{}: {}",
+            file.display(),
             String::from_utf8_lossy(&out.stdout)
         );
         let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-        assert_eq!(v["model"], model);
+        assert_eq!(&v["model"], model.as_str());
     }
     let unknown = scratch_problem("unknown-model", |p| {
         p["model"] = serde_json::json!("submarine")

@@ -15,11 +15,8 @@
 //! ```
 #![deny(missing_docs)]
 
-include!("../../models/bluerov2.rs");
-include!("../../models/bluerov2_plant.rs");
-include!("../../models/cart_pole.rs");
+// Every model of `models/`, `MODEL_FILES`, `MODEL_NAMES`, `with_model!` and `for_each_model!`,
+// written by `build.rs`: a model is added by adding its file.
+include!(concat!(env!("OUT_DIR"), "/models.rs"));
 
 pub mod bluerov2_vehicle;
-
-/// The file name (in `models/`) of every model expanded here.
-pub const MODEL_FILES: [&str; 3] = ["bluerov2.rs", "bluerov2_plant.rs", "cart_pole.rs"];

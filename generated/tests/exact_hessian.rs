@@ -182,3 +182,23 @@ fn cart_pole_exact_hessian_matches_finite_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     check::<Model, NX, NU, NP, NY, NYN>(&mut rng, &[2.0, 3.1, 3.0, 6.0], &[80.0], 40);
 }
+
+/// Every model of `models/`, including those added after this test was written: states within
+/// ±1, controls within their bounds.
+#[test]
+fn every_model_exact_hessian_matches_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    generated::for_each_model!(m => {
+        use oc_runtime::model::Dynamics;
+        let us: [f64; m::NU] = core::array::from_fn(|i| {
+            let w = 0.5 * (m::Model::CONTROL_UPPER[i] - m::Model::CONTROL_LOWER[i]);
+            if w.is_finite() { w } else { 1.0 }
+        });
+        check::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(
+            &mut rng,
+            &[1.0; m::NX],
+            &us,
+            10,
+        );
+    });
+}

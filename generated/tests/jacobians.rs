@@ -169,3 +169,39 @@ fn cart_pole_rk4_jacobians_match_finite_differences() {
         check_point::<Model, NX, NU, NP, NY, NYN>(&x, &u, &p, 0.05, 1e-6);
     }
 }
+
+/// The half-width of each control's bounds (1 where a bound is infinite): the scale of random
+/// controls for a model the tests were not written around.
+fn control_scale<M, const NX: usize, const NU: usize, const NP: usize>() -> [f64; NU]
+where
+    M: oc_runtime::model::Dynamics<NX, NU, NP>,
+{
+    core::array::from_fn(|i| {
+        let w = 0.5 * (M::CONTROL_UPPER[i] - M::CONTROL_LOWER[i]);
+        if w.is_finite() {
+            w
+        } else {
+            1.0
+        }
+    })
+}
+
+/// Every model of `models/`, including those added after this test was written: states within
+/// ±1, controls within their bounds, parameters at their defaults ±20 %.
+#[test]
+fn every_model_rk4_jacobians_match_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    generated::for_each_model!(m => {
+        use oc_runtime::model::Dynamics;
+        let defaults = SVector::<f64, { m::NP }>::from_column_slice(&m::Model::PARAM_DEFAULTS);
+        let us = control_scale::<m::Model, { m::NX }, { m::NU }, { m::NP }>();
+        for _ in 0..50 {
+            let x = random_vector::<{ m::NX }>(&mut rng, &[1.0; m::NX]);
+            let u = random_vector::<{ m::NU }>(&mut rng, &us);
+            let p = defaults.map(|d| d * rng.random_range(0.8..1.2));
+            check_point::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(
+                &x, &u, &p, 0.05, 1e-6,
+            );
+        }
+    });
+}

@@ -1,4 +1,4 @@
-//! Every file of `models/` is expanded in this crate (listed in `MODEL_FILES` and included).
+//! Every file of `models/` is expanded in this crate (by `build.rs`), under its file's name.
 
 #[test]
 fn every_model_file_is_expanded() {
@@ -10,17 +10,25 @@ fn every_model_file_is_expanded() {
         .filter(|n| n.ends_with(".rs"))
         .collect();
     files.sort();
-    let mut listed: Vec<String> = generated::MODEL_FILES
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    listed.sort();
-    assert_eq!(files, listed, "add new models to generated/src/lib.rs");
-    let lib = include_str!("../src/lib.rs");
-    for f in &files {
-        assert!(
-            lib.contains(&format!("include!(\"../../models/{f}\")")),
-            "{f} is not included"
-        );
+    assert_eq!(files, generated::MODEL_FILES);
+    let names: Vec<String> = files.iter().map(|f| f.replace(".rs", "")).collect();
+    assert_eq!(names, generated::MODEL_NAMES);
+}
+
+/// `with_model!` reaches every listed model by its name, and only those.
+#[test]
+fn with_model_dispatches_by_name() {
+    use oc_runtime::model::Dynamics;
+    for name in generated::MODEL_NAMES {
+        let names = generated::with_model!(name, m => m::Model::STATE_NAMES.len(), other => panic!("{other} not dispatched"));
+        assert!(names > 0, "{name}");
     }
+    let unknown = generated::with_model!("submarine", m => Some(m::NX), _other => None);
+    assert_eq!(unknown, None);
+    let mut count = 0;
+    generated::for_each_model!(m => {
+        let _ = m::NX;
+        count += 1;
+    });
+    assert_eq!(count, generated::MODEL_NAMES.len());
 }

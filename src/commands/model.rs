@@ -8,7 +8,7 @@ use serde::Serialize;
 /// Options of `oc model`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// The model: `bluerov2`, `bluerov2_plant` or `cart_pole`.
+    /// The model: the name of a file of `models/` (`bluerov2`, `bluerov2_plant`, `cart_pole`, …).
     #[arg(default_value = "bluerov2")]
     pub name: String,
     /// Shooting interval of the linearisation (s).
@@ -42,7 +42,7 @@ impl Default for Args {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     /// The name is not a model of `models/`.
-    #[error("unknown model `{0}`; known models: bluerov2, bluerov2_plant, cart_pole")]
+    #[error("unknown model `{0}`; known models: {known}", known = generated::MODEL_NAMES.join(", "))]
     Unknown(String),
     /// A vector option has the wrong length.
     #[error("--{what} has {got} values, the model has {expected}")]
@@ -112,15 +112,16 @@ pub fn run(args: &Args) -> Result<(), ModelError> {
     if !(args.dt.is_finite() && args.dt > 0.0) {
         return Err(ModelError::Dt(args.dt));
     }
-    let d = match args.name.as_str() {
-        "bluerov2" => describe::<generated::bluerov2::Model, 12, 4, 16, 16, 12>(args)?,
-        "bluerov2_plant" => {
-            use generated::bluerov2_plant as m;
-            describe::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(args)?
-        }
-        "cart_pole" | "cart-pole" => describe::<generated::cart_pole::Model, 4, 1, 3, 5, 4>(args)?,
-        other => return Err(ModelError::Unknown(other.to_string())),
-    };
+    // `cart-pole` as well as `cart_pole`: command-line names may use either.
+    let name = args.name.replace('-', "_");
+    let d = generated::with_model!(name.as_str(), m => describe::<
+        m::Model,
+        { m::NX },
+        { m::NU },
+        { m::NP },
+        { m::NY },
+        { m::NYN },
+    >(args)?, other => return Err(ModelError::Unknown(other.to_string())));
     if args.json {
         println!(
             "{}",

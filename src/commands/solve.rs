@@ -78,7 +78,7 @@ pub enum SolveError {
         source: ProblemError,
     },
     /// The problem names a model this program does not have.
-    #[error("{path}: unknown model `{model}` (models: {})", generated::MODEL_FILES.map(|f| f.trim_end_matches(".rs")).join(", "))]
+    #[error("{path}: unknown model `{model}` (models: {})", generated::MODEL_NAMES.join(", "))]
     UnknownModel {
         /// File.
         path: PathBuf,
@@ -184,30 +184,20 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
             path: args.problem.clone(),
             source: serde::de::Error::custom("no `problem` object"),
         })?;
-    // One arm per model of `generated` (its module name is the model's name).
-    macro_rules! solve_with {
-        ($m:ident) => {
-            solve_model::<
-                generated::$m::Model,
-                { generated::$m::NX },
-                { generated::$m::NU },
-                { generated::$m::NP },
-                { generated::$m::NY },
-                { generated::$m::NYN },
-            >(&pb, args)?
-        };
-    }
-    let out = match pb.model_name() {
-        "bluerov2" => solve_with!(bluerov2),
-        "bluerov2_plant" => solve_with!(bluerov2_plant),
-        "cart_pole" => solve_with!(cart_pole),
-        other => {
-            return Err(SolveError::UnknownModel {
-                path: args.problem.clone(),
-                model: other.to_string(),
-            })
-        }
-    };
+    // One arm per model of `models/` (its module name is the model's name).
+    let out = generated::with_model!(pb.model_name(), m => solve_model::<
+        m::Model,
+        { m::NX },
+        { m::NU },
+        { m::NP },
+        { m::NY },
+        { m::NYN },
+    >(&pb, args)?, other => {
+        return Err(SolveError::UnknownModel {
+            path: args.problem.clone(),
+            model: other.to_string(),
+        })
+    });
     println!(
         "{}",
         serde_json::to_string_pretty(&out).expect("serialisable")
