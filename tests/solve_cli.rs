@@ -158,6 +158,7 @@ fn oc_model_lists_the_angle_states_each_model_declares() {
         ("bluerov2", vec!["phi", "theta", "psi"]),
         ("bluerov2_plant", vec!["phi", "theta", "psi"]),
         ("cart_pole", vec!["theta"]),
+        ("surface_vessel", vec!["psi"]),
     ];
     for (name, angles) in expected {
         let out = Command::new(env!("CARGO_BIN_EXE_oc"))

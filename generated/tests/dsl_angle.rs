@@ -65,8 +65,8 @@ fn the_observer_wraps_the_declared_angles() {
 }
 
 #[test]
-fn the_bluerov2_declares_its_euler_angles() {
-    use generated::{bluerov2, bluerov2_plant, cart_pole};
+fn every_model_declares_its_angles() {
+    use generated::{bluerov2, bluerov2_plant, cart_pole, surface_vessel};
     let angles = |names: &[&str], flags: &[bool]| -> Vec<String> {
         names
             .iter()
@@ -87,4 +87,9 @@ fn the_bluerov2_declares_its_euler_angles() {
     );
     let pole = cart_pole::Model::ANGLE_STATES;
     assert_eq!(angles(&cart_pole::State::<f64>::NAMES, &pole), ["theta"]);
+    let vessel = surface_vessel::Model::ANGLE_STATES;
+    assert_eq!(
+        angles(&surface_vessel::State::<f64>::NAMES, &vessel),
+        ["psi"]
+    );
 }

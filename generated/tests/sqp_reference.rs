@@ -7,24 +7,12 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::qp::QpBackend;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-fn reference() -> serde_json::Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/data/bluerov2_open_loop_N20.json"
-    );
-    serde_json::from_str(
-        &std::fs::read_to_string(path)
-            .expect("tests/data/bluerov2_open_loop_N20.json of the repository"),
-    )
-    .unwrap()
-}
+#[path = "common/data.rs"]
+mod data;
+use data::{data_file, floats};
 
-fn floats(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+fn reference() -> serde_json::Value {
+    data_file("bluerov2_open_loop_N20.json")
 }
 
 fn solve_reference(qp: QpBackend, hessian: Hessian) -> (Solver, serde_json::Value) {

@@ -6,13 +6,9 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-/// Largest entry-wise difference between two trajectories.
-fn max_diff<const D: usize>(a: &[SVector<f64, D>], b: &[SVector<f64, D>]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(p, q)| (p - q).amax())
-        .fold(0.0, f64::max)
-}
+#[path = "common/data.rs"]
+mod data;
+use data::max_diff;
 
 /// A far reference the vehicle cannot reach within the horizon (large residuals, saturated
 /// inputs): exact Hessian to KKT 1e-10, then a restart at the solution takes at most one

@@ -8,7 +8,7 @@ use serde::Serialize;
 /// Options of `oc model`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// The model: the name of a file of `models/` (`bluerov2`, `bluerov2_plant`, `cart_pole`, …).
+    /// The model: the name of a file of `models/` (`bluerov2`, `bluerov2_plant`, `cart_pole`, `surface_vessel`, …).
     #[arg(default_value = "bluerov2")]
     pub name: String,
     /// Shooting interval of the linearisation (s).
