@@ -60,6 +60,70 @@ fn bluerov2_large_residual_problem_converges_tightly_and_stays_put() {
     );
 }
 
+/// The plant model (six wrench inputs, full 6-DOF hydrodynamics): a target 10 m away, turned by
+/// 3 rad and rolled, from a start that is moving the other way.
+#[test]
+fn bluerov2_plant_large_residual_problem_converges_tightly_and_stays_put() {
+    use generated::bluerov2_plant::{Solver, NU, NX, NY, NYN};
+    let mut config = SolverConfig::new(30, 0.05);
+    config.sqp = config.sqp.with_tol(1e-10);
+    config.sqp.max_iter = 100;
+    let mut s = Solver::new(config).unwrap();
+    let q = [100., 100., 100., 50., 50., 50., 1., 1., 1., 1., 1., 1.];
+    let w = SVector::<f64, NY>::from_fn(|i, _| if i < NX { q[i] } else { 1e-3 });
+    s.set_weight_all(&SMatrix::from_diagonal(&w)).unwrap();
+    s.set_terminal_weight(&SMatrix::<f64, NYN, NYN>::from_diagonal(
+        &SVector::from_column_slice(&q.map(|v| 10.0 * v)),
+    ))
+    .unwrap();
+    let mut y = SVector::<f64, NY>::zeros();
+    y[0] = 6.0;
+    y[1] = -8.0;
+    y[2] = 1.0;
+    y[3] = 0.3;
+    y[5] = -3.0;
+    s.set_reference_all(&y).unwrap();
+    s.set_terminal_reference(&y.fixed_rows::<NX>(0).into_owned())
+        .unwrap();
+    let mut x0 = SVector::<f64, NX>::zeros();
+    x0[6] = -0.8;
+    x0[7] = 0.4;
+    x0[11] = 0.6;
+    s.set_x0(&x0).unwrap();
+    // The plant declares no bounds; those of the thrusters' reach, roughly.
+    let ub = SVector::<f64, NU>::from_column_slice(&[40.0, 40.0, 40.0, 5.0, 5.0, 10.0]);
+    s.set_control_bounds_all(&-ub, &ub).unwrap();
+    for hessian in [Hessian::Exact, Hessian::Auto] {
+        let mut settings = s.settings().clone();
+        settings.hessian = hessian;
+        s.set_settings(settings).unwrap();
+        s.cold_start();
+        let first = s.solve();
+        assert_eq!(first.status, SqpStatus::Converged, "{hessian:?}: {first:?}");
+        let saturated = s.controls()[0]
+            .iter()
+            .zip(ub.iter())
+            .any(|(u, ub)| (u.abs() - ub).abs() < 1e-6);
+        assert!(
+            saturated,
+            "{hessian:?}: no input at its bound: not a large-residual problem"
+        );
+        let (u, x) = (s.controls().to_vec(), s.states().to_vec());
+        let again = s.solve();
+        assert_eq!(again.status, SqpStatus::Converged, "{hessian:?}: {again:?}");
+        assert!(
+            again.iterations <= 1,
+            "{hessian:?}: restart took {}",
+            again.iterations
+        );
+        let (du, dx) = (max_diff(&u, s.controls()), max_diff(&x, s.states()));
+        assert!(
+            du < 1e-8 && dx < 1e-8,
+            "{hessian:?}: the restart moved: du {du:e}, dx {dx:e}"
+        );
+    }
+}
+
 #[test]
 fn cart_pole_swing_converges_tightly_and_stays_put() {
     use generated::cart_pole::{Solver, NX, NY, NYN};

@@ -65,6 +65,16 @@ impl KktTolerances {
         }
     }
 
+    /// The tighter of `self` and `other`, tolerance by tolerance.
+    pub fn min(self, other: Self) -> Self {
+        Self {
+            stat: self.stat.min(other.stat),
+            eq: self.eq.min(other.eq),
+            ineq: self.ineq.min(other.ineq),
+            comp: self.comp.min(other.comp),
+        }
+    }
+
     /// Whether every tolerance is finite and positive.
     pub fn is_valid(&self) -> bool {
         [self.stat, self.eq, self.ineq, self.comp]

@@ -283,6 +283,10 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
         })
     }
 
+    fn set_tolerances(&mut self, tol: KktTolerances) {
+        self.settings.tol = tol;
+    }
+
     fn horizon(&self) -> usize {
         self.n
     }

@@ -176,6 +176,10 @@ pub trait QpSolver<const NX: usize, const NU: usize>: Send {
         let _ = (warm_start, active_set_guess);
     }
 
+    /// The tolerances of the next solves (the SQP tightens them to its own, see
+    /// [`crate::sqp::SolverConfig::qp_tol`]).
+    fn set_tolerances(&mut self, tol: KktTolerances);
+
     /// The horizon `N` the solver was built for.
     fn horizon(&self) -> usize;
 
@@ -294,6 +298,13 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
         match self {
             Self::Riccati(s) => s.set_warm_start(warm_start, active_set_guess),
             Self::Clarabel(s) => s.set_warm_start(warm_start, active_set_guess),
+        }
+    }
+
+    fn set_tolerances(&mut self, tol: KktTolerances) {
+        match self {
+            Self::Riccati(s) => s.set_tolerances(tol),
+            Self::Clarabel(s) => s.set_tolerances(tol),
         }
     }
 

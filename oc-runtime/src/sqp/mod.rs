@@ -36,7 +36,7 @@ pub(crate) mod termination;
 
 pub use crate::kkt::{KktResiduals, KktTolerances};
 pub use ocp::Ocp;
-pub use settings::{Hessian, SolverConfig, SqpSettings, AUTO_CONTRACTION};
+pub use settings::{Hessian, SolverConfig, SqpSettings, AUTO_CONTRACTION, QP_TOL_FRACTION};
 pub use solver::Solver;
 pub use statistics::{SolveStats, SqpStatus};
 

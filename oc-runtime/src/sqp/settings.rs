@@ -157,6 +157,13 @@ impl SqpSettings {
     }
 }
 
+/// The QP back end solves to at most this fraction of the SQP's tolerances
+/// ([`SolverConfig::qp_tol`]). Measured (2026-12-21) on a large-residual plant problem
+/// (`generated/tests/sqp_robust.rs`): with SQP tolerance 1e-10 and the QP's default 1e-9 the
+/// complementarity stalled at 5.6e-10 for 100 iterations; with 1e-11 it converged. With the
+/// default tolerances (SQP 1e-6 / 1e-8, QP 1e-9) nothing changes.
+pub const QP_TOL_FRACTION: f64 = 0.1;
+
 /// What a [`super::Solver`] is built from: everything that fixes its memory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverConfig {
@@ -168,7 +175,9 @@ pub struct SolverConfig {
     pub substeps: Option<usize>,
     /// QP back end.
     pub qp: QpBackend,
-    /// Tolerances of the QP back end (the same four residuals as the SQP's, of the QP).
+    /// Tolerances of the QP back end (the same four residuals as the SQP's, of the QP). The
+    /// solver uses the tighter of these and [`QP_TOL_FRACTION`] × the SQP's (`sqp.tol`), so a
+    /// tight SQP tolerance is reachable without setting both.
     pub qp_tol: KktTolerances,
     /// QP iteration limit (at least 1).
     pub qp_max_iter: usize,

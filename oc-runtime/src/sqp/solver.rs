@@ -12,13 +12,13 @@ use super::globalisation::Filter;
 use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
 use super::regularise::InertiaCorrection;
-use super::settings::{Hessian, SolverConfig, SqpSettings};
+use super::settings::{Hessian, SolverConfig, SqpSettings, QP_TOL_FRACTION};
 use super::statistics::{SolveStats, SqpStatus};
 use super::termination::{kkt_residuals, Residuals};
 use super::SqpError;
 use crate::integrator::rk4_step;
 use crate::model::LeastSquares;
-use crate::qp::{AnyQpSolver, OcpQp, QpBackend, QpSolution, QpSolver, QpStatus};
+use crate::qp::{AnyQpSolver, KktTolerances, OcpQp, QpBackend, QpSolution, QpSolver, QpStatus};
 
 /// Multiple-shooting SQP / SQP-RTI solver for the model `M` (sizes fixed by the model).
 ///
@@ -59,6 +59,8 @@ pub struct Solver<
     pub(super) back_step: QpSolution<NX, NU>,
     pub(super) back_alpha: f64,
     pub(super) qp_solver: AnyQpSolver<NX, NU>,
+    /// The configured QP tolerances ([`SolverConfig::qp_tol`]), before the SQP's tighten them.
+    pub(super) qp_tol: KktTolerances,
     /// The intervals' last linearisations, reused where the iterate recurs exactly (after a
     /// converged solve and a shift, all but the last interval), and the second-order tape.
     pub(super) lin: LinearisationMemory<NX, NU, NP>,
@@ -115,6 +117,7 @@ where
             back_step: QpSolution::new(n),
             back_alpha: 0.0,
             qp_solver,
+            qp_tol: config.qp_tol,
             lin: LinearisationMemory::new::<M>(n, config.dt, substeps),
             inertia: InertiaCorrection::new(n),
             filter: Filter::new(),
@@ -423,8 +426,13 @@ where
         }
     }
 
-    /// The QP back end's warm-start options from the SQP settings.
+    /// The QP back end's warm-start options and tolerances from the SQP settings: the QP's
+    /// tolerances are at most [`QP_TOL_FRACTION`] of the SQP's, since the SQP iterate inherits
+    /// the QP solution's residuals (an interior-point QP stopped at complementarity 5e-10 leaves
+    /// the SQP at 5e-10, whatever its own tolerance).
     pub(super) fn sync_qp_settings(&mut self) {
+        self.qp_solver
+            .set_tolerances(self.qp_tol.min(self.settings.tol.scaled(QP_TOL_FRACTION)));
         self.qp_solver.set_warm_start(
             self.settings.qp_warm_start,
             self.settings.qp_active_set_guess,

@@ -624,6 +624,10 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for RiccatiSolver<NX, NU
         self.settings.active_set_guess = warm_start && active_set_guess;
     }
 
+    fn set_tolerances(&mut self, tol: KktTolerances) {
+        self.settings.tol = tol;
+    }
+
     fn horizon(&self) -> usize {
         self.n
     }
