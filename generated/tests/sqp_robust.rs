@@ -94,7 +94,7 @@ fn bluerov2_plant_large_residual_problem_converges_tightly_and_stays_put() {
     let ub = SVector::<f64, NU>::from_column_slice(&[40.0, 40.0, 40.0, 5.0, 5.0, 10.0]);
     s.set_control_bounds_all(&-ub, &ub).unwrap();
     for hessian in [Hessian::Exact, Hessian::Auto] {
-        let mut settings = s.settings().clone();
+        let mut settings = *s.settings();
         settings.hessian = hessian;
         s.set_settings(settings).unwrap();
         s.cold_start();
