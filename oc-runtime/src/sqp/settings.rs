@@ -9,7 +9,9 @@ use crate::qp::QpBackend;
 #[serde(rename_all = "snake_case")]
 pub enum Hessian {
     /// Gauss–Newton `dt·J'WJ`: the cost's curvature only, positive semidefinite by construction,
-    /// no second derivatives. Converges linearly on problems with large residuals.
+    /// no second derivatives. Converges linearly on problems with large residuals, and on some
+    /// not at all (three of five large-residual surface-vessel problems, docs/solver.md): for
+    /// the RTI and warm-started MPC solves; a full solve from far away takes `Auto` or `Exact`.
     GaussNewton,
     /// The exact Hessian `∇²f + Σ_k π_k'∇²F_k`, second derivatives by forward-over-reverse
     /// automatic differentiation ([`crate::adjoint`]), convexified only when the Riccati
