@@ -1,7 +1,7 @@
 //! Registers every model of `models/`: adding a model to this repository is adding its file.
 //!
 //! Writes `$OUT_DIR/models.rs`, which `src/lib.rs` includes: one `include!` per `models/*.rs`
-//! (sorted by name), the lists `MODEL_FILES` and `MODEL_NAMES`, and the macros `with_model!` and
+//! (sorted by name), the list `MODEL_NAMES`, and the macros `with_model!` and
 //! `for_each_model!` through which the CLI and the tests reach every model without naming it.
 //! A model file must hold `pub mod <file stem>` (the module name is the model's name in problem
 //! files and on the command line); the build fails with a message that says so otherwise.
@@ -45,21 +45,13 @@ fn main() {
         let canonical = path.canonicalize().expect("a listed file exists");
         writeln!(out, "include!({:?});", canonical.display().to_string()).unwrap();
     }
-    let list = |items: Vec<String>| items.join(", ");
-    let quoted = |suffix: &str| list(names.iter().map(|n| format!("\"{n}{suffix}\"")).collect());
+    let quoted: Vec<String> = names.iter().map(|n| format!("\"{n}\"")).collect();
     let n = names.len();
-    writeln!(
-        out,
-        "\n/// The file name (in `models/`) of every model expanded here, sorted.\n\
-         pub const MODEL_FILES: [&str; {n}] = [{}];",
-        quoted(".rs")
-    )
-    .unwrap();
     writeln!(
         out,
         "\n/// The name of every model expanded here (its module in this crate and the `model` of a \
          problem file), sorted.\npub const MODEL_NAMES: [&str; {n}] = [{}];",
-        quoted("")
+        quoted.join(", ")
     )
     .unwrap();
     let arms: String = names

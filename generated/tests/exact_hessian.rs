@@ -14,6 +14,10 @@ use oc_runtime::model::LeastSquares;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+#[path = "common/control_scale.rs"]
+mod control_scale;
+use control_scale::control_scale;
+
 /// `(x, u)` moved by `+h` and by `−h` along the `j`-th entry of `z = (x, u)`.
 #[allow(clippy::type_complexity)]
 fn perturbed<const NX: usize, const NU: usize>(
@@ -189,11 +193,7 @@ fn cart_pole_exact_hessian_matches_finite_differences() {
 fn every_model_exact_hessian_matches_finite_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(14);
     generated::for_each_model!(m => {
-        use oc_runtime::model::Dynamics;
-        let us: [f64; m::NU] = core::array::from_fn(|i| {
-            let w = 0.5 * (m::Model::CONTROL_UPPER[i] - m::Model::CONTROL_LOWER[i]);
-            if w.is_finite() { w } else { 1.0 }
-        });
+        let us = control_scale::<m::Model, { m::NX }, { m::NU }, { m::NP }>();
         check::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(
             &mut rng,
             &[1.0; m::NX],

@@ -10,6 +10,10 @@ use oc_runtime::model::{Dynamics, LeastSquares};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+#[path = "common/control_scale.rs"]
+mod control_scale;
+use control_scale::control_scale;
+
 /// Central difference of `g` along every component of `z`: column j ≈ (g(z + h e_j) − g(z − h e_j)) / 2h.
 fn central_difference<const N: usize, const M: usize>(
     z: &SVector<f64, N>,
@@ -168,22 +172,6 @@ fn cart_pole_rk4_jacobians_match_finite_differences() {
         );
         check_point::<Model, NX, NU, NP, NY, NYN>(&x, &u, &p, 0.05, 1e-6);
     }
-}
-
-/// The half-width of each control's bounds (1 where a bound is infinite): the scale of random
-/// controls for a model the tests were not written around.
-fn control_scale<M, const NX: usize, const NU: usize, const NP: usize>() -> [f64; NU]
-where
-    M: oc_runtime::model::Dynamics<NX, NU, NP>,
-{
-    core::array::from_fn(|i| {
-        let w = 0.5 * (M::CONTROL_UPPER[i] - M::CONTROL_LOWER[i]);
-        if w.is_finite() {
-            w
-        } else {
-            1.0
-        }
-    })
 }
 
 /// Every model of `models/`, including those added after this test was written: states within

@@ -10,7 +10,6 @@ fn every_model_file_is_expanded() {
         .filter(|n| n.ends_with(".rs"))
         .collect();
     files.sort();
-    assert_eq!(files, generated::MODEL_FILES);
     let names: Vec<String> = files.iter().map(|f| f.replace(".rs", "")).collect();
     assert_eq!(names, generated::MODEL_NAMES);
 }

@@ -6,9 +6,9 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-#[path = "common/data.rs"]
-mod data;
-use data::max_diff;
+#[path = "common/stays_put.rs"]
+mod stays_put;
+use stays_put::converges_and_stays_put;
 
 /// A far reference the vehicle cannot reach within the horizon (large residuals, saturated
 /// inputs): exact Hessian to KKT 1e-10, then a restart at the solution takes at most one
@@ -41,23 +41,8 @@ fn bluerov2_large_residual_problem_converges_tightly_and_stays_put() {
     x0[11] = 0.5;
     s.set_x0(&x0).unwrap();
     s.cold_start();
-    let first = s.solve();
-    println!("{first:?}");
-    assert_eq!(first.status, SqpStatus::Converged, "{first:?}");
+    let first = converges_and_stays_put(&mut s, "bluerov2");
     assert!(first.iterations <= 40, "{first:?}");
-    let (u, x) = (s.controls().to_vec(), s.states().to_vec());
-    let again = s.solve();
-    assert_eq!(again.status, SqpStatus::Converged, "{again:?}");
-    assert!(
-        again.iterations <= 1,
-        "restart took {} iterations",
-        again.iterations
-    );
-    let (du, dx) = (max_diff(&u, s.controls()), max_diff(&x, s.states()));
-    assert!(
-        du < 1e-8 && dx < 1e-8,
-        "the restart moved: du {du:e}, dx {dx:e}"
-    );
 }
 
 /// The plant model (six wrench inputs, full 6-DOF hydrodynamics): a target 10 m away, turned by
@@ -98,8 +83,7 @@ fn bluerov2_plant_large_residual_problem_converges_tightly_and_stays_put() {
         settings.hessian = hessian;
         s.set_settings(settings).unwrap();
         s.cold_start();
-        let first = s.solve();
-        assert_eq!(first.status, SqpStatus::Converged, "{hessian:?}: {first:?}");
+        converges_and_stays_put(&mut s, &format!("{hessian:?}"));
         let saturated = s.controls()[0]
             .iter()
             .zip(ub.iter())
@@ -107,19 +91,6 @@ fn bluerov2_plant_large_residual_problem_converges_tightly_and_stays_put() {
         assert!(
             saturated,
             "{hessian:?}: no input at its bound: not a large-residual problem"
-        );
-        let (u, x) = (s.controls().to_vec(), s.states().to_vec());
-        let again = s.solve();
-        assert_eq!(again.status, SqpStatus::Converged, "{hessian:?}: {again:?}");
-        assert!(
-            again.iterations <= 1,
-            "{hessian:?}: restart took {}",
-            again.iterations
-        );
-        let (du, dx) = (max_diff(&u, s.controls()), max_diff(&x, s.states()));
-        assert!(
-            du < 1e-8 && dx < 1e-8,
-            "{hessian:?}: the restart moved: du {du:e}, dx {dx:e}"
         );
     }
 }
@@ -143,19 +114,7 @@ fn cart_pole_swing_converges_tightly_and_stays_put() {
         .unwrap();
     s.set_x0(&x0).unwrap();
     s.cold_start();
-    let first = s.solve();
-    println!("{first:?}");
-    assert_eq!(first.status, SqpStatus::Converged, "{first:?}");
-    let u = s.controls().to_vec();
-    let again = s.solve();
-    assert_eq!(again.status, SqpStatus::Converged, "{again:?}");
-    assert!(
-        again.iterations <= 1,
-        "restart took {} iterations",
-        again.iterations
-    );
-    let du = max_diff(&u, s.controls());
-    assert!(du < 1e-8, "the restart moved the controls by {du:e}");
+    converges_and_stays_put(&mut s, "cart_pole");
 }
 
 /// The case: after a converged solve, slots that make `m − X_u̇ = 0`.

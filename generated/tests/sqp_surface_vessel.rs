@@ -14,7 +14,11 @@ use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
 #[path = "common/data.rs"]
 mod data;
-use data::{data_file, floats, max_diff};
+use data::{data_file, floats};
+
+#[path = "common/stays_put.rs"]
+mod stays_put;
+use stays_put::{converges_and_stays_put, max_diff};
 
 /// The default parameter slots with the named ones replaced.
 fn params(overrides: &[(&str, f64)]) -> SVector<f64, NP> {
@@ -55,29 +59,6 @@ impl Problem {
         s.cold_start();
         s
     }
-}
-
-/// Solves cold, checks `Converged`, restarts at the solution and checks that it stays put.
-fn converges_and_stays_put(s: &mut Solver, what: &str) {
-    let first = s.solve();
-    assert_eq!(first.status, SqpStatus::Converged, "{what}: {first:?}");
-    assert!(
-        first.kkt.stat.is_finite() && first.kkt.eq < 1e-10,
-        "{what}: {first:?}"
-    );
-    let (u, x) = (s.controls().to_vec(), s.states().to_vec());
-    let again = s.solve();
-    assert_eq!(again.status, SqpStatus::Converged, "{what}: {again:?}");
-    assert!(
-        again.iterations <= 1,
-        "{what}: the restart took {} iterations",
-        again.iterations
-    );
-    let (du, dx) = (max_diff(&u, s.controls()), max_diff(&x, s.states()));
-    assert!(
-        du < 1e-8 && dx < 1e-8,
-        "{what}: the restart moved: du {du:e}, dx {dx:e}"
-    );
 }
 
 fn example_problem() -> (Problem, serde_json::Value) {
