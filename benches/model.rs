@@ -5,9 +5,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::SVector;
+use oc_runtime::adjoint::Tape;
 use oc_runtime::integrator::{
-    rk4_linearise, rk4_linearise_chunked, rk4_linearise_scalar, rk4_param_jacobian, rk4_step,
-    Linearisation,
+    rk4_hessian, rk4_linearise, rk4_linearise_chunked, rk4_linearise_scalar, rk4_param_jacobian,
+    rk4_step, Curvature, Linearisation,
 };
 use oc_runtime::model::Dynamics;
 use std::hint::black_box;
@@ -46,6 +47,27 @@ fn bluerov2(c: &mut Criterion) {
     chunked::<4>(&mut g, &x, &u, &p);
     chunked::<8>(&mut g, &x, &u, &p);
     chunked::<16>(&mut g, &x, &u, &p);
+    // The exact Hessian's part of one interval (the full SQP's `Hessian::Exact`): the map, its
+    // Jacobians and the curvature of λᵀF by forward-over-reverse AD.
+    let lambda = SVector::<f64, NX>::from_fn(|i, _| 1.0 + 0.1 * i as f64);
+    let mut tape = Tape::default();
+    let mut curv = Curvature::<NX, NU>::default();
+    g.bench_function("rk4_step_jacobians_and_hessian", |b| {
+        b.iter(|| {
+            rk4_hessian::<Model, NX, NU, NP>(
+                black_box(&x),
+                black_box(&u),
+                &p,
+                0.05,
+                1,
+                &lambda,
+                &mut tape,
+                &mut lin,
+                &mut curv,
+            );
+            black_box(&curv);
+        })
+    });
     g.bench_function("rk4_param_jacobian", |b| {
         b.iter(|| {
             rk4_param_jacobian::<Model, NX, NU, NP>(black_box(&x), black_box(&u), &p, 0.05, 1)

@@ -182,6 +182,15 @@ struct Outcome {
     iterations: usize,
     cost: f64,
     time_ms: f64,
+    /// Of `time_ms`, linearising and building QPs (`SolveStats::time_linearise`).
+    time_linearise_ms: f64,
+    /// Of `time_ms`, in the QP back end (`SolveStats::time_qp`).
+    time_qp_ms: f64,
+    qp_iterations: usize,
+    /// QPs solved on the active set of their warm start.
+    qp_active_set_hits: usize,
+    soc_steps: usize,
+    gauss_newton_steps: usize,
     kkt_stat_scaled: f64,
     kkt_eq: f64,
 }
@@ -206,6 +215,12 @@ struct Summary {
     time_ms_median: f64,
     time_ms_p99: f64,
     time_ms_max: f64,
+    /// Fractions of the total solve time spent linearising / in the QP back end; the rest is
+    /// the line search's trial points, the convexification and bookkeeping.
+    time_share_linearise: f64,
+    time_share_qp: f64,
+    /// QP iterations per SQP iteration (all solves together).
+    qp_iterations_per_iteration: f64,
     /// Against the reference solvers (cold start only, with `--reference`).
     #[serde(skip_serializing_if = "Option::is_none")]
     versus_reference: Option<Versus>,
@@ -389,6 +404,12 @@ fn solve_set(
             iterations: stats.iterations,
             cost: stats.cost,
             time_ms: stats.time_total * 1e3,
+            time_linearise_ms: stats.time_linearise * 1e3,
+            time_qp_ms: stats.time_qp * 1e3,
+            qp_iterations: stats.qp_iterations,
+            qp_active_set_hits: stats.qp_active_set_hits,
+            soc_steps: stats.soc_steps,
+            gauss_newton_steps: stats.gauss_newton_steps,
             kkt_stat_scaled: stats.kkt_scaled.stat,
             kkt_eq: stats.kkt.eq,
         });
@@ -453,6 +474,7 @@ fn summarise(
     let (converged, acceptable) = (count("converged"), count("acceptable"));
     let mut it: Vec<f64> = outcomes.iter().map(|o| o.iterations as f64).collect();
     let mut t: Vec<f64> = outcomes.iter().map(|o| o.time_ms).collect();
+    let sum = |f: fn(&Outcome) -> f64| outcomes.iter().map(f).sum::<f64>();
     Summary {
         qp: qp.to_string(),
         hessian: hessian.to_string(),
@@ -474,6 +496,9 @@ fn summarise(
         time_ms_median: percentile(&mut t, 0.5),
         time_ms_p99: percentile(&mut t, 0.99),
         time_ms_max: percentile(&mut t, 1.0),
+        time_share_linearise: sum(|o| o.time_linearise_ms) / sum(|o| o.time_ms),
+        time_share_qp: sum(|o| o.time_qp_ms) / sum(|o| o.time_ms),
+        qp_iterations_per_iteration: sum(|o| o.qp_iterations as f64) / sum(|o| o.iterations as f64),
         versus_reference,
     }
 }
@@ -499,6 +524,15 @@ fn print_summary(s: &Summary) {
         s.time_ms_max,
         s.past_max_time,
         s.false_infeasible
+    );
+    println!(
+        "{:>28} time: {:.0}% linearising, {:.0}% QP ({:.1} QP iterations per SQP iteration), \
+         {:.0}% line search and the rest",
+        "",
+        100.0 * s.time_share_linearise,
+        100.0 * s.time_share_qp,
+        s.qp_iterations_per_iteration,
+        100.0 * (1.0 - s.time_share_linearise - s.time_share_qp)
     );
     let failures: Vec<String> = s
         .statuses
