@@ -58,6 +58,10 @@ fn main() {
         .iter()
         .map(|m| format!("            \"{m}\" => {{ use $crate::{m} as $m; $body }}\n"))
         .collect();
+    let calls: String = names
+        .iter()
+        .map(|m| format!("        $($mac)::+!({m}, $crate::{m});\n"))
+        .collect();
     let blocks: String = names
         .iter()
         .map(|m| format!("        {{ use $crate::{m} as $m; $body }}\n"))
@@ -84,6 +88,15 @@ macro_rules! with_model {{
 macro_rules! for_each_model {{
     ($m:ident => $body:block) => {{
 {blocks}    }};
+}}
+
+/// Invokes a macro once per model of `models/` with the model's name and module:
+/// `call_for_each_model!(oc_runtime::c_api)` expands to `oc_runtime::c_api!(bluerov2,
+/// ::generated::bluerov2); …` (items or statements, as the macro makes them).
+#[macro_export]
+macro_rules! call_for_each_model {{
+    ($($mac:ident)::+) => {{
+{calls}    }};
 }}"#
     )
     .unwrap();

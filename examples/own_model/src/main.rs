@@ -8,6 +8,8 @@
 //!   rollout of its controls and its cost is `J`.
 //! - The RTI loop, on a plant integrated ten times finer, reaches a farther setpoint with the
 //!   force bounds active at the start and never exceeded.
+//! - The model's C ABI (`oc::c_api!`), called as C calls it, solves the full SQP's problem to the
+//!   same controls, bit for bit, and its header declares the functions.
 
 use oc::nalgebra::{SMatrix, SVector};
 use oc::sqp::{SolverConfig, SqpStatus};
@@ -56,7 +58,7 @@ pub mod point_mass {
     }
 }
 
-use point_mass::{Control, Model, Params, Solver, State, NU, NX, NY, NYN};
+use point_mass::{Control, Model, Params, Solver, State, NP, NU, NX, NY, NYN};
 
 const HORIZON: usize = 30;
 const DT: f64 = 0.1;
@@ -257,9 +259,70 @@ fn rti_loop() -> Result<(), Failure> {
     Ok(())
 }
 
+// The C ABI of the model: `oc_point_mass_c_create`, `oc_point_mass_c_solve`, … (docs/embedding.md);
+// a C program links them from this crate built as a `staticlib`.
+oc::c_api!(point_mass_c, crate::point_mass);
+
+/// The full SQP's problem through the C functions, against the Rust API.
+fn c_abi() -> Result<(), Failure> {
+    use oc::capi::OcConfig;
+    let (target, x0) = ([1.0, -0.5], [0.0; NX]);
+    let mut rust = solver_to(target)?;
+    rust.set_x0(&SVector::from(x0))?;
+    let rust_status = rust.solve().status;
+    let mut w = [0.0; NY * NY];
+    for (i, wi) in W.iter().enumerate() {
+        w[i * NY + i] = *wi;
+    }
+    let mut w_n = [0.0; NYN * NYN];
+    for (i, wi) in W_N.iter().enumerate() {
+        w_n[i * NYN + i] = *wi;
+    }
+    let mut y_ref = [0.0; NY];
+    y_ref[..2].copy_from_slice(&target);
+    let p = Params::DEFAULTS.to_vector();
+    let mut u = vec![0.0; HORIZON * NU];
+    let mut config = std::mem::MaybeUninit::<OcConfig>::uninit();
+    let mut h = std::ptr::null_mut();
+    // SAFETY: every pointer is valid for the length the call is told; one handle, freed once.
+    let (codes, status) = unsafe {
+        use point_mass_c as c;
+        let codes = [
+            c::config_default(config.as_mut_ptr(), HORIZON as u32, DT),
+            c::create(config.as_ptr(), &mut h),
+            c::set_params_all(h, p.as_ptr(), NP),
+            c::set_weight_all(h, w.as_ptr(), w.len()),
+            c::set_terminal_weight(h, w_n.as_ptr(), w_n.len()),
+            c::set_reference_all(h, y_ref.as_ptr(), NY),
+            c::set_terminal_reference(h, y_ref.as_ptr(), NYN),
+            c::set_x0(h, x0.as_ptr(), NX),
+        ];
+        let status = c::solve(h);
+        let got = c::get_controls(h, u.as_mut_ptr(), u.len());
+        c::free(h);
+        (codes.into_iter().chain([got]).collect::<Vec<_>>(), status)
+    };
+    check(
+        codes.iter().all(|&c| c == 0),
+        format!("every C call succeeds ({codes:?})"),
+    )?;
+    let same = rust.controls().iter().flat_map(|uk| uk.iter()).eq(u.iter());
+    check(
+        status == 0 && rust_status == SqpStatus::Converged && same,
+        format!("the C ABI converges (status {status}) to the Rust solver's controls, bit for bit"),
+    )?;
+    let header = point_mass_c::header();
+    check(
+        header.contains("int32_t oc_point_mass_c_solve(oc_point_mass_c_solver *solver);")
+            && header.contains("#define OC_POINT_MASS_C_NX 4"),
+        "the header declares the functions and the dimensions".into(),
+    )
+}
+
 fn main() -> Result<(), Failure> {
     full_sqp()?;
     rti_loop()?;
+    c_abi()?;
     println!("own_model: all checks passed");
     Ok(())
 }

@@ -1,0 +1,386 @@
+//! The C ABI's contract, called as C would call it: every bad input (null pointers, wrong
+//! lengths, NaN, stages out of range, impossible bounds, bad settings) is rejected with its code
+//! and a message, and the solver behaves afterwards exactly as one that never saw the bad calls.
+
+use std::ffi::CStr;
+use std::ptr::{null, null_mut};
+
+use oc_capi::bluerov2 as c;
+use oc_runtime::capi::types::{
+    OC_ERROR_INVALID, OC_ERROR_LENGTH, OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_OK,
+};
+use oc_runtime::capi::{OcConfig, OcSettings, OcStats};
+
+const NX: usize = generated::bluerov2::NX;
+const NU: usize = generated::bluerov2::NU;
+const NP: usize = generated::bluerov2::NP;
+const NY: usize = generated::bluerov2::NY;
+const N: u32 = 20;
+
+fn message(h: *const c::Solver) -> String {
+    // SAFETY: a live handle or null; the message is NUL terminated.
+    unsafe { CStr::from_ptr(c::last_error(h)) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn config() -> OcConfig {
+    let mut cfg = std::mem::MaybeUninit::<OcConfig>::uninit();
+    // SAFETY: a writable config.
+    assert_eq!(
+        unsafe { c::config_default(cfg.as_mut_ptr(), N, 0.05) },
+        OC_OK
+    );
+    // SAFETY: written by config_default.
+    unsafe { cfg.assume_init() }
+}
+
+fn create() -> *mut c::Solver {
+    let mut h = null_mut();
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { c::create(&config(), &mut h) }, OC_OK);
+    assert!(!h.is_null());
+    h
+}
+
+/// A problem from far away: x0 off by metres and radians, a reference to go to.
+fn load(h: *mut c::Solver) {
+    let mut x0 = [0.0; NX];
+    x0[0] = 2.0;
+    x0[1] = -1.5;
+    x0[5] = 1.0;
+    let mut y = [0.0; NY];
+    y[2] = 1.0;
+    let mut w = [0.0; NY * NY];
+    for i in 0..NY {
+        w[i * NY + i] = if i < NX { 10.0 } else { 0.01 };
+    }
+    // SAFETY: live handle, arrays of the stated lengths.
+    unsafe {
+        assert_eq!(c::set_x0(h, x0.as_ptr(), NX), OC_OK);
+        assert_eq!(c::set_reference_all(h, y.as_ptr(), NY), OC_OK);
+        assert_eq!(c::set_weight_all(h, w.as_ptr(), NY * NY), OC_OK);
+    }
+}
+
+fn solve_and_controls(h: *mut c::Solver) -> (i32, Vec<f64>, Vec<f64>) {
+    let mut u = vec![0.0; N as usize * NU];
+    let mut x = vec![0.0; (N as usize + 1) * NX];
+    // SAFETY: live handle, buffers of the stated lengths.
+    unsafe {
+        let status = c::solve(h);
+        assert_eq!(c::get_controls(h, u.as_mut_ptr(), u.len()), OC_OK);
+        assert_eq!(c::get_states(h, x.as_mut_ptr(), x.len()), OC_OK);
+        (status, u, x)
+    }
+}
+
+#[test]
+fn a_solve_through_the_c_abi_converges_and_reports_its_statistics() {
+    let h = create();
+    load(h);
+    let (status, u, _) = solve_and_controls(h);
+    assert_eq!(status, 0, "OC_STATUS_CONVERGED; {}", message(h));
+    let mut stats = OcStats::default();
+    let mut u0 = [0.0; NU];
+    // SAFETY: live handle, valid out pointers.
+    unsafe {
+        assert_eq!(c::get_stats(h, &mut stats), OC_OK);
+        assert_eq!(c::get_first_control(h, u0.as_mut_ptr(), NU), OC_OK);
+        assert_eq!(c::horizon(h), N);
+        c::free(h);
+    }
+    assert_eq!(stats.status, 0);
+    assert!(stats.iterations >= 2, "{stats:?}");
+    assert!(
+        stats.kkt_scaled.stat <= 1e-6 && stats.kkt.eq <= 1e-8,
+        "{stats:?}"
+    );
+    assert!(stats.time_total > 0.0 && stats.cost > 0.0);
+    assert_eq!(&u0[..], &u[..NU]);
+}
+
+#[test]
+fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
+    let reference = create();
+    load(reference);
+    let h = create();
+    load(h);
+    let nan = [f64::NAN; NY * NY];
+    let ok = [0.0; NY * NY];
+    let mut lower = [-1.0; NX];
+    let upper = [1.0; NX];
+    lower[2] = 2.0;
+    // SAFETY: live handle; every pointer is null or valid for the length the call is told.
+    unsafe {
+        // Each call's code and message, read right after it.
+        macro_rules! rejects {
+            ($call:expr, $want:expr, $text:expr $(,)?) => {{
+                let got = $call;
+                assert_eq!(got, $want, "{}: {}", $text, message(h));
+                assert!(
+                    message(h).contains($text),
+                    "{} not in {:?}",
+                    $text,
+                    message(h)
+                );
+            }};
+        }
+        rejects!(c::set_x0(h, null(), NX), OC_ERROR_NULL, "x0: null");
+        rejects!(
+            c::set_x0(h, ok.as_ptr(), NX - 1),
+            OC_ERROR_LENGTH,
+            "expected 12 values, got 11"
+        );
+        rejects!(
+            c::set_x0(h, nan.as_ptr(), NX),
+            OC_ERROR_NON_FINITE,
+            "x0[0] is not finite"
+        );
+        rejects!(
+            c::set_reference(h, N as usize, ok.as_ptr(), NY),
+            OC_ERROR_INVALID,
+            "stage 20"
+        );
+        rejects!(
+            c::set_weight_all(h, nan.as_ptr(), NY * NY),
+            OC_ERROR_NON_FINITE,
+            "weight"
+        );
+        rejects!(
+            c::set_weight(h, 0, [-1.0; NY * NY].as_ptr(), NY * NY),
+            OC_ERROR_INVALID,
+            "positive semidefinite",
+        );
+        rejects!(
+            c::set_state_bounds_all(h, lower.as_ptr(), upper.as_ptr(), NX),
+            OC_ERROR_INVALID,
+            "lower 2 > upper 1",
+        );
+        rejects!(
+            c::set_control_bounds_all(h, nan.as_ptr(), upper.as_ptr(), NU),
+            OC_ERROR_NON_FINITE,
+            "lower[0]",
+        );
+        rejects!(
+            c::set_params_all(h, ok.as_ptr(), NP + 1),
+            OC_ERROR_LENGTH,
+            "params"
+        );
+        rejects!(
+            c::feedback(h, nan.as_ptr(), NX),
+            OC_ERROR_NON_FINITE,
+            "x0[0]"
+        );
+        rejects!(c::get_controls(h, null_mut(), 4), OC_ERROR_NULL, "U: null");
+        rejects!(
+            c::get_states(h, [0.0; 3].as_mut_ptr(), 3),
+            OC_ERROR_LENGTH,
+            "expected 252"
+        );
+        rejects!(c::get_stats(h, null_mut()), OC_ERROR_NULL, "stats");
+        rejects!(c::set_settings(h, null()), OC_ERROR_NULL, "settings");
+        // Settings are validated as a whole.
+        let mut s = std::mem::MaybeUninit::<OcSettings>::uninit();
+        assert_eq!(c::get_settings(h, s.as_mut_ptr()), OC_OK);
+        let before = s.assume_init();
+        for bad in [
+            OcSettings {
+                max_iter: 0,
+                ..before
+            },
+            OcSettings {
+                hessian: 7,
+                ..before
+            },
+            OcSettings {
+                line_search: 2,
+                ..before
+            },
+            OcSettings {
+                max_time: f64::NAN,
+                ..before
+            },
+            OcSettings {
+                tol: oc_runtime::capi::OcKkt {
+                    stat: 0.0,
+                    ..before.tol
+                },
+                ..before
+            },
+        ] {
+            assert_eq!(c::set_settings(h, &bad), OC_ERROR_INVALID, "{bad:?}");
+        }
+        let mut after = std::mem::MaybeUninit::<OcSettings>::uninit();
+        assert_eq!(c::get_settings(h, after.as_mut_ptr()), OC_OK);
+        assert_eq!(after.assume_init(), before);
+        // A successful call clears the message.
+        assert_eq!(c::set_x0(h, ok.as_ptr(), NX), OC_OK);
+        assert_eq!(message(h), "");
+        load(h);
+    }
+    // After all that, the same answer as a solver that never saw a bad call, to the bit.
+    let (status_a, u_a, x_a) = solve_and_controls(reference);
+    let (status_b, u_b, x_b) = solve_and_controls(h);
+    assert_eq!(status_a, 0);
+    assert_eq!((status_b, u_b, x_b), (status_a, u_a, x_a));
+    // SAFETY: live handles, freed once.
+    unsafe {
+        c::free(h);
+        c::free(reference);
+    }
+}
+
+#[test]
+fn null_handles_and_bad_configurations_are_errors_with_a_message() {
+    // SAFETY: null handles and valid or null pointers.
+    unsafe {
+        assert_eq!(c::solve(null_mut()), OC_ERROR_NULL);
+        assert!(message(null()).contains("null"));
+        assert_eq!(c::horizon(null()), 0);
+        c::free(null_mut());
+        let mut h = null_mut();
+        assert_eq!(c::create(null(), &mut h), OC_ERROR_NULL);
+        assert!(h.is_null());
+        for (bad, text) in [
+            (
+                OcConfig {
+                    horizon: 0,
+                    ..config()
+                },
+                "horizon",
+            ),
+            (
+                OcConfig {
+                    dt: f64::NAN,
+                    ..config()
+                },
+                "dt",
+            ),
+            (OcConfig { qp: 3, ..config() }, "QP back end"),
+            (
+                OcConfig {
+                    qp_max_iter: 0,
+                    ..config()
+                },
+                "QP iteration",
+            ),
+        ] {
+            let mut h = null_mut();
+            assert_eq!(c::create(&bad, &mut h), OC_ERROR_INVALID, "{text}");
+            assert!(h.is_null());
+            assert!(
+                message(null()).contains(text),
+                "{text} not in {:?}",
+                message(null())
+            );
+        }
+    }
+}
+
+#[test]
+fn a_model_that_evaluates_to_nan_is_reported_as_a_non_finite_iterate() {
+    let h = create();
+    load(h);
+    use generated::bluerov2::Model;
+    use oc_runtime::model::Dynamics;
+    let mut p = Model::PARAM_DEFAULTS;
+    // m − X_u̇ = 0: the surge acceleration divides by zero.
+    let slot = Model::PARAM_NAMES
+        .iter()
+        .position(|n| *n == "x_udot")
+        .expect("a slot");
+    p[slot] = 11.5;
+    // SAFETY: live handle, arrays of the stated lengths.
+    unsafe {
+        assert_eq!(c::solve(h), 0);
+        assert_eq!(c::set_params_all(h, p.as_ptr(), NP), OC_OK);
+        assert_eq!(c::solve(h), 7, "OC_STATUS_NON_FINITE_ITERATE");
+        c::free(h);
+    }
+}
+
+#[test]
+fn rk4_step_is_the_models_rk4_map_and_checks_its_arrays() {
+    use generated::bluerov2::Model;
+    use oc_runtime::model::Dynamics;
+    let x = [
+        0.1, -0.2, 0.3, 0.05, -0.04, 0.6, 0.5, -0.3, 0.2, 0.1, -0.1, 0.3,
+    ];
+    let u = [10.0, -5.0, 3.0, 1.0];
+    let p = Model::PARAM_DEFAULTS;
+    let mut next = [0.0; NX];
+    // SAFETY: arrays of the stated lengths (or deliberately null).
+    unsafe {
+        let rc = c::rk4_step(
+            x.as_ptr(),
+            NX,
+            u.as_ptr(),
+            NU,
+            p.as_ptr(),
+            NP,
+            0.05,
+            3,
+            next.as_mut_ptr(),
+            NX,
+        );
+        assert_eq!(rc, OC_OK);
+        let bad = c::rk4_step(
+            x.as_ptr(),
+            NX,
+            u.as_ptr(),
+            NU - 1,
+            p.as_ptr(),
+            NP,
+            0.05,
+            3,
+            next.as_mut_ptr(),
+            NX,
+        );
+        assert_eq!(bad, OC_ERROR_LENGTH);
+        assert!(message(null()).starts_with("u:"), "{}", message(null()));
+        let bad = c::rk4_step(
+            x.as_ptr(),
+            NX,
+            u.as_ptr(),
+            NU,
+            p.as_ptr(),
+            NP,
+            0.0,
+            3,
+            next.as_mut_ptr(),
+            NX,
+        );
+        assert_eq!(bad, OC_ERROR_INVALID);
+        let bad = c::rk4_step(
+            x.as_ptr(),
+            NX,
+            u.as_ptr(),
+            NU,
+            p.as_ptr(),
+            NP,
+            0.05,
+            3,
+            null_mut(),
+            NX,
+        );
+        assert_eq!(bad, OC_ERROR_NULL);
+    }
+    // Against three explicit RK4 steps of the model's right-hand side (not the runtime's RK4).
+    let f = |x: &[f64; NX]| Model::rhs(x, &u, &p);
+    let mut xr = x;
+    let h = 0.05 / 3.0;
+    for _ in 0..3 {
+        let k1 = f(&xr);
+        let k2 = f(&std::array::from_fn(|i| xr[i] + 0.5 * h * k1[i]));
+        let k3 = f(&std::array::from_fn(|i| xr[i] + 0.5 * h * k2[i]));
+        let k4 = f(&std::array::from_fn(|i| xr[i] + h * k3[i]));
+        xr = std::array::from_fn(|i| xr[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    for i in 0..NX {
+        assert!(
+            (next[i] - xr[i]).abs() <= 1e-12 * (1.0 + xr[i].abs()),
+            "{i}"
+        );
+    }
+}

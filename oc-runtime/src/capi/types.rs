@@ -1,0 +1,314 @@
+//! The `#[repr(C)]` types of the C ABI and their conversions to and from the Rust settings and
+//! statistics. The header ([`mod@super::header`]) declares the same structs, field for field.
+
+use crate::kkt::{KktResiduals, KktTolerances};
+use crate::qp::{QpBackend, QpStatus};
+use crate::sqp::{Hessian, SolveStats, SolverConfig, SqpSettings, SqpStatus};
+
+/// The call was carried out.
+pub const OC_OK: i32 = 0;
+/// A pointer argument was null.
+pub const OC_ERROR_NULL: i32 = -1;
+/// An array argument has the wrong length.
+pub const OC_ERROR_LENGTH: i32 = -2;
+/// An input value is NaN or infinite where a finite number is needed.
+pub const OC_ERROR_NON_FINITE: i32 = -3;
+/// A value out of its range: a stage index, impossible bounds, a weight that is not positive
+/// semidefinite, a setting or configuration that cannot work, an unknown enum value.
+pub const OC_ERROR_INVALID: i32 = -4;
+/// The solver panicked (a bug): the handle is unusable afterwards and only `free` accepts it.
+pub const OC_ERROR_PANIC: i32 = -5;
+
+/// The SQP status codes (`oc_status`): what `solve` and `feedback` return when they ran.
+pub fn status_code(s: SqpStatus) -> i32 {
+    match s {
+        SqpStatus::Converged => 0,
+        SqpStatus::Acceptable => 1,
+        SqpStatus::RtiStep => 2,
+        SqpStatus::MaxIterations => 3,
+        SqpStatus::TimeLimit => 4,
+        SqpStatus::QpFailure(_) => 5,
+        SqpStatus::LineSearchFailed => 6,
+        SqpStatus::NonFiniteIterate => 7,
+    }
+}
+
+/// The QP status codes (`oc_qp_status`; 0 when no QP failed).
+pub fn qp_status_code(s: QpStatus) -> i32 {
+    match s {
+        QpStatus::Solved => 0,
+        QpStatus::MaxIterations => 1,
+        QpStatus::PrimalInfeasible => 2,
+        QpStatus::DualInfeasible => 3,
+        QpStatus::NumericalFailure => 4,
+    }
+}
+
+/// The four KKT residuals (or their tolerances): stationarity, equality, inequality,
+/// complementarity.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OcKkt {
+    /// Stationarity.
+    pub stat: f64,
+    /// Equality constraints (dynamics, initial state).
+    pub eq: f64,
+    /// Inequality constraints (bounds).
+    pub ineq: f64,
+    /// Complementarity.
+    pub comp: f64,
+}
+
+impl From<KktResiduals> for OcKkt {
+    fn from(r: KktResiduals) -> Self {
+        OcKkt {
+            stat: r.stat,
+            eq: r.eq,
+            ineq: r.ineq,
+            comp: r.comp,
+        }
+    }
+}
+
+impl From<KktTolerances> for OcKkt {
+    fn from(t: KktTolerances) -> Self {
+        OcKkt {
+            stat: t.stat,
+            eq: t.eq,
+            ineq: t.ineq,
+            comp: t.comp,
+        }
+    }
+}
+
+impl From<OcKkt> for KktTolerances {
+    fn from(t: OcKkt) -> Self {
+        KktTolerances {
+            stat: t.stat,
+            eq: t.eq,
+            ineq: t.ineq,
+            comp: t.comp,
+        }
+    }
+}
+
+/// `SqpSettings` in C: the options of the SQP and the RTI, settable at any time.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OcSettings {
+    /// SQP iteration limit of `solve` (at least 1).
+    pub max_iter: u32,
+    /// Hessian of `solve`: `OC_HESSIAN_GAUSS_NEWTON` (0), `OC_HESSIAN_EXACT` (1),
+    /// `OC_HESSIAN_AUTO` (2).
+    pub hessian: i32,
+    /// Hessian of the RTI (`prepare`), same codes.
+    pub rti_hessian: i32,
+    /// Line search in `solve` (0 or 1).
+    pub line_search: i32,
+    /// Warm start each QP from the previous one (0 or 1).
+    pub qp_warm_start: i32,
+    /// With the warm start, try the previous active set first (0 or 1).
+    pub qp_active_set_guess: i32,
+    /// Tolerances of the scaled KKT residuals for `OC_STATUS_CONVERGED`.
+    pub tol: OcKkt,
+    /// Tolerances below which an iteration limit still gives `OC_STATUS_ACCEPTABLE`.
+    pub acceptable_tol: OcKkt,
+    /// Armijo constant of the line search, in (0, 1).
+    pub armijo: f64,
+    /// Smallest step length the line search tries, in (0, 1].
+    pub min_step: f64,
+    /// Wall-clock budget of one `solve` (s); `INFINITY` for none.
+    pub max_time: f64,
+}
+
+fn hessian_code(h: Hessian) -> i32 {
+    match h {
+        Hessian::GaussNewton => 0,
+        Hessian::Exact => 1,
+        Hessian::Auto => 2,
+    }
+}
+
+fn hessian_from(code: i32) -> Result<Hessian, &'static str> {
+    match code {
+        0 => Ok(Hessian::GaussNewton),
+        1 => Ok(Hessian::Exact),
+        2 => Ok(Hessian::Auto),
+        _ => Err("unknown Hessian code (expected 0 Gauss-Newton, 1 exact, 2 auto)"),
+    }
+}
+
+fn flag(v: i32, what: &'static str) -> Result<bool, &'static str> {
+    match v {
+        0 => Ok(false),
+        1 => Ok(true),
+        _ => Err(what),
+    }
+}
+
+impl From<&SqpSettings> for OcSettings {
+    fn from(s: &SqpSettings) -> Self {
+        OcSettings {
+            max_iter: u32::try_from(s.max_iter).unwrap_or(u32::MAX),
+            hessian: hessian_code(s.hessian),
+            rti_hessian: hessian_code(s.rti_hessian),
+            line_search: i32::from(s.line_search),
+            qp_warm_start: i32::from(s.qp_warm_start),
+            qp_active_set_guess: i32::from(s.qp_active_set_guess),
+            tol: s.tol.into(),
+            acceptable_tol: s.acceptable_tol.into(),
+            armijo: s.armijo,
+            min_step: s.min_step,
+            max_time: s.max_time,
+        }
+    }
+}
+
+impl OcSettings {
+    /// The Rust settings, or what is wrong with an enum or flag value (the numbers are
+    /// validated by `SqpSettings::validate` afterwards).
+    pub fn to_settings(&self) -> Result<SqpSettings, &'static str> {
+        Ok(SqpSettings {
+            max_iter: self.max_iter as usize,
+            tol: self.tol.into(),
+            acceptable_tol: self.acceptable_tol.into(),
+            hessian: hessian_from(self.hessian)?,
+            rti_hessian: hessian_from(self.rti_hessian)?,
+            line_search: flag(self.line_search, "line_search must be 0 or 1")?,
+            armijo: self.armijo,
+            min_step: self.min_step,
+            max_time: self.max_time,
+            qp_warm_start: flag(self.qp_warm_start, "qp_warm_start must be 0 or 1")?,
+            qp_active_set_guess: flag(
+                self.qp_active_set_guess,
+                "qp_active_set_guess must be 0 or 1",
+            )?,
+        })
+    }
+}
+
+/// `SolverConfig` in C: what fixes a solver's memory, given once at creation.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OcConfig {
+    /// Horizon N (shooting intervals, at least 1).
+    pub horizon: u32,
+    /// RK4 substeps per interval; 0 takes the model's default.
+    pub substeps: u32,
+    /// QP back end: `OC_QP_RICCATI` (0) or `OC_QP_CLARABEL` (1).
+    pub qp: i32,
+    /// QP iteration limit (at least 1).
+    pub qp_max_iter: u32,
+    /// Shooting interval (s).
+    pub dt: f64,
+    /// Tolerances of the QP back end.
+    pub qp_tol: OcKkt,
+    /// The SQP options.
+    pub sqp: OcSettings,
+}
+
+impl From<&SolverConfig> for OcConfig {
+    fn from(c: &SolverConfig) -> Self {
+        OcConfig {
+            horizon: u32::try_from(c.horizon).unwrap_or(u32::MAX),
+            substeps: c
+                .substeps
+                .map_or(0, |s| u32::try_from(s).unwrap_or(u32::MAX)),
+            qp: match c.qp {
+                QpBackend::Riccati => 0,
+                QpBackend::Clarabel => 1,
+            },
+            qp_max_iter: u32::try_from(c.qp_max_iter).unwrap_or(u32::MAX),
+            dt: c.dt,
+            qp_tol: c.qp_tol.into(),
+            sqp: (&c.sqp).into(),
+        }
+    }
+}
+
+impl OcConfig {
+    /// The Rust configuration, or what is wrong with an enum or flag value.
+    pub fn to_config(&self) -> Result<SolverConfig, &'static str> {
+        Ok(SolverConfig {
+            horizon: self.horizon as usize,
+            dt: self.dt,
+            substeps: (self.substeps > 0).then_some(self.substeps as usize),
+            qp: match self.qp {
+                0 => QpBackend::Riccati,
+                1 => QpBackend::Clarabel,
+                _ => return Err("unknown QP back end code (expected 0 riccati, 1 clarabel)"),
+            },
+            qp_tol: self.qp_tol.into(),
+            qp_max_iter: self.qp_max_iter as usize,
+            sqp: self.sqp.to_settings()?,
+        })
+    }
+}
+
+/// `SolveStats` in C: what the last `solve`, `prepare` + `feedback` reported.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OcStats {
+    /// `oc_status` code of the call.
+    pub status: i32,
+    /// `oc_qp_status` code when the status is `OC_STATUS_QP_FAILURE`, else 0.
+    pub qp_status: i32,
+    /// SQP iterations.
+    pub iterations: u32,
+    /// QP iterations, summed.
+    pub qp_iterations: u32,
+    /// QPs solved on the active set of their warm start.
+    pub qp_active_set_hits: u32,
+    /// Second-order corrections tried by the line search.
+    pub soc_steps: u32,
+    /// Iterations that took the Gauss–Newton Hessian in an exact-Hessian solve.
+    pub gauss_newton_steps: u32,
+    /// Steps replaced by a quarter of themselves after a failed QP.
+    pub step_backs: u32,
+    /// Feasibility restorations by rollout.
+    pub restorations: u32,
+    /// KKT residuals at the returned iterate, unscaled.
+    pub kkt: OcKkt,
+    /// The same, scaled as the termination test sees them.
+    pub kkt_scaled: OcKkt,
+    /// Objective at the returned iterate.
+    pub cost: f64,
+    /// Last accepted step length.
+    pub step: f64,
+    /// Largest Hessian regularisation added.
+    pub regularisation: f64,
+    /// Time linearising and building QPs (s).
+    pub time_linearise: f64,
+    /// Time in the QP back end (s).
+    pub time_qp: f64,
+    /// Total time of the call (s).
+    pub time_total: f64,
+}
+
+impl From<&SolveStats> for OcStats {
+    fn from(s: &SolveStats) -> Self {
+        let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+        OcStats {
+            status: status_code(s.status),
+            qp_status: match s.status {
+                SqpStatus::QpFailure(q) => qp_status_code(q),
+                _ => 0,
+            },
+            iterations: count(s.iterations),
+            qp_iterations: count(s.qp_iterations),
+            qp_active_set_hits: count(s.qp_active_set_hits),
+            soc_steps: count(s.soc_steps),
+            gauss_newton_steps: count(s.gauss_newton_steps),
+            step_backs: count(s.step_backs),
+            restorations: count(s.restorations),
+            kkt: s.kkt.into(),
+            kkt_scaled: s.kkt_scaled.into(),
+            cost: s.cost,
+            step: s.step,
+            regularisation: s.regularisation,
+            time_linearise: s.time_linearise,
+            time_qp: s.time_qp,
+            time_total: s.time_total,
+        }
+    }
+}
