@@ -1,9 +1,15 @@
-//! Building the C and C++ programs of the tests with the system compilers against the library
-//! cargo built for these tests (`liboc_capi.a` / `liboc_capi.so` beside the test's `deps/`).
+//! Building the C and C++ programs of the tests with the system compilers against the library.
+//!
+//! `cargo test` builds the crate's `rlib` for the tests but not its `staticlib` and `cdylib`, so
+//! the tests build those themselves: `cargo build -p oc-capi --profile edit` into the same target
+//! directory (the `edit` profile's folder has a lock of its own, so this does not wait for the
+//! `cargo test` that runs it; it is release-grade code without LTO, and CI builds the runtime in
+//! that profile anyway).
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 /// The checked-in headers.
 pub fn include_dir() -> PathBuf {
@@ -23,14 +29,39 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The folder with the libraries of this build (`target/<profile>/`).
-pub fn library_dir() -> PathBuf {
+/// The target directory of this build (the test runs from `<target>/<profile>/deps/`).
+fn target_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("the test knows its path");
-    // target/<profile>/deps/<test> → target/<profile>
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("the test runs from target/<profile>/deps")
+    exe.ancestors()
+        .nth(3)
+        .expect("the test runs from <target>/<profile>/deps")
         .to_path_buf()
+}
+
+/// The folder with `liboc_capi.a` and `liboc_capi.so`, built (once per test program) from the
+/// sources as they are now.
+pub fn library_dir() -> PathBuf {
+    static BUILT: OnceLock<PathBuf> = OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let target = target_dir();
+            let output = Command::new(cargo)
+                .args(["build", "-p", "oc-capi", "--profile", "edit", "--lib"])
+                .arg("--manifest-path")
+                .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml"))
+                .arg("--target-dir")
+                .arg(&target)
+                .output()
+                .expect("cargo can be run");
+            assert!(
+                output.status.success(),
+                "cargo build -p oc-capi failed:\n{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            target.join("edit")
+        })
+        .clone()
 }
 
 /// How a program links the library.
