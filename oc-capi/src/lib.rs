@@ -7,21 +7,9 @@
 //! name in each symbol: the models share the runtime's code, and a controller that uses two
 //! models links one library.
 //!
-//! The functions are [`oc_runtime::c_api!`] applied to each model; their contract (return codes,
+//! The functions are `oc_runtime::c_api!` applied to each model; their contract (return codes,
 //! validation, no panics across the boundary, no allocation after creation) is documented in
-//! [`oc_runtime::capi`] and `docs/embedding.md`.
+//! `oc_runtime::capi` and `docs/embedding.md`.
 #![deny(missing_docs)]
 
 generated::call_for_each_model!(oc_runtime::c_api);
-
-/// Every model's name and C header (`include/oc_<name>.h`), sorted by name.
-pub fn headers() -> Vec<(&'static str, String)> {
-    let mut out = Vec::new();
-    macro_rules! push {
-        ($name:ident, $model:path) => {
-            out.push((stringify!($name), $name::header()));
-        };
-    }
-    generated::call_for_each_model!(push);
-    out
-}

@@ -6,7 +6,6 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::ptr::null_mut;
 
-use oc_capi::bluerov2 as c;
 use oc_runtime::capi::types::OC_OK;
 use oc_runtime::capi::{OcConfig, OcStats};
 
@@ -34,6 +33,10 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+
+// The library's functions for the BlueROV2, expanded here as `oc-capi` expands them (the library
+// itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C against it).
+oc_runtime::c_api!(c, generated::bluerov2);
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;

@@ -5,11 +5,14 @@
 use std::ffi::CStr;
 use std::ptr::{null, null_mut};
 
-use oc_capi::bluerov2 as c;
 use oc_runtime::capi::types::{
     OC_ERROR_INVALID, OC_ERROR_LENGTH, OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_OK,
 };
 use oc_runtime::capi::{OcConfig, OcSettings, OcStats};
+
+// The library's functions for the BlueROV2, expanded here as `oc-capi` expands them (the library
+// itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C against it).
+oc_runtime::c_api!(c, generated::bluerov2);
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;

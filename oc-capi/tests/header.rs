@@ -9,11 +9,24 @@ use std::path::Path;
 
 use common::{compile, include_dir};
 
+/// Every model's name and C header, from `c_api!` expanded as the library expands it.
+fn headers() -> Vec<(&'static str, String)> {
+    let mut out = Vec::new();
+    macro_rules! push {
+        ($name:ident, $model:path) => {{
+            oc_runtime::c_api!($name, $model);
+            out.push((stringify!($name), $name::header()));
+        }};
+    }
+    generated::call_for_each_model!(push);
+    out
+}
+
 #[test]
 fn the_checked_in_headers_are_fresh() {
     let update = std::env::var_os("OC_UPDATE_HEADERS").is_some();
     let mut stale = Vec::new();
-    for (name, text) in oc_capi::headers() {
+    for (name, text) in headers() {
         let path = include_dir().join(format!("oc_{name}.h"));
         if update {
             std::fs::write(&path, &text).expect("the header is writable");
@@ -30,7 +43,7 @@ fn the_checked_in_headers_are_fresh() {
          change, then `OC_UPDATE_HEADERS=1 cargo test -p oc-capi --test header`"
     );
     // No header of a model that is gone.
-    let names: BTreeSet<String> = oc_capi::headers()
+    let names: BTreeSet<String> = headers()
         .into_iter()
         .map(|(n, _)| format!("oc_{n}.h"))
         .collect();
@@ -70,7 +83,7 @@ fn every_header_declares_exactly_the_exported_functions() {
         .map(|rest| rest.split('"').next().expect("a name").to_string())
         .collect();
     assert!(exported.len() > 20, "{exported:?}");
-    for (name, text) in oc_capi::headers() {
+    for (name, text) in headers() {
         let prefix = format!("oc_{name}_");
         assert_eq!(declared(&text, &prefix), exported, "header of {name}");
     }
@@ -79,7 +92,7 @@ fn every_header_declares_exactly_the_exported_functions() {
 #[test]
 fn every_header_compiles_as_c_and_cpp_together() {
     let dir = common::scratch("headers");
-    let includes: String = oc_capi::headers()
+    let includes: String = headers()
         .iter()
         .map(|(n, _)| format!("#include \"oc_{n}.h\"\n"))
         .collect();

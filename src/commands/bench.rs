@@ -83,6 +83,11 @@ pub struct Args {
     /// start).
     #[arg(long)]
     pub no_active_set_guess: bool,
+    /// Time the RTI alone: no full-SQP solver runs beside it in the loop (its columns are NaN,
+    /// null in JSON). This is the loop of the C example (oc-capi/examples/c/rti_figure_eight.c),
+    /// whose step times are compared with it (docs/embedding.md).
+    #[arg(long)]
+    pub rti_only: bool,
     /// Print the results as JSON on standard output.
     #[arg(long)]
     pub json: bool,
@@ -163,6 +168,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
                 steps,
                 !args.qp_cold_start,
                 !args.no_active_set_guess,
+                args.rti_only,
             )?);
         }
     }
@@ -211,6 +217,7 @@ fn closed_loop(
     steps: usize,
     qp_warm_start: bool,
     qp_active_set_guess: bool,
+    rti_only: bool,
 ) -> Result<Run, SqpError> {
     use generated::bluerov2::{Model, Solver, NP, NX, NY};
     let dt = BENCH_PROBLEM.dt;
@@ -225,6 +232,8 @@ fn closed_loop(
         Ok(s)
     };
     let (mut rti, mut sqp) = (make()?, make()?);
+    // The full SQP's figures, NaN when it does not run.
+    let sqp_mean = |v: f64| if rti_only { f64::NAN } else { v };
     let omega = 2.0 * std::f64::consts::PI / 40.0;
     let reference = |t: f64| -> SVector<f64, NY> {
         let (s, c) = ((omega * t).sin(), (omega * t).cos());
@@ -276,19 +285,23 @@ fn closed_loop(
         rti.prepare();
         let prep = t1.elapsed().as_secs_f64();
         // Full SQP from its warm start at the same state.
-        set_refs(&mut sqp, t)?;
-        sqp.set_x0(&x)?;
-        let t2 = Instant::now();
-        let s = sqp.solve();
-        t_sqp.push(t2.elapsed().as_secs_f64() * 1e3);
-        sqp.shift();
-        allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
-        iters += s.iterations;
-        sqp_qp_iters += s.qp_iterations;
-        sqp_hits += s.qp_active_set_hits;
-        sqp_qps += s.iterations;
-        if s.status != oc_runtime::sqp::SqpStatus::Converged {
-            not_converged += 1;
+        if rti_only {
+            allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
+        } else {
+            set_refs(&mut sqp, t)?;
+            sqp.set_x0(&x)?;
+            let t2 = Instant::now();
+            let s = sqp.solve();
+            t_sqp.push(t2.elapsed().as_secs_f64() * 1e3);
+            sqp.shift();
+            allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
+            iters += s.iterations;
+            sqp_qp_iters += s.qp_iterations;
+            sqp_hits += s.qp_active_set_hits;
+            sqp_qps += s.iterations;
+            if s.status != oc_runtime::sqp::SqpStatus::Converged {
+                not_converged += 1;
+            }
         }
         t_fb.push(fb * 1e3);
         t_prep.push(prep * 1e3);
@@ -315,11 +328,11 @@ fn closed_loop(
         feedback_ms_median: percentile(&mut t_fb, 0.5),
         sqp_ms_median: percentile(&mut t_sqp.clone(), 0.5),
         sqp_ms_p99: percentile(&mut t_sqp, 0.99),
-        sqp_iterations_mean: iters as f64 / steps.max(1) as f64,
+        sqp_iterations_mean: sqp_mean(iters as f64 / steps.max(1) as f64),
         rti_qp_iterations_mean: rti_qp_iters as f64 / steps.max(1) as f64,
-        sqp_qp_iterations_mean: sqp_qp_iters as f64 / steps.max(1) as f64,
+        sqp_qp_iterations_mean: sqp_mean(sqp_qp_iters as f64 / steps.max(1) as f64),
         rti_qp_active_set_hit_rate: rti_hits as f64 / steps.max(1) as f64,
-        sqp_qp_active_set_hit_rate: sqp_hits as f64 / sqp_qps.max(1) as f64,
+        sqp_qp_active_set_hit_rate: sqp_mean(sqp_hits as f64 / sqp_qps.max(1) as f64),
         sqp_not_converged: not_converged,
         rti_position_rmse_m: (sq_err / steps.max(1) as f64).sqrt(),
         allocations_per_step: allocations as f64 / steps.max(1) as f64,

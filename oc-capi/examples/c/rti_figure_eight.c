@@ -4,7 +4,7 @@
  *
  *   rti_figure_eight [STEPS [N [--trace]]]
  *
- * prints one summary line (position RMSE, RTI step time median and p99) and with --trace one
+ * prints one summary line (position RMSE, RTI step time median and p99, feedback median) and with --trace one
  * CSV line per step (t, position, control), which the tests compare with the same loop in Rust.
  * Build (docs/embedding.md):
  *   cargo build --release -p oc-capi
@@ -117,7 +117,8 @@ int main(int argc, char **argv) {
     double x[NX] = {0};
     double u[NU];
     double *t_rti = malloc((size_t)steps * sizeof(double));
-    if (t_rti == NULL) {
+    double *t_fb = malloc((size_t)steps * sizeof(double));
+    if (t_rti == NULL || t_fb == NULL) {
         return 1;
     }
     double sq_err = 0.0;
@@ -135,12 +136,13 @@ int main(int argc, char **argv) {
             fprintf(stderr, "step %d: the RTI step was not taken (status %d)\n", step, status);
             return 1;
         }
-        check(oc_bluerov2_get_first_control(s, u, NU), s, "get_first_control");
         const double t1 = now_ms();
+        check(oc_bluerov2_get_first_control(s, u, NU), s, "get_first_control");
         check(oc_bluerov2_shift(s), s, "shift");
         set_references(s, n, t + DT);
         check(oc_bluerov2_prepare(s), s, "prepare");
-        t_rti[step] = now_ms() - t1 + (t1 - t0);
+        t_rti[step] = now_ms() - t0;
+        t_fb[step] = t1 - t0;
 
         /* The plant: the model with 10 N along inertial x, y, z (in the body frame). */
         double p[NP];
@@ -164,9 +166,13 @@ int main(int argc, char **argv) {
         }
     }
     qsort(t_rti, (size_t)steps, sizeof(double), by_value);
-    printf("# N = %u, %d steps: position RMSE %.6f m, RTI step %.4f ms median, %.4f ms p99\n", n,
-           steps, sqrt(sq_err / steps), t_rti[steps / 2], t_rti[(int)(0.99 * (steps - 1))]);
+    qsort(t_fb, (size_t)steps, sizeof(double), by_value);
+    printf("# N = %u, %d steps: position RMSE %.6f m, RTI step %.4f ms median, %.4f ms p99, "
+           "feedback %.4f ms median\n",
+           n, steps, sqrt(sq_err / steps), t_rti[steps / 2], t_rti[(int)(0.99 * (steps - 1))],
+           t_fb[steps / 2]);
     free(t_rti);
+    free(t_fb);
     oc_bluerov2_free(s);
     return 0;
 }
