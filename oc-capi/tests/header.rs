@@ -116,3 +116,88 @@ fn every_header_compiles_as_c_and_cpp_together() {
         None,
     );
 }
+
+/// Every field of the shared structs, in declaration order, as (struct, field, offset) in Rust.
+fn rust_layout() -> Vec<(&'static str, &'static str, usize)> {
+    use oc_runtime::capi::{OcConfig, OcKkt, OcSettings, OcStats};
+    use std::mem::{offset_of, size_of};
+    macro_rules! fields {
+        ($c:literal, $t:ty, [$($f:ident),*]) => {
+            vec![$(($c, stringify!($f), offset_of!($t, $f)),)* ($c, "sizeof", size_of::<$t>())]
+        };
+    }
+    let mut v = fields!("oc_kkt", OcKkt, [stat, eq, ineq, comp]);
+    v.extend(fields!(
+        "oc_settings",
+        OcSettings,
+        [
+            max_iter,
+            hessian,
+            rti_hessian,
+            line_search,
+            qp_warm_start,
+            qp_active_set_guess,
+            tol,
+            acceptable_tol,
+            armijo,
+            min_step,
+            max_time
+        ]
+    ));
+    v.extend(fields!(
+        "oc_config",
+        OcConfig,
+        [horizon, substeps, qp, qp_max_iter, dt, qp_tol, sqp]
+    ));
+    v.extend(fields!(
+        "oc_stats",
+        OcStats,
+        [
+            status,
+            qp_status,
+            iterations,
+            qp_iterations,
+            qp_active_set_hits,
+            soc_steps,
+            gauss_newton_steps,
+            step_backs,
+            restorations,
+            kkt,
+            kkt_scaled,
+            cost,
+            step,
+            regularisation,
+            time_linearise,
+            time_qp,
+            time_total
+        ]
+    ));
+    v
+}
+
+#[test]
+fn the_headers_structs_have_the_rust_layout() {
+    let layout = rust_layout();
+    let mut c = String::from(
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"oc_bluerov2.h\"\nint main(void) {\n",
+    );
+    for (s, f, _) in &layout {
+        if *f == "sizeof" {
+            c.push_str(&format!("    printf(\"%zu\\n\", sizeof({s}));\n"));
+        } else {
+            c.push_str(&format!("    printf(\"%zu\\n\", offsetof({s}, {f}));\n"));
+        }
+    }
+    c.push_str("    return 0;\n}\n");
+    let dir = common::scratch("layout");
+    let src = dir.join("layout.c");
+    std::fs::write(&src, c).expect("writable");
+    let exe = dir.join("layout");
+    compile("cc", &["-std=c99"], &src, &exe, None);
+    let out = common::run(&exe, &[]);
+    let got: Vec<usize> = out.lines().map(|l| l.parse().expect("a number")).collect();
+    assert_eq!(got.len(), layout.len());
+    for ((s, f, want), got) in layout.iter().zip(got) {
+        assert_eq!(got, *want, "{s}.{f}: C says {got}, Rust {want}");
+    }
+}
