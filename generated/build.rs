@@ -1,8 +1,9 @@
 //! Registers every model of `models/`: adding a model to this repository is adding its file.
 //!
 //! Writes `$OUT_DIR/models.rs`, which `src/lib.rs` includes: one `include!` per `models/*.rs`
-//! (sorted by name), the list `MODEL_NAMES`, and the macros `with_model!` and
-//! `for_each_model!` through which the CLI and the tests reach every model without naming it.
+//! (sorted by name), the list `MODEL_NAMES`, and the macros `with_model!`, `for_each_model!` and
+//! `call_for_each_model!` through which the CLI, the tests and the C ABI (`oc-capi`) reach every
+//! model without naming it.
 //! A model file must hold `pub mod <file stem>` (the module name is the model's name in problem
 //! files and on the command line); the build fails with a message that says so otherwise.
 

@@ -15,7 +15,8 @@
 //! ```
 #![deny(missing_docs)]
 
-// Every model of `models/`, `MODEL_NAMES`, `with_model!` and `for_each_model!`,
+// Every model of `models/`, `MODEL_NAMES`, `with_model!`, `for_each_model!` and
+// `call_for_each_model!`,
 // written by `build.rs`: a model is added by adding its file.
 include!(concat!(env!("OUT_DIR"), "/models.rs"));
 

@@ -138,7 +138,7 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
         rejects!(
             c::set_x0(h, nan.as_ptr(), NX),
             OC_ERROR_NON_FINITE,
-            "x0[0] is not finite"
+            "x0 at stage 0 is not finite"
         );
         rejects!(
             c::set_reference(h, N as usize, ok.as_ptr(), NY),
@@ -163,7 +163,7 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
         rejects!(
             c::set_control_bounds_all(h, nan.as_ptr(), upper.as_ptr(), NU),
             OC_ERROR_NON_FINITE,
-            "lower[0]",
+            "bounds at stage 0 is not finite",
         );
         rejects!(
             c::set_params_all(h, ok.as_ptr(), NP + 1),
@@ -173,7 +173,7 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
         rejects!(
             c::feedback(h, nan.as_ptr(), NX),
             OC_ERROR_NON_FINITE,
-            "x0[0]"
+            "x0 at stage 0 is not finite"
         );
         rejects!(c::get_controls(h, null_mut(), 4), OC_ERROR_NULL, "U: null");
         rejects!(
@@ -355,6 +355,21 @@ fn rk4_step_is_the_models_rk4_map_and_checks_its_arrays() {
             NX,
         );
         assert_eq!(bad, OC_ERROR_INVALID);
+        let nan_u = [f64::NAN; NU];
+        let bad = c::rk4_step(
+            x.as_ptr(),
+            NX,
+            nan_u.as_ptr(),
+            NU,
+            p.as_ptr(),
+            NP,
+            0.05,
+            3,
+            next.as_mut_ptr(),
+            NX,
+        );
+        assert_eq!(bad, OC_ERROR_NON_FINITE);
+        assert_eq!(message(null()), "u is not finite");
         let bad = c::rk4_step(
             x.as_ptr(),
             NX,

@@ -1,6 +1,6 @@
 //! The solver behind a C handle, and the generic body of every C function: pointers and
-//! lengths checked, values validated by the solver's own setters (which change nothing when they
-//! reject), panics caught at the boundary. [`crate::c_api!`] emits one model's thin
+//! lengths checked here, values validated by the solver's own setters (which change nothing when
+//! they reject), panics caught at the boundary. [`crate::c_api!`] emits one model's thin
 //! `extern "C"` shims over these.
 //!
 //! Nothing here allocates after [`Handle::create`]: error messages are written into a fixed
@@ -17,6 +17,7 @@ use super::types::{
     status_code, OcConfig, OcSettings, OcStats, OC_ERROR_INVALID, OC_ERROR_LENGTH,
     OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_ERROR_PANIC, OC_OK,
 };
+use crate::finite::all_finite;
 use crate::integrator::rk4_step;
 use crate::model::LeastSquares;
 use crate::sqp::{Solver, SolverConfig, SqpError};
@@ -25,7 +26,6 @@ use crate::sqp::{Solver, SolverConfig, SqpError};
 const MESSAGE: usize = 256;
 
 /// A NUL-terminated message in fixed memory.
-#[derive(Clone, Copy)]
 struct Message {
     buf: [u8; MESSAGE],
     len: usize,
@@ -89,24 +89,31 @@ fn code_of(e: &SqpError) -> i32 {
     }
 }
 
-/// Why an input array was rejected.
+/// Why an array argument was rejected. Its values are the solver's setters' to validate (NaN,
+/// infinities, bounds, weights): they reject without changing anything.
 enum Bad {
     Null,
     Length { expected: usize, got: usize },
-    NonFinite { index: usize },
 }
 
-/// `len` values at `ptr`, which must be `expected` and, with `finite`, all finite (bounds may
-/// be ±inf but not NaN: `finite = false` still rejects NaN).
+impl Bad {
+    /// The code and message of the rejection of the array `what`, through `sink`.
+    fn report(self, what: &str, sink: impl FnOnce(i32, std::fmt::Arguments<'_>) -> i32) -> i32 {
+        match self {
+            Bad::Null => sink(OC_ERROR_NULL, format_args!("{what}: null pointer")),
+            Bad::Length { expected, got } => sink(
+                OC_ERROR_LENGTH,
+                format_args!("{what}: expected {expected} values, got {got}"),
+            ),
+        }
+    }
+}
+
+/// The `len` values at `ptr`, which must be `expected` of them.
 ///
 /// # Safety
 /// `ptr` is null or points to `len` readable `f64`.
-unsafe fn input<'a>(
-    ptr: *const f64,
-    len: usize,
-    expected: usize,
-    finite: bool,
-) -> Result<&'a [f64], Bad> {
+unsafe fn input<'a>(ptr: *const f64, len: usize, expected: usize) -> Result<&'a [f64], Bad> {
     if ptr.is_null() {
         return Err(Bad::Null);
     }
@@ -114,14 +121,7 @@ unsafe fn input<'a>(
         return Err(Bad::Length { expected, got: len });
     }
     // SAFETY: non-null, and the caller guarantees `len` readable values.
-    let v = unsafe { std::slice::from_raw_parts(ptr, len) };
-    let bad = v
-        .iter()
-        .position(|x| if finite { !x.is_finite() } else { x.is_nan() });
-    match bad {
-        Some(index) => Err(Bad::NonFinite { index }),
-        None => Ok(v),
-    }
+    Ok(unsafe { std::slice::from_raw_parts(ptr, len) })
 }
 
 /// A solver of model `M` with its error message: what a C handle points to.
@@ -186,69 +186,34 @@ where
     }
 
     fn bad(&mut self, what: &str, b: Bad) -> i32 {
-        match b {
-            Bad::Null => self.fail(OC_ERROR_NULL, format_args!("{what}: null pointer")),
-            Bad::Length { expected, got } => self.fail(
-                OC_ERROR_LENGTH,
-                format_args!("{what}: expected {expected} values, got {got}"),
-            ),
-            Bad::NonFinite { index } => self.fail(
-                OC_ERROR_NON_FINITE,
-                format_args!("{what}[{index}] is not finite"),
-            ),
-        }
+        b.report(what, |code, args| self.fail(code, args))
+    }
+
+    fn error(&mut self, e: &SqpError) -> i32 {
+        self.fail(code_of(e), format_args!("{e}"))
     }
 
     fn result(&mut self, r: Result<(), SqpError>) -> i32 {
-        match r {
-            Ok(()) => OC_OK,
-            Err(e) => {
-                let code = code_of(&e);
-                self.fail(code, format_args!("{e}"))
-            }
-        }
+        r.map_or_else(|e| self.error(&e), |()| OC_OK)
     }
 
-    /// Runs a setter on `len` values at `ptr` (checked as `input` does).
+    /// Runs a setter on the `expected` values at `ptr` (`len` of them).
     ///
     /// # Safety
     /// `h` as in [`Handle`]; `ptr` null or `len` readable values.
-    unsafe fn set<const L: usize>(
+    unsafe fn set(
         h: *mut Self,
         what: &'static str,
         ptr: *const f64,
         len: usize,
-        finite: bool,
-        f: impl FnOnce(&mut Solver<M, NX, NU, NP, NY, NYN>, &SVector<f64, L>) -> Result<(), SqpError>,
+        expected: usize,
+        f: impl FnOnce(&mut Solver<M, NX, NU, NP, NY, NYN>, &[f64]) -> Result<(), SqpError>,
     ) -> i32 {
         // SAFETY: the caller's contract.
         unsafe {
-            Self::with(h, |s| match input(ptr, len, L, finite) {
+            Self::with(h, |s| match input(ptr, len, expected) {
                 Ok(v) => {
-                    let r = f(&mut s.solver, &SVector::from_column_slice(v));
-                    s.result(r)
-                }
-                Err(b) => s.bad(what, b),
-            })
-        }
-    }
-
-    /// Runs a setter on a column-major `R × R` matrix at `ptr`.
-    ///
-    /// # Safety
-    /// As [`Handle::set_x0`].
-    unsafe fn set_matrix<const R: usize>(
-        h: *mut Self,
-        what: &'static str,
-        ptr: *const f64,
-        len: usize,
-        f: impl FnOnce(&mut Solver<M, NX, NU, NP, NY, NYN>, &SMatrix<f64, R, R>) -> Result<(), SqpError>,
-    ) -> i32 {
-        // SAFETY: the caller's contract.
-        unsafe {
-            Self::with(h, |s| match input(ptr, len, R * R, true) {
-                Ok(v) => {
-                    let r = f(&mut s.solver, &SMatrix::from_column_slice(v));
+                    let r = f(&mut s.solver, v);
                     s.result(r)
                 }
                 Err(b) => s.bad(what, b),
@@ -274,11 +239,11 @@ where
         // SAFETY: the caller's contract.
         unsafe {
             Self::with(h, |s| {
-                let lb = match input(lower, len, L, false) {
+                let lb = match input(lower, len, L) {
                     Ok(v) => SVector::<f64, L>::from_column_slice(v),
                     Err(b) => return s.bad("lower", b),
                 };
-                let ub = match input(upper, len, L, false) {
+                let ub = match input(upper, len, L) {
                     Ok(v) => SVector::<f64, L>::from_column_slice(v),
                     Err(b) => return s.bad("upper", b),
                 };
@@ -457,7 +422,7 @@ where
     /// `h` as in [`Handle`]; `x0` null or `len` readable values.
     pub unsafe fn set_x0(h: *mut Self, x0: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set::<NX>(h, "x0", x0, len, true, |s, v| s.set_x0(v)) }
+        unsafe { Self::set(h, "x0", x0, len, NX, |s, v| s.set_x0_slice(v)) }
     }
 
     /// `P_set_reference` (`stage < N`).
@@ -466,7 +431,11 @@ where
     /// As [`Handle::set_x0`].
     pub unsafe fn set_reference(h: *mut Self, stage: usize, y: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set::<NY>(h, "y_ref", y, len, true, |s, v| s.set_reference(stage, v)) }
+        unsafe {
+            Self::set(h, "y_ref", y, len, NY, |s, v| {
+                s.set_reference(stage, &SVector::from_column_slice(v))
+            })
+        }
     }
 
     /// `P_set_reference_all`.
@@ -475,7 +444,11 @@ where
     /// As [`Handle::set_x0`].
     pub unsafe fn set_reference_all(h: *mut Self, y: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set::<NY>(h, "y_ref", y, len, true, |s, v| s.set_reference_all(v)) }
+        unsafe {
+            Self::set(h, "y_ref", y, len, NY, |s, v| {
+                s.set_reference_all(&SVector::from_column_slice(v))
+            })
+        }
     }
 
     /// `P_set_terminal_reference`.
@@ -485,8 +458,8 @@ where
     pub unsafe fn set_terminal_reference(h: *mut Self, y: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
         unsafe {
-            Self::set::<NYN>(h, "y_ref_terminal", y, len, true, |s, v| {
-                s.set_terminal_reference(v)
+            Self::set(h, "y_ref_terminal", y, len, NYN, |s, v| {
+                s.set_terminal_reference(&SVector::from_column_slice(v))
             })
         }
     }
@@ -497,7 +470,11 @@ where
     /// As [`Handle::set_x0`].
     pub unsafe fn set_weight(h: *mut Self, stage: usize, w: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set_matrix::<NY>(h, "weight", w, len, |s, m| s.set_weight(stage, m)) }
+        unsafe {
+            Self::set(h, "weight", w, len, NY * NY, |s, v| {
+                s.set_weight(stage, &SMatrix::from_column_slice(v))
+            })
+        }
     }
 
     /// `P_set_weight_all`.
@@ -506,7 +483,11 @@ where
     /// As [`Handle::set_x0`].
     pub unsafe fn set_weight_all(h: *mut Self, w: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set_matrix::<NY>(h, "weight", w, len, |s, m| s.set_weight_all(m)) }
+        unsafe {
+            Self::set(h, "weight", w, len, NY * NY, |s, v| {
+                s.set_weight_all(&SMatrix::from_column_slice(v))
+            })
+        }
     }
 
     /// `P_set_terminal_weight` (column-major `NYN × NYN`).
@@ -516,8 +497,8 @@ where
     pub unsafe fn set_terminal_weight(h: *mut Self, w: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
         unsafe {
-            Self::set_matrix::<NYN>(h, "terminal weight", w, len, |s, m| {
-                s.set_terminal_weight(m)
+            Self::set(h, "terminal weight", w, len, NYN * NYN, |s, v| {
+                s.set_terminal_weight(&SMatrix::from_column_slice(v))
             })
         }
     }
@@ -600,7 +581,11 @@ where
     /// As [`Handle::set_x0`].
     pub unsafe fn set_params(h: *mut Self, stage: usize, p: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set::<NP>(h, "params", p, len, true, |s, v| s.set_params(stage, v)) }
+        unsafe {
+            Self::set(h, "params", p, len, NP, |s, v| {
+                s.set_params(stage, &SVector::from_column_slice(v))
+            })
+        }
     }
 
     /// `P_set_params_all`.
@@ -609,7 +594,11 @@ where
     /// As [`Handle::set_x0`].
     pub unsafe fn set_params_all(h: *mut Self, p: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
-        unsafe { Self::set::<NP>(h, "params", p, len, true, |s, v| s.set_params_all(v)) }
+        unsafe {
+            Self::set(h, "params", p, len, NP, |s, v| {
+                s.set_params_all(&SVector::from_column_slice(v))
+            })
+        }
     }
 
     /// `P_set_state_guess` (`stage ≤ N`).
@@ -619,8 +608,8 @@ where
     pub unsafe fn set_state_guess(h: *mut Self, stage: usize, x: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
         unsafe {
-            Self::set::<NX>(h, "state guess", x, len, true, |s, v| {
-                s.set_state_guess(stage, v)
+            Self::set(h, "state guess", x, len, NX, |s, v| {
+                s.set_state_guess(stage, &SVector::from_column_slice(v))
             })
         }
     }
@@ -632,8 +621,8 @@ where
     pub unsafe fn set_control_guess(h: *mut Self, stage: usize, u: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
         unsafe {
-            Self::set::<NU>(h, "control guess", u, len, true, |s, v| {
-                s.set_control_guess(stage, v)
+            Self::set(h, "control guess", u, len, NU, |s, v| {
+                s.set_control_guess(stage, &SVector::from_column_slice(v))
             })
         }
     }
@@ -671,13 +660,10 @@ where
     pub unsafe fn feedback(h: *mut Self, x0: *const f64, len: usize) -> i32 {
         // SAFETY: the caller's contract.
         unsafe {
-            Self::with(h, |s| match input(x0, len, NX, true) {
+            Self::with(h, |s| match input(x0, len, NX) {
                 Ok(v) => match s.solver.feedback(&SVector::from_column_slice(v)) {
                     Ok(stats) => status_code(stats.status),
-                    Err(e) => {
-                        let code = code_of(&e);
-                        s.fail(code, format_args!("{e}"))
-                    }
+                    Err(e) => s.error(&e),
                 },
                 Err(b) => s.bad("x0", b),
             })
@@ -822,23 +808,13 @@ where
         x_next: *mut f64,
         x_next_len: usize,
     ) -> i32 {
-        let fail = |what: &str, b: Bad| match b {
-            Bad::Null => thread_error(OC_ERROR_NULL, format_args!("{what}: null pointer")),
-            Bad::Length { expected, got } => thread_error(
-                OC_ERROR_LENGTH,
-                format_args!("{what}: expected {expected} values, got {got}"),
-            ),
-            Bad::NonFinite { index } => thread_error(
-                OC_ERROR_NON_FINITE,
-                format_args!("{what}[{index}] is not finite"),
-            ),
-        };
+        let fail = |what: &str, b: Bad| b.report(what, thread_error);
         // SAFETY: the caller's contract, for each input.
         let (xs, us, ps) = unsafe {
             match (
-                input(x, x_len, NX, true),
-                input(u, u_len, NU, true),
-                input(p, p_len, NP, true),
+                input(x, x_len, NX),
+                input(u, u_len, NU),
+                input(p, p_len, NP),
             ) {
                 (Ok(a), Ok(b), Ok(c)) => (a, b, c),
                 (Err(e), _, _) => return fail("x", e),
@@ -846,6 +822,12 @@ where
                 (_, _, Err(e)) => return fail("p", e),
             }
         };
+        // No solver to validate them here.
+        for (what, v) in [("x", xs), ("u", us), ("p", ps)] {
+            if !all_finite(v) {
+                return thread_error(OC_ERROR_NON_FINITE, format_args!("{what} is not finite"));
+            }
+        }
         if !(dt.is_finite() && dt > 0.0) {
             return thread_error(
                 OC_ERROR_INVALID,
