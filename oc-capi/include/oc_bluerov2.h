@@ -300,7 +300,7 @@ int32_t oc_bluerov2_set_state_bounds(oc_bluerov2_solver *solver, size_t stage, c
                            const double *upper, size_t len);
 int32_t oc_bluerov2_set_state_bounds_all(oc_bluerov2_solver *solver, const double *lower, const double *upper,
                                size_t len);
-/** Parameter slots (OC_BLUEROV2_NP values; OC_BLUEROV2_PARAM_DEFAULTS, indices OC_BLUEROV2_oc_bluerov2_*) of stage 0..N, or all. */
+/** Parameter slots (OC_BLUEROV2_NP values; OC_BLUEROV2_PARAM_DEFAULTS, indices OC_BLUEROV2_P_*) of stage 0..N, or all. */
 int32_t oc_bluerov2_set_params(oc_bluerov2_solver *solver, size_t stage, const double *p, size_t len);
 int32_t oc_bluerov2_set_params_all(oc_bluerov2_solver *solver, const double *p, size_t len);
 /** Initial guesses of one stage's state (0..N) and control (0..N-1). */

@@ -257,7 +257,7 @@ int32_t oc_cart_pole_set_state_bounds(oc_cart_pole_solver *solver, size_t stage,
                            const double *upper, size_t len);
 int32_t oc_cart_pole_set_state_bounds_all(oc_cart_pole_solver *solver, const double *lower, const double *upper,
                                size_t len);
-/** Parameter slots (OC_CART_POLE_NP values; OC_CART_POLE_PARAM_DEFAULTS, indices OC_CART_POLE_oc_cart_pole_*) of stage 0..N, or all. */
+/** Parameter slots (OC_CART_POLE_NP values; OC_CART_POLE_PARAM_DEFAULTS, indices OC_CART_POLE_P_*) of stage 0..N, or all. */
 int32_t oc_cart_pole_set_params(oc_cart_pole_solver *solver, size_t stage, const double *p, size_t len);
 int32_t oc_cart_pole_set_params_all(oc_cart_pole_solver *solver, const double *p, size_t len);
 /** Initial guesses of one stage's state (0..N) and control (0..N-1). */

@@ -276,7 +276,7 @@ int32_t oc_surface_vessel_set_state_bounds(oc_surface_vessel_solver *solver, siz
                            const double *upper, size_t len);
 int32_t oc_surface_vessel_set_state_bounds_all(oc_surface_vessel_solver *solver, const double *lower, const double *upper,
                                size_t len);
-/** Parameter slots (OC_SURFACE_VESSEL_NP values; OC_SURFACE_VESSEL_PARAM_DEFAULTS, indices OC_SURFACE_VESSEL_oc_surface_vessel_*) of stage 0..N, or all. */
+/** Parameter slots (OC_SURFACE_VESSEL_NP values; OC_SURFACE_VESSEL_PARAM_DEFAULTS, indices OC_SURFACE_VESSEL_P_*) of stage 0..N, or all. */
 int32_t oc_surface_vessel_set_params(oc_surface_vessel_solver *solver, size_t stage, const double *p, size_t len);
 int32_t oc_surface_vessel_set_params_all(oc_surface_vessel_solver *solver, const double *p, size_t len);
 /** Initial guesses of one stage's state (0..N) and control (0..N-1). */

@@ -136,94 +136,94 @@ typedef struct oc_stats {
 #endif /* OC_COMMON_TYPES */
 "#;
 
-/// The functions of one model; `P` stands for the prefix `oc_<model>`.
+/// The functions of one model; `$P` stands for the prefix `oc_<model>`, `$M` for `OC_<MODEL>`.
 const FUNCTIONS: &str = r#"/** The solver of this model (opaque). One thread at a time per handle. */
-typedef struct P_solver P_solver;
+typedef struct $P_solver $P_solver;
 
 /* ---- Creation ---------------------------------------------------------------------------
  * Only *_create allocates; no other function does. */
 
 /** The default configuration for horizon `horizon` and interval `dt` (s) into `*config`. */
-int32_t P_config_default(oc_config *config, uint32_t horizon, double dt);
-/** A solver from `*config` into `*solver` (NULL on failure; P_last_error(NULL) says why). */
-int32_t P_create(const oc_config *config, P_solver **solver);
-/** Frees a solver from P_create (NULL is ignored). */
-void P_free(P_solver *solver);
+int32_t $P_config_default(oc_config *config, uint32_t horizon, double dt);
+/** A solver from `*config` into `*solver` (NULL on failure; $P_last_error(NULL) says why). */
+int32_t $P_create(const oc_config *config, $P_solver **solver);
+/** Frees a solver from $P_create (NULL is ignored). */
+void $P_free($P_solver *solver);
 /** The message of the last failed call on `solver` ("" after a success); with NULL, of the last
- *  failed call on this thread without a handle (P_create, P_rk4_step, a NULL handle). Valid
+ *  failed call on this thread without a handle ($P_create, $P_rk4_step, a NULL handle). Valid
  *  until the next call on the same handle (or thread). */
-const char *P_last_error(const P_solver *solver);
+const char *$P_last_error(const $P_solver *solver);
 /** The horizon N (0 for NULL). */
-uint32_t P_horizon(const P_solver *solver);
+uint32_t $P_horizon(const $P_solver *solver);
 
 /* ---- Settings (validated as a whole; a rejected call changes nothing) ------------------ */
 
-int32_t P_get_settings(P_solver *solver, oc_settings *settings);
-int32_t P_set_settings(P_solver *solver, const oc_settings *settings);
+int32_t $P_get_settings($P_solver *solver, oc_settings *settings);
+int32_t $P_set_settings($P_solver *solver, const oc_settings *settings);
 
 /* ---- Problem data: arrays of `len` doubles, checked against the dimensions below; stage
  * indices 0..N-1 (bounds on states 1..N, parameters and state guesses 0..N). A rejected call
  * changes nothing. Weights are column-major square matrices. --------------------------- */
 
-/** The measured initial state (P_NX values). */
-int32_t P_set_x0(P_solver *solver, const double *x0, size_t len);
-/** The stage reference y_ref (P_NY values) of stage `stage`, or of every stage. */
-int32_t P_set_reference(P_solver *solver, size_t stage, const double *y_ref, size_t len);
-int32_t P_set_reference_all(P_solver *solver, const double *y_ref, size_t len);
-/** The terminal reference (P_NYN values). */
-int32_t P_set_terminal_reference(P_solver *solver, const double *y_ref, size_t len);
-/** The stage weight W (P_NY * P_NY values, symmetric positive semidefinite). */
-int32_t P_set_weight(P_solver *solver, size_t stage, const double *w, size_t len);
-int32_t P_set_weight_all(P_solver *solver, const double *w, size_t len);
-/** The terminal weight W_N (P_NYN * P_NYN values). */
-int32_t P_set_terminal_weight(P_solver *solver, const double *w, size_t len);
-/** Control bounds (P_NU values each, +-INFINITY for none). */
-int32_t P_set_control_bounds(P_solver *solver, size_t stage, const double *lower,
+/** The measured initial state ($M_NX values). */
+int32_t $P_set_x0($P_solver *solver, const double *x0, size_t len);
+/** The stage reference y_ref ($M_NY values) of stage `stage`, or of every stage. */
+int32_t $P_set_reference($P_solver *solver, size_t stage, const double *y_ref, size_t len);
+int32_t $P_set_reference_all($P_solver *solver, const double *y_ref, size_t len);
+/** The terminal reference ($M_NYN values). */
+int32_t $P_set_terminal_reference($P_solver *solver, const double *y_ref, size_t len);
+/** The stage weight W ($M_NY * $M_NY values, symmetric positive semidefinite). */
+int32_t $P_set_weight($P_solver *solver, size_t stage, const double *w, size_t len);
+int32_t $P_set_weight_all($P_solver *solver, const double *w, size_t len);
+/** The terminal weight W_N ($M_NYN * $M_NYN values). */
+int32_t $P_set_terminal_weight($P_solver *solver, const double *w, size_t len);
+/** Control bounds ($M_NU values each, +-INFINITY for none). */
+int32_t $P_set_control_bounds($P_solver *solver, size_t stage, const double *lower,
                              const double *upper, size_t len);
-int32_t P_set_control_bounds_all(P_solver *solver, const double *lower, const double *upper,
+int32_t $P_set_control_bounds_all($P_solver *solver, const double *lower, const double *upper,
                                  size_t len);
-/** State bounds (P_NX values each) of stage 1..N, or of every stage 1..N. */
-int32_t P_set_state_bounds(P_solver *solver, size_t stage, const double *lower,
+/** State bounds ($M_NX values each) of stage 1..N, or of every stage 1..N. */
+int32_t $P_set_state_bounds($P_solver *solver, size_t stage, const double *lower,
                            const double *upper, size_t len);
-int32_t P_set_state_bounds_all(P_solver *solver, const double *lower, const double *upper,
+int32_t $P_set_state_bounds_all($P_solver *solver, const double *lower, const double *upper,
                                size_t len);
-/** Parameter slots (P_NP values; P_PARAM_DEFAULTS, indices P_P_*) of stage 0..N, or all. */
-int32_t P_set_params(P_solver *solver, size_t stage, const double *p, size_t len);
-int32_t P_set_params_all(P_solver *solver, const double *p, size_t len);
+/** Parameter slots ($M_NP values; $M_PARAM_DEFAULTS, indices $M_P_*) of stage 0..N, or all. */
+int32_t $P_set_params($P_solver *solver, size_t stage, const double *p, size_t len);
+int32_t $P_set_params_all($P_solver *solver, const double *p, size_t len);
 /** Initial guesses of one stage's state (0..N) and control (0..N-1). */
-int32_t P_set_state_guess(P_solver *solver, size_t stage, const double *x, size_t len);
-int32_t P_set_control_guess(P_solver *solver, size_t stage, const double *u, size_t len);
+int32_t $P_set_state_guess($P_solver *solver, size_t stage, const double *x, size_t len);
+int32_t $P_set_control_guess($P_solver *solver, size_t stage, const double *u, size_t len);
 
 /* ---- Solving ------------------------------------------------------------------------- */
 
 /** The full SQP from the current guess: returns OC_STATUS_* (or a negative error code). */
-int32_t P_solve(P_solver *solver);
+int32_t $P_solve($P_solver *solver);
 /** RTI preparation: linearise at the (shifted) guess, before the measurement arrives. */
-int32_t P_prepare(P_solver *solver);
-/** RTI feedback on the measured state (P_NX values): returns OC_STATUS_RTI_STEP when the step
+int32_t $P_prepare($P_solver *solver);
+/** RTI feedback on the measured state ($M_NX values): returns OC_STATUS_RTI_STEP when the step
  *  was taken, another OC_STATUS_* when not (or a negative error code). */
-int32_t P_feedback(P_solver *solver, const double *x0, size_t len);
+int32_t $P_feedback($P_solver *solver, const double *x0, size_t len);
 /** The warm start for the next period: every stage moves one forward. */
-int32_t P_shift(P_solver *solver);
+int32_t $P_shift($P_solver *solver);
 /** Forgets the solution (states at x0, controls nearest zero, multipliers zero). */
-int32_t P_cold_start(P_solver *solver);
+int32_t $P_cold_start($P_solver *solver);
 
 /* ---- Results ------------------------------------------------------------------------- */
 
-/** The first control u_0 (P_NU values). */
-int32_t P_get_first_control(P_solver *solver, double *u, size_t len);
-/** All controls u_0..u_{N-1}, stage after stage (N * P_NU values). */
-int32_t P_get_controls(P_solver *solver, double *u, size_t len);
-/** All states x_0..x_N, stage after stage ((N + 1) * P_NX values). */
-int32_t P_get_states(P_solver *solver, double *x, size_t len);
+/** The first control u_0 ($M_NU values). */
+int32_t $P_get_first_control($P_solver *solver, double *u, size_t len);
+/** All controls u_0..u_{N-1}, stage after stage (N * $M_NU values). */
+int32_t $P_get_controls($P_solver *solver, double *u, size_t len);
+/** All states x_0..x_N, stage after stage ((N + 1) * $M_NX values). */
+int32_t $P_get_states($P_solver *solver, double *x, size_t len);
 /** The statistics of the last *_solve or *_feedback. */
-int32_t P_get_stats(P_solver *solver, oc_stats *stats);
+int32_t $P_get_stats($P_solver *solver, oc_stats *stats);
 
 /* ---- The model ----------------------------------------------------------------------- */
 
 /** The model's RK4 map x_next = F(x, u, p) over `dt` in `substeps` steps (0: the model's
- *  default P_SUBSTEPS), e.g. to simulate the vehicle. No handle needed. */
-int32_t P_rk4_step(const double *x, size_t x_len, const double *u, size_t u_len,
+ *  default $M_SUBSTEPS), e.g. to simulate the vehicle. No handle needed. */
+int32_t $P_rk4_step(const double *x, size_t x_len, const double *u, size_t u_len,
                    const double *p, size_t p_len, double dt, uint32_t substeps, double *x_next,
                    size_t x_next_len);
 "#;
@@ -272,44 +272,36 @@ fn string(s: &str) -> String {
     out
 }
 
-fn names(out: &mut String, macro_prefix: &str, what: &str, letter: &str, list: &[&str]) {
+/// `static const <ty> name[n] = {…};` (C has no empty arrays: `{0}` of length 1 for none).
+fn array(out: &mut String, ty: &str, name: &str, doc: &str, items: &[String]) {
+    let values = if items.is_empty() {
+        "0".to_string()
+    } else {
+        items.join(", ")
+    };
+    let n = items.len().max(1);
+    let _ = writeln!(
+        out,
+        "/** {doc} */\nstatic const {ty} {name}[{n}] = {{{values}}};"
+    );
+}
+
+/// An index enum `{mp}_{letter}_<NAME>` and the name array `{mp}_{array}_NAMES` of a list.
+fn names(out: &mut String, mp: &str, what: &str, letter: &str, array_name: &str, list: &[&str]) {
     let _ = writeln!(out, "/** Indices of the {what}. */\nenum {{");
     for (i, n) in list.iter().enumerate() {
-        let _ = writeln!(out, "    {macro_prefix}_{letter}_{} = {i},", upper(n));
+        let _ = writeln!(out, "    {mp}_{letter}_{} = {i},", upper(n));
     }
     let _ = writeln!(out, "}};");
     let quoted: Vec<String> = list.iter().map(|n| string(n)).collect();
-    let _ = writeln!(
+    array(
         out,
-        "/** Names of the {what}, in vector order. */\nstatic const char *const {macro_prefix}_{}_NAMES[{}] = {{{}}};\n",
-        what_upper(what),
-        list.len().max(1),
-        if list.is_empty() { "0".into() } else { quoted.join(", ") }
+        "char *const",
+        &format!("{mp}_{array_name}_NAMES"),
+        &format!("Names of the {what}, in vector order."),
+        &quoted,
     );
-}
-
-fn what_upper(what: &str) -> &'static str {
-    match what {
-        "states" => "STATE",
-        "controls" => "CONTROL",
-        "parameter slots" => "PARAM",
-        "stage outputs" => "OUTPUT",
-        _ => "TERMINAL_OUTPUT",
-    }
-}
-
-fn doubles(out: &mut String, name: &str, doc: &str, v: &[f64]) {
-    let vals: Vec<String> = v.iter().map(|&x| double(x)).collect();
-    let _ = writeln!(
-        out,
-        "/** {doc} */\nstatic const double {name}[{}] = {{{}}};",
-        v.len().max(1),
-        if v.is_empty() {
-            "0".into()
-        } else {
-            vals.join(", ")
-        }
-    );
+    out.push('\n');
 }
 
 /// The header of model `M`'s C ABI as [`crate::c_api!`] emits it with `name` (`oc_<name>_…`
@@ -344,73 +336,79 @@ where
     );
     out.push_str(COMMON);
     let _ = writeln!(out, "\n/* ---- The model `{}` ---- */\n", M::NAME);
-    for (n, v) in [
-        ("NX", NX),
-        ("NU", NU),
-        ("NP", NP),
-        ("NY", NY),
-        ("NYN", NYN),
-        ("SUBSTEPS", M::SUBSTEPS),
+    for (n, v, doc) in [
+        ("NX", NX, "states"),
+        ("NU", NU, "controls"),
+        ("NP", NP, "parameter slots"),
+        ("NY", NY, "stage outputs of the least-squares cost"),
+        ("NYN", NYN, "terminal outputs"),
+        (
+            "SUBSTEPS",
+            M::SUBSTEPS,
+            "default RK4 substeps per shooting interval",
+        ),
     ] {
-        let doc = match n {
-            "NX" => "states",
-            "NU" => "controls",
-            "NP" => "parameter slots",
-            "NY" => "stage outputs of the least-squares cost",
-            "NYN" => "terminal outputs",
-            _ => "default RK4 substeps per shooting interval",
-        };
         let _ = writeln!(out, "/** Number of {doc}. */\n#define {mp}_{n} {v}");
     }
     out.push('\n');
-    names(&mut out, &mp, "states", "X", &M::STATE_NAMES);
-    names(&mut out, &mp, "controls", "U", &M::CONTROL_NAMES);
-    names(&mut out, &mp, "parameter slots", "P", &M::PARAM_NAMES);
-    names(&mut out, &mp, "stage outputs", "Y", &M::OUTPUT_NAMES);
+    names(&mut out, &mp, "states", "X", "STATE", &M::STATE_NAMES);
+    names(&mut out, &mp, "controls", "U", "CONTROL", &M::CONTROL_NAMES);
+    names(
+        &mut out,
+        &mp,
+        "parameter slots",
+        "P",
+        "PARAM",
+        &M::PARAM_NAMES,
+    );
+    names(
+        &mut out,
+        &mp,
+        "stage outputs",
+        "Y",
+        "OUTPUT",
+        &M::OUTPUT_NAMES,
+    );
     names(
         &mut out,
         &mp,
         "terminal outputs",
         "YN",
+        "TERMINAL_OUTPUT",
         &M::TERMINAL_OUTPUT_NAMES,
     );
-    doubles(
+    let doubles = |v: &[f64]| v.iter().map(|&x| double(x)).collect::<Vec<_>>();
+    array(
         &mut out,
+        "double",
         &format!("{mp}_CONTROL_LOWER"),
         "Default lower bound of each control (the OCP's box; -INFINITY for none).",
-        &M::CONTROL_LOWER,
+        &doubles(&M::CONTROL_LOWER),
     );
-    doubles(
+    array(
         &mut out,
+        "double",
         &format!("{mp}_CONTROL_UPPER"),
         "Default upper bound of each control.",
-        &M::CONTROL_UPPER,
+        &doubles(&M::CONTROL_UPPER),
     );
-    doubles(
+    array(
         &mut out,
+        "double",
         &format!("{mp}_PARAM_DEFAULTS"),
         "Default value of each parameter slot.",
-        &M::PARAM_DEFAULTS,
+        &doubles(&M::PARAM_DEFAULTS),
     );
     let docs: Vec<String> = M::PARAM_DOCS.iter().map(|d| string(d)).collect();
-    let _ = writeln!(
-        out,
-        "/** What each parameter slot is (units, meaning). */\nstatic const char *const {mp}_PARAM_DOCS[{}] = {{{}}};\n",
-        NP.max(1),
-        if NP == 0 { "0".into() } else { docs.join(", ") }
+    array(
+        &mut out,
+        "char *const",
+        &format!("{mp}_PARAM_DOCS"),
+        "What each parameter slot is (units, meaning).",
+        &docs,
     );
-    out.push_str(
-        &FUNCTIONS
-            .replace("P_NX", &format!("{mp}_NX"))
-            .replace("P_NU", &format!("{mp}_NU"))
-            .replace("P_NP", &format!("{mp}_NP"))
-            .replace("P_NYN", &format!("{mp}_NYN"))
-            .replace("P_NY", &format!("{mp}_NY"))
-            .replace("P_SUBSTEPS", &format!("{mp}_SUBSTEPS"))
-            .replace("P_PARAM_DEFAULTS", &format!("{mp}_PARAM_DEFAULTS"))
-            .replace("P_P_*", &format!("{mp}_P_*"))
-            .replace("P_", &format!("{prefix}_")),
-    );
+    out.push('\n');
+    out.push_str(&FUNCTIONS.replace("$M", &mp).replace("$P", &prefix));
     let _ = writeln!(
         out,
         "\n#ifdef __cplusplus\n}}\n#endif\n\n#endif /* {mp}_H */"
