@@ -285,16 +285,13 @@ fn closed_loop(
         rti.prepare();
         let prep = t1.elapsed().as_secs_f64();
         // Full SQP from its warm start at the same state.
-        if rti_only {
-            allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
-        } else {
+        if !rti_only {
             set_refs(&mut sqp, t)?;
             sqp.set_x0(&x)?;
             let t2 = Instant::now();
             let s = sqp.solve();
             t_sqp.push(t2.elapsed().as_secs_f64() * 1e3);
             sqp.shift();
-            allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
             iters += s.iterations;
             sqp_qp_iters += s.qp_iterations;
             sqp_hits += s.qp_active_set_hits;
@@ -303,6 +300,7 @@ fn closed_loop(
                 not_converged += 1;
             }
         }
+        allocations += ALLOCATIONS.load(Ordering::Relaxed) - a0;
         t_fb.push(fb * 1e3);
         t_prep.push(prep * 1e3);
         t_rti.push((fb + prep) * 1e3);
