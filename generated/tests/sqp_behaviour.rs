@@ -88,6 +88,58 @@ fn rejected_input_leaves_the_solver_intact() {
     assert_eq!(a.states(), b.states());
 }
 
+/// A rejected setter leaves the RTI preparation current (the next feedback only solves the
+/// prepared QP), for every setter of the problem's data; an accepted one makes it stale.
+#[test]
+fn rejected_input_keeps_the_rti_preparation() {
+    use generated::bluerov2::{NP, NU, NX, NY, NYN};
+    let mut s = bluerov2_solver(20);
+    s.prepare();
+    assert!(s.is_prepared());
+    let mut bad_y = SVector::<f64, NY>::zeros();
+    bad_y[3] = f64::NAN;
+    let mut bad_yn = SVector::<f64, NYN>::zeros();
+    bad_yn[0] = f64::INFINITY;
+    let mut bad_w = SMatrix::<f64, NY, NY>::identity();
+    bad_w[(0, 1)] = 1.0;
+    let bad_wn = -SMatrix::<f64, NYN, NYN>::identity();
+    let (lo, hi) = (
+        SVector::<f64, NU>::repeat(1.0),
+        SVector::<f64, NU>::repeat(-1.0),
+    );
+    let (xlo, xhi) = (
+        SVector::<f64, NX>::repeat(1.0),
+        SVector::<f64, NX>::repeat(-1.0),
+    );
+    let mut bad_p =
+        SVector::<f64, NP>::from_column_slice(&generated::bluerov2::Model::PARAM_DEFAULTS);
+    bad_p[2] = f64::NAN;
+    let rejected = [
+        s.set_reference(3, &bad_y).is_err(),
+        s.set_reference_all(&bad_y).is_err(),
+        s.set_reference(20, &SVector::zeros()).is_err(),
+        s.set_terminal_reference(&bad_yn).is_err(),
+        s.set_weight(2, &bad_w).is_err(),
+        s.set_weight_all(&bad_w).is_err(),
+        s.set_terminal_weight(&bad_wn).is_err(),
+        s.set_control_bounds(1, &lo, &hi).is_err(),
+        s.set_control_bounds_all(&lo, &hi).is_err(),
+        s.set_state_bounds(4, &xlo, &xhi).is_err(),
+        s.set_state_bounds_all(&xlo, &xhi).is_err(),
+        s.set_params(5, &bad_p).is_err(),
+        s.set_params_all(&bad_p).is_err(),
+        s.set_state_guess(21, &SVector::zeros()).is_err(),
+        s.set_control_guess(0, &SVector::repeat(f64::NAN)).is_err(),
+    ];
+    assert!(rejected.iter().all(|r| *r), "{rejected:?}");
+    assert!(s.is_prepared(), "a rejected call discarded the preparation");
+    s.set_reference(3, &SVector::zeros()).unwrap();
+    assert!(
+        !s.is_prepared(),
+        "an accepted call kept a stale preparation"
+    );
+}
+
 #[test]
 fn invalid_configuration_is_an_error() {
     use generated::bluerov2::Solver;

@@ -132,7 +132,7 @@ where
         Ok(solver)
     }
 
-    // ----- setters (validate, then write) ---------------------------------------------------
+    // ----- setters (validate, then write; a rejected call changes nothing) -------------------
 
     /// The measured initial state `x̂_0`.
     pub fn set_x0(&mut self, x0: &SVector<f64, NX>) -> Result<(), SqpError> {
@@ -160,38 +160,38 @@ where
 
     /// The stage reference `y_ref,k` of stage `k` (0..N-1).
     pub fn set_reference(&mut self, k: usize, y: &SVector<f64, NY>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_y_ref(k, y)
+        let accepted = self.ocp.set_y_ref(k, y);
+        self.changed(accepted)
     }
 
     /// The same stage reference at every stage.
     pub fn set_reference_all(&mut self, y: &SVector<f64, NY>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_y_ref_all(y)
+        let accepted = self.ocp.set_y_ref_all(y);
+        self.changed(accepted)
     }
 
     /// The terminal reference `y_ref,N`.
     pub fn set_terminal_reference(&mut self, y: &SVector<f64, NYN>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_y_ref_terminal(y)
+        let accepted = self.ocp.set_y_ref_terminal(y);
+        self.changed(accepted)
     }
 
     /// The stage weight `W_k` of stage `k` (symmetric positive semidefinite).
     pub fn set_weight(&mut self, k: usize, w: &SMatrix<f64, NY, NY>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_weight(Some(k), w)
+        let accepted = self.ocp.set_weight(Some(k), w);
+        self.changed(accepted)
     }
 
     /// The same stage weight at every stage.
     pub fn set_weight_all(&mut self, w: &SMatrix<f64, NY, NY>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_weight(None, w)
+        let accepted = self.ocp.set_weight(None, w);
+        self.changed(accepted)
     }
 
     /// The terminal weight `W_N`.
     pub fn set_terminal_weight(&mut self, w: &SMatrix<f64, NYN, NYN>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_weight_terminal(w)
+        let accepted = self.ocp.set_weight_terminal(w);
+        self.changed(accepted)
     }
 
     /// Control bounds of stage `k` (±inf for none).
@@ -201,8 +201,8 @@ where
         lb: &SVector<f64, NU>,
         ub: &SVector<f64, NU>,
     ) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_u_bounds(Some(k), lb, ub)
+        let accepted = self.ocp.set_u_bounds(Some(k), lb, ub);
+        self.changed(accepted)
     }
 
     /// The same control bounds at every stage.
@@ -211,8 +211,8 @@ where
         lb: &SVector<f64, NU>,
         ub: &SVector<f64, NU>,
     ) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_u_bounds(None, lb, ub)
+        let accepted = self.ocp.set_u_bounds(None, lb, ub);
+        self.changed(accepted)
     }
 
     /// State bounds of stage `k` (1..=N; stage 0 is the fixed initial state).
@@ -222,8 +222,8 @@ where
         lb: &SVector<f64, NX>,
         ub: &SVector<f64, NX>,
     ) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_x_bounds(Some(k), lb, ub)
+        let accepted = self.ocp.set_x_bounds(Some(k), lb, ub);
+        self.changed(accepted)
     }
 
     /// The same state bounds at every stage 1..=N.
@@ -232,20 +232,20 @@ where
         lb: &SVector<f64, NX>,
         ub: &SVector<f64, NX>,
     ) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_x_bounds(None, lb, ub)
+        let accepted = self.ocp.set_x_bounds(None, lb, ub);
+        self.changed(accepted)
     }
 
     /// Parameter slots of stage `k` (0..=N).
     pub fn set_params(&mut self, k: usize, p: &SVector<f64, NP>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_params(Some(k), p)
+        let accepted = self.ocp.set_params(Some(k), p);
+        self.changed(accepted)
     }
 
     /// The same parameter slots at every stage (Algorithm 1, line 12).
     pub fn set_params_all(&mut self, p: &SVector<f64, NP>) -> Result<(), SqpError> {
-        self.invalidate();
-        self.ocp.set_params(None, p)
+        let accepted = self.ocp.set_params(None, p);
+        self.changed(accepted)
     }
 
     /// The initial guess of state `k` (0..=N).
@@ -362,6 +362,22 @@ where
 
     pub(super) fn invalidate(&mut self) {
         self.prepared = false;
+    }
+
+    /// A setter's result: if the problem data was accepted, the RTI preparation is stale; if it
+    /// was rejected, nothing changed, the preparation included.
+    fn changed(&mut self, accepted: Result<(), SqpError>) -> Result<(), SqpError> {
+        if accepted.is_ok() {
+            self.invalidate();
+        }
+        accepted
+    }
+
+    /// Whether the RTI preparation ([`Solver::prepare`]) is current: nothing it depends on
+    /// changed since, so [`Solver::feedback`] only solves the prepared QP (else it prepares
+    /// first, inside the feedback's latency).
+    pub fn is_prepared(&self) -> bool {
+        self.prepared
     }
 
     // ----- shared by the SQP and the RTI --------------------------------------------------------
