@@ -44,7 +44,7 @@
 //! every stage block even where the whole problem is convex, changing the Newton step exactly
 //! where it should be kept.
 
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, SVector};
 
 use crate::qp::{Convexity, OcpQp, ReducedHessianCheck};
 
@@ -62,6 +62,8 @@ pub(crate) const ACTIVE_TOL: f64 = 1e-6;
 pub(crate) struct InertiaCorrection<const NX: usize, const NU: usize> {
     check: ReducedHessianCheck<NX, NU>,
     last: f64,
+    /// The diagonals of the `R_k` before the shift of the inputs at their bounds.
+    r_diag: Vec<SVector<f64, NU>>,
 }
 
 impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
@@ -70,6 +72,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         Self {
             check: ReducedHessianCheck::new(n),
             last: 0.0,
+            r_diag: vec![SVector::zeros(); n],
         }
     }
 
@@ -100,19 +103,31 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         if !scale.is_finite() {
             return None;
         }
-        // Phase 1: the inputs at their bounds only.
+        // Phase 1: the inputs at their bounds only. The shift adds a positive semidefinite
+        // term, so if the largest one does not make the reduced Hessian positive definite, no
+        // smaller one does: that is tested first (one factorisation instead of eight when the
+        // phase fails, as it does at every Gauss–Newton fallback). The shifts are set from the
+        // saved diagonal, which is restored exactly.
         if any_pinned(qp) {
-            let mut delta = DELTA_FIRST * scale;
-            let mut applied = 0.0;
-            while delta <= DELTA_MAX * scale {
-                shift_pinned(qp, delta - applied);
-                applied = delta;
-                if convex(qp) {
-                    return Some(delta);
-                }
-                delta *= 100.0;
+            for (d, st) in self.r_diag.iter_mut().zip(&qp.stages) {
+                *d = st.r.diagonal();
             }
-            shift_pinned(qp, -applied);
+            set_pinned(qp, DELTA_MAX * scale, &self.r_diag);
+            if convex(qp) {
+                // The smallest shift that works, from below (bisection over the eight takes
+                // more factorisations: the first or second usually does).
+                let mut delta = DELTA_FIRST * scale;
+                while delta < DELTA_MAX * scale {
+                    set_pinned(qp, delta, &self.r_diag);
+                    if convex(qp) {
+                        return Some(delta);
+                    }
+                    delta *= 100.0;
+                }
+                set_pinned(qp, DELTA_MAX * scale, &self.r_diag);
+                return Some(DELTA_MAX * scale);
+            }
+            set_pinned(qp, 0.0, &self.r_diag);
         }
         if max_global <= 0.0 {
             return None;
@@ -193,12 +208,16 @@ fn any_pinned<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> bool {
         .any(|st| (0..NU).any(|i| pinned(st.u_lb[i], st.u_ub[i])))
 }
 
-/// Adds `d` to the diagonal of `R_k` at every input that sits at one of its bounds.
-fn shift_pinned<const NX: usize, const NU: usize>(qp: &mut OcpQp<NX, NU>, d: f64) {
-    for st in &mut qp.stages {
+/// Sets the diagonal of `R_k` to `r_diag[k] + d` at every input that sits at one of its bounds.
+fn set_pinned<const NX: usize, const NU: usize>(
+    qp: &mut OcpQp<NX, NU>,
+    d: f64,
+    r_diag: &[SVector<f64, NU>],
+) {
+    for (st, r) in qp.stages.iter_mut().zip(r_diag) {
         for i in 0..NU {
             if pinned(st.u_lb[i], st.u_ub[i]) {
-                st.r[(i, i)] += d;
+                st.r[(i, i)] = r[i] + d;
             }
         }
     }
