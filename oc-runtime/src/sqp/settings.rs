@@ -79,9 +79,9 @@ pub struct SqpSettings {
     /// every trial point; `f64::INFINITY` for none.
     pub max_time: f64,
     /// Warm start the QP from its previous solution (multipliers and primal guess, pushed into
-    /// the interior). On by default: in the closed loop of `oc bench` it takes fewer
-    /// interior-point iterations than a cold start (`oc bench --qp-cold-start`), with the same
-    /// tracking.
+    /// the interior; with [`SqpSettings::qp_active_set_guess`] its active set instead). On by
+    /// default: in the closed loop of `oc bench` it takes fewer interior-point iterations than a
+    /// cold start (`oc bench --qp-cold-start`), with the same tracking.
     pub qp_warm_start: bool,
     /// With the warm start, first try the QP's previous active set (`riccati` back end,
     /// [`crate::qp::RiccatiSettings::active_set_guess`]): when it still holds, one Riccati

@@ -19,9 +19,10 @@
 //! the rest are dropped, and one Riccati factorisation and solve give the primal point and, by
 //! stationarity, the multipliers of the held bounds. If that point satisfies every KKT condition
 //! to the tolerances (bounds, signs of the multipliers, stationarity, complementarity), it is
-//! the solution; otherwise the interior-point loop runs from the warm start as usual. Successive
-//! MPC problems mostly share their active set, so this replaces ~4 interior-point iterations by
-//! the cost of about one.
+//! the solution; otherwise the interior-point loop runs from a cold start (the warm start's
+//! active set was wrong, and pushed into the interior it is a worse start than the cold one).
+//! Successive MPC problems mostly share their active set, so this replaces ~4 interior-point
+//! iterations by the cost of about one.
 //!
 //! All workspace is sized in [`RiccatiSolver::new`]; [`QpSolver::solve`] does not allocate.
 
@@ -50,7 +51,8 @@ pub struct RiccatiSettings {
     /// Maximum number of interior-point iterations.
     pub max_iter: usize,
     /// Start from the primal–dual guess passed in the solution (pushed into the interior)
-    /// instead of a cold start.
+    /// instead of a cold start. With [`RiccatiSettings::active_set_guess`] the guess is used for
+    /// the active set instead, and if that does not hold the interior point starts cold.
     pub warm_start: bool,
     /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB` (in the
     /// interior-point iterations at least `NEWTON_PROX` = 1e-6); it is raised automatically
@@ -229,7 +231,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 return Ok(info);
             }
         }
-        Ok(self.interior_point(qp, sol, p.m))
+        let warm = self.warm_interior_point(p.m);
+        Ok(self.interior_point(qp, sol, p.m, warm))
     }
 
     /// Rejects a QP or a solution of the wrong horizon, and non-finite or inconsistent data.
@@ -274,9 +277,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// The initial iterate: a cold start (the primal point zero moved into the boxes
     /// ([`BoxData::centre`]), zero dual, slacks at least 1 and multipliers `COLD_MU`-scaled) or
     /// the guess in `sol`, pushed into the interior.
-    fn initialise(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) {
+    fn initialise(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>, warm: bool) {
         let n = self.n;
-        let warm = self.settings.warm_start;
         let mu0 = if warm {
             0.0
         } else {
@@ -460,17 +462,29 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 return info;
             }
         }
-        self.interior_point(qp, sol, m)
+        let warm = self.warm_interior_point(m);
+        self.interior_point(qp, sol, m, warm)
     }
 
-    /// The interior-point loop from the warm start in `sol` (or cold), after the setup.
+    /// Whether the interior point starts from the warm start: only if no active-set guess was
+    /// made. After a guess that failed (or was declined), the warm start's active set is not the
+    /// QP's, and the guess pushed into the interior is a worse start than the cold one: on the
+    /// random problems of `oc bench robustness` (2000, `auto`) the full SQP's QPs took 8.5
+    /// interior-point iterations per SQP iteration instead of 11.4, at the same convergence; the
+    /// closed loop of `oc bench`, whose QPs keep their active set, is unchanged.
+    fn warm_interior_point(&self, m: usize) -> bool {
+        self.settings.warm_start && !(self.settings.active_set_guess && m > 0)
+    }
+
+    /// The interior-point loop from the guess in `sol` (`warm`) or cold, after the setup.
     fn interior_point(
         &mut self,
         qp: &OcpQp<NX, NU>,
         sol: &mut QpSolution<NX, NU>,
         m: usize,
+        warm: bool,
     ) -> QpInfo {
-        self.initialise(qp, sol);
+        self.initialise(qp, sol, warm);
         let mut iterations = 0;
         let mut stalled = 0;
         let mut last_reg = 0.0_f64;
