@@ -313,77 +313,36 @@ fn rk4_step_is_the_models_rk4_map_and_checks_its_arrays() {
     let u = [10.0, -5.0, 3.0, 1.0];
     let p = Model::PARAM_DEFAULTS;
     let mut next = [0.0; NX];
-    // SAFETY: arrays of the stated lengths (or deliberately null).
-    unsafe {
-        let rc = c::rk4_step(
-            x.as_ptr(),
-            NX,
-            u.as_ptr(),
-            NU,
-            p.as_ptr(),
-            NP,
-            0.05,
-            3,
-            next.as_mut_ptr(),
-            NX,
-        );
-        assert_eq!(rc, OC_OK);
-        let bad = c::rk4_step(
-            x.as_ptr(),
-            NX,
-            u.as_ptr(),
-            NU - 1,
-            p.as_ptr(),
-            NP,
-            0.05,
-            3,
-            next.as_mut_ptr(),
-            NX,
-        );
-        assert_eq!(bad, OC_ERROR_LENGTH);
-        assert!(message(null()).starts_with("u:"), "{}", message(null()));
-        let bad = c::rk4_step(
-            x.as_ptr(),
-            NX,
-            u.as_ptr(),
-            NU,
-            p.as_ptr(),
-            NP,
-            0.0,
-            3,
-            next.as_mut_ptr(),
-            NX,
-        );
-        assert_eq!(bad, OC_ERROR_INVALID);
-        let nan_u = [f64::NAN; NU];
-        let bad = c::rk4_step(
-            x.as_ptr(),
-            NX,
-            nan_u.as_ptr(),
-            NU,
-            p.as_ptr(),
-            NP,
-            0.05,
-            3,
-            next.as_mut_ptr(),
-            NX,
-        );
-        assert_eq!(bad, OC_ERROR_NON_FINITE);
-        assert_eq!(message(null()), "u is not finite");
-        let bad = c::rk4_step(
-            x.as_ptr(),
-            NX,
-            u.as_ptr(),
-            NU,
-            p.as_ptr(),
-            NP,
-            0.05,
-            3,
-            null_mut(),
-            NX,
-        );
-        assert_eq!(bad, OC_ERROR_NULL);
-    }
+    // `rk4_step` on `x`, `p` with the given control, its length, `dt` and output (3 substeps).
+    let step = |u: &[f64], u_len: usize, dt: f64, out: *mut f64| {
+        // SAFETY: `x`, `u` and `p` hold at least the lengths passed; `out` is `NX` writable
+        // values or deliberately null.
+        unsafe {
+            c::rk4_step(
+                x.as_ptr(),
+                NX,
+                u.as_ptr(),
+                u_len,
+                p.as_ptr(),
+                NP,
+                dt,
+                3,
+                out,
+                NX,
+            )
+        }
+    };
+    assert_eq!(step(&u, NU, 0.05, next.as_mut_ptr()), OC_OK);
+    // The rejected calls below write nothing: `next` is checked against the reference after them.
+    assert_eq!(step(&u, NU - 1, 0.05, next.as_mut_ptr()), OC_ERROR_LENGTH);
+    assert!(message(null()).starts_with("u:"), "{}", message(null()));
+    assert_eq!(step(&u, NU, 0.0, next.as_mut_ptr()), OC_ERROR_INVALID);
+    assert_eq!(
+        step(&[f64::NAN; NU], NU, 0.05, next.as_mut_ptr()),
+        OC_ERROR_NON_FINITE
+    );
+    assert_eq!(message(null()), "u is not finite");
+    assert_eq!(step(&u, NU, 0.05, null_mut()), OC_ERROR_NULL);
     // Against three explicit RK4 steps of the model's right-hand side (not the runtime's RK4).
     let f = |x: &[f64; NX]| Model::rhs(x, &u, &p);
     let mut xr = x;
