@@ -26,7 +26,8 @@
 //! only on the directions the active bounds leave free. A shift of the whole Hessian large
 //! enough to hide that curvature would slow the SQP to a crawl exactly on the saturated problems.
 //! So the correction first shifts only the diagonal of `R_k` at the inputs that sit at one of
-//! their bounds at the linearisation point (within [`ACTIVE_TOL`] of the bound's width): while
+//! their bounds at the linearisation point (within [`ACTIVE_TOL`] of the bound's width) and are
+//! held there by a positive multiplier of that bound (see [`HELD_TOL`]): while
 //! such an input stays at its bound its step is 0 and the shift does not change the QP's
 //! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
 //! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
@@ -46,7 +47,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::qp::{Convexity, OcpQp, ReducedHessianCheck};
+use crate::qp::{Convexity, OcpQp, QpSolution, ReducedHessianCheck};
 
 /// First shift, relative to the Hessian's size.
 const DELTA_FIRST: f64 = 1e-8;
@@ -56,6 +57,14 @@ const DELTA_MIN: f64 = 1e-12;
 pub(crate) const DELTA_MAX: f64 = 1e6;
 /// An input within `ACTIVE_TOL · max(1, ub − lb)` of a bound counts as at the bound.
 pub(crate) const ACTIVE_TOL: f64 = 1e-6;
+/// ... and as held there when the bound's multiplier exceeds this (an interior-point QP leaves
+/// about `μ/s` ≈ 1e-12 on a bound that is not active). Without the multiplier's test, an input
+/// 7e-6 from its bound whose gradient pointed inwards (multiplier 0) took the shift of 390 on its
+/// negative curvature and moved 1.4e-6 per iteration: 50 iterations at stationarity 1.5e-4.
+/// Measured on 10 000 random problems (`oc bench robustness --count 10000 --qp riccati --hessian
+/// auto --max-time 1000`, edit profile), converged cold / warm: 99.82 / 99.81 % → 99.93 / 99.87 %
+/// (0 and 1e-8 gave the same on the first 2000).
+const HELD_TOL: f64 = 1e-8;
 
 /// The inertia correction's state: its workspace and the last shift.
 #[derive(Debug, Clone)]
@@ -64,6 +73,8 @@ pub(crate) struct InertiaCorrection<const NX: usize, const NU: usize> {
     last: f64,
     /// The diagonals of the `R_k` before the shift of the inputs at their bounds.
     r_diag: Vec<SVector<f64, NU>>,
+    /// Per stage and input: at a bound and held there by its multiplier (shifted in phase 1).
+    pins: Vec<[bool; NU]>,
 }
 
 impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
@@ -73,6 +84,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             check: ReducedHessianCheck::new(n),
             last: 0.0,
             r_diag: vec![SVector::zeros(); n],
+            pins: vec![[false; NU]; n],
         }
     }
 
@@ -82,15 +94,26 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
     }
 
     /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed: first at
-    /// the inputs at their bounds, then the whole Hessian by at most `max_global` (relative to
+    /// the inputs held at their bounds by the multipliers `mult`, then the whole Hessian by at most `max_global` (relative to
     /// its size). Returns the absolute shift applied (0 if none), or `None` (and the Hessian as
     /// it was) if no allowed shift made it positive definite.
     pub fn apply(
         &mut self,
         qp: &mut OcpQp<NX, NU>,
+        mult: &QpSolution<NX, NU>,
         convexity: Convexity,
         max_global: f64,
     ) -> Option<f64> {
+        for (k, (p, st)) in self.pins.iter_mut().zip(&qp.stages).enumerate() {
+            for i in 0..NU {
+                p[i] = held(
+                    st.u_lb[i],
+                    st.u_ub[i],
+                    mult.lam_u_lb[k][i],
+                    mult.lam_u_ub[k][i],
+                );
+            }
+        }
         let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
             Convexity::Reduced => self.check.positive_definite(qp),
             Convexity::Stagewise => stages_positive_definite(qp),
@@ -108,26 +131,26 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         // smaller one does: that is tested first (one factorisation instead of eight when the
         // phase fails, as it does at every Gauss–Newton fallback). The shifts are set from the
         // saved diagonal, which is restored exactly.
-        if any_pinned(qp) {
+        if self.pins.iter().any(|p| p.iter().any(|&b| b)) {
             for (d, st) in self.r_diag.iter_mut().zip(&qp.stages) {
                 *d = st.r.diagonal();
             }
-            set_pinned(qp, DELTA_MAX * scale, &self.r_diag);
+            set_pinned(qp, DELTA_MAX * scale, &self.r_diag, &self.pins);
             if convex(qp) {
                 // The smallest shift that works, from below (bisection over the eight takes
                 // more factorisations: the first or second usually does).
                 let mut delta = DELTA_FIRST * scale;
                 while delta < DELTA_MAX * scale {
-                    set_pinned(qp, delta, &self.r_diag);
+                    set_pinned(qp, delta, &self.r_diag, &self.pins);
                     if convex(qp) {
                         return Some(delta);
                     }
                     delta *= 100.0;
                 }
-                set_pinned(qp, DELTA_MAX * scale, &self.r_diag);
+                set_pinned(qp, DELTA_MAX * scale, &self.r_diag, &self.pins);
                 return Some(DELTA_MAX * scale);
             }
-            set_pinned(qp, 0.0, &self.r_diag);
+            set_pinned(qp, 0.0, &self.r_diag, &self.pins);
         }
         if max_global <= 0.0 {
             return None;
@@ -195,28 +218,25 @@ fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
     1.0 + m
 }
 
-/// Whether input `i` of a stage with shifted bounds `lb = lower − u`, `ub = upper − u` sits at
-/// one of its bounds.
-fn pinned(lb: f64, ub: f64) -> bool {
+/// Whether an input with shifted bounds `lb = lower − u`, `ub = upper − u` sits at one of its
+/// bounds and is held there: the bound's multiplier exceeds [`HELD_TOL`]. An input at its bound
+/// whose multiplier is zero is pushed off it by the gradient, and its curvature decides the step:
+/// shifting it only damped that step (issue 12's stalls, below).
+fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64) -> bool {
     let tol = ACTIVE_TOL * (ub - lb).clamp(1.0, 1e300);
-    lb >= -tol || ub <= tol
+    (lb >= -tol && lam_lb > HELD_TOL) || (ub <= tol && lam_ub > HELD_TOL)
 }
 
-fn any_pinned<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> bool {
-    qp.stages
-        .iter()
-        .any(|st| (0..NU).any(|i| pinned(st.u_lb[i], st.u_ub[i])))
-}
-
-/// Sets the diagonal of `R_k` to `r_diag[k] + d` at every input that sits at one of its bounds.
+/// Sets the diagonal of `R_k` to `r_diag[k] + d` at every input of `pins`.
 fn set_pinned<const NX: usize, const NU: usize>(
     qp: &mut OcpQp<NX, NU>,
     d: f64,
     r_diag: &[SVector<f64, NU>],
+    pins: &[[bool; NU]],
 ) {
-    for (st, r) in qp.stages.iter_mut().zip(r_diag) {
+    for ((st, r), p) in qp.stages.iter_mut().zip(r_diag).zip(pins) {
         for i in 0..NU {
-            if pinned(st.u_lb[i], st.u_ub[i]) {
+            if p[i] {
                 st.r[(i, i)] = r[i] + d;
             }
         }
@@ -235,5 +255,59 @@ fn shift<const NX: usize, const NU: usize>(qp: &mut OcpQp<NX, NU>, d: f64) {
     }
     for i in 0..NX {
         qp.terminal.q[(i, i)] += d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One stage, one state, one input at its lower bound (`u_lb = 0` in the shifted bounds)
+    /// with negative curvature `R = −1`, and `Q = Q_N = 1`, `A = 1`, `B = 0`: the reduced
+    /// Hessian is `R`, so only a shift of the input makes it positive definite.
+    fn qp_at_bound() -> OcpQp<1, 1> {
+        let mut qp = OcpQp::<1, 1>::new(1);
+        let st = &mut qp.stages[0];
+        st.a[(0, 0)] = 1.0;
+        st.q[(0, 0)] = 1.0;
+        st.r[(0, 0)] = -1.0;
+        st.u_lb[0] = 0.0;
+        st.u_ub[0] = 2.0;
+        qp.terminal.q[(0, 0)] = 1.0;
+        qp
+    }
+
+    #[test]
+    fn an_input_held_at_its_bound_is_shifted_and_restored() {
+        let mut qp = qp_at_bound();
+        let mut mult = QpSolution::<1, 1>::new(1);
+        mult.lam_u_lb[0][0] = 0.5;
+        let mut ic = InertiaCorrection::<1, 1>::new(1);
+        let delta = ic
+            .apply(&mut qp, &mult, Convexity::Reduced, 0.0)
+            .expect("the shift at the held input makes it convex");
+        // The smallest of δ = 1e-8 · 100^j (relative to 1 + max |diag| = 2) above 1: 2e-8 · 1e8.
+        assert!((delta - 2.0).abs() < 1e-12, "{delta}");
+        assert_eq!(qp.stages[0].r[(0, 0)], -1.0 + delta);
+    }
+
+    #[test]
+    fn an_input_at_its_bound_with_a_zero_multiplier_is_not_shifted() {
+        // The gradient pushes it off the bound: its negative curvature must not be hidden.
+        let mut qp = qp_at_bound();
+        let mult = QpSolution::<1, 1>::new(1);
+        let mut ic = InertiaCorrection::<1, 1>::new(1);
+        assert_eq!(ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0), None);
+        assert_eq!(
+            qp,
+            qp_at_bound(),
+            "a failed correction leaves the QP as it was"
+        );
+        // The same input away from its bound is not shifted either.
+        let mut qp = qp_at_bound();
+        qp.stages[0].u_lb[0] = -1.0;
+        let mut mult = QpSolution::<1, 1>::new(1);
+        mult.lam_u_lb[0][0] = 0.5;
+        assert_eq!(ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0), None);
     }
 }

@@ -552,7 +552,8 @@ where
     /// ([`super::regularise`]): the shift applied, or `None` if none made it convex.
     pub(super) fn convexify(&mut self, max_global: f64) -> Option<f64> {
         let convexity = self.qp_solver.convexity();
-        self.inertia.apply(&mut self.qp, convexity, max_global)
+        self.inertia
+            .apply(&mut self.qp, &self.mult, convexity, max_global)
     }
 
     /// The objective at the current iterate.
