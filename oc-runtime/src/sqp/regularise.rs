@@ -105,8 +105,8 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         max_global: f64,
     ) -> Option<f64> {
         for (k, (p, st)) in self.pins.iter_mut().zip(&qp.stages).enumerate() {
-            for i in 0..NU {
-                p[i] = held(
+            for (i, held_i) in p.iter_mut().enumerate() {
+                *held_i = held(
                     st.u_lb[i],
                     st.u_ub[i],
                     mult.lam_u_lb[k][i],
