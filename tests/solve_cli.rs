@@ -18,6 +18,18 @@ fn solve(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// The JSON of a solve that exited 0 (converged).
+fn converged(out: &Output) -> Value {
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn scratch_problem(name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
     let text = std::fs::read_to_string(reference()).unwrap();
     let mut v: Value = serde_json::from_str(&text).unwrap();
@@ -30,20 +42,28 @@ fn scratch_problem(name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
 
 #[test]
 fn a_converged_solve_exits_0_with_the_reference_cost() {
-    let out = solve(&[reference().to_str().unwrap()]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = converged(&solve(&[reference().to_str().unwrap()]));
     assert_eq!(v["status"], "converged");
     assert_eq!(v["converged"], true);
     // The independent solution in the file (IPOPT through CasADi).
     let cost = v["cost"].as_f64().unwrap();
     assert!(
         (cost - 256.8620562499142).abs() < 1e-6 * 256.9,
+        "cost {cost}"
+    );
+}
+
+#[test]
+fn a_guess_at_which_the_first_qp_fails_is_restored_and_converges() {
+    // tests/data/README.md: another problem's solution shifted, as a warm start gives it.
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/bluerov2_warm_guess_qp_failure.json");
+    let v = converged(&solve(&[file.to_str().unwrap()]));
+    assert_eq!(v["restorations"], 1);
+    let cost = v["cost"].as_f64().unwrap();
+    // IPOPT's cost, in the file.
+    assert!(
+        (cost - 1739.6087682069838).abs() < 1e-8 * 1739.6,
         "cost {cost}"
     );
 }

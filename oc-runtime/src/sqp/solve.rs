@@ -125,13 +125,24 @@ where
                         self.qp_solve(&mut stats, false, false).is_ok()
                     };
                 if !retried {
-                    // The QP fails at this iterate: the last step went too far (e.g. into the
-                    // region where RK4 is unstable). Step back to a quarter of it.
-                    if matches!(status, SqpStatus::QpFailure(_)) && self.step_back() {
-                        stats.step_backs += 1;
-                        stats.iterations += 1;
-                        it += 1;
-                        continue;
+                    if matches!(status, SqpStatus::QpFailure(_)) {
+                        // The QP fails at this iterate: the last step went too far (e.g. into
+                        // the region where RK4 is unstable). Step back to a quarter of it.
+                        if self.step_back() {
+                            stats.step_backs += 1;
+                            stats.iterations += 1;
+                            it += 1;
+                            continue;
+                        }
+                        // No step to go back on (the guess itself, e.g. another problem's
+                        // solution shifted, with yaw rates near 5 rad/s): restore by the
+                        // rollout of its controls, once until a step of `SHORT_STEP` is taken.
+                        if !restored && self.restore_by_rollout(&mut stats) {
+                            restored = true;
+                            stats.iterations += 1;
+                            it += 1;
+                            continue;
+                        }
                     }
                     stats.status = status;
                     break;
