@@ -62,9 +62,11 @@ fn a_guess_at_which_the_first_qp_fails_is_restored_and_converges() {
     assert_eq!(v["restorations"], 1);
     let cost = v["cost"].as_f64().unwrap();
     // IPOPT's cost, in the file.
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let ipopt = data["reference"]["cost"].as_f64().unwrap();
     assert!(
-        (cost - 1739.6087682069838).abs() < 1e-8 * 1739.6,
-        "cost {cost}"
+        (cost - ipopt).abs() < 1e-8 * ipopt,
+        "cost {cost}, IPOPT {ipopt}"
     );
 }
 

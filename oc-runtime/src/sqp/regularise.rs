@@ -94,9 +94,9 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
     }
 
     /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed: first at
-    /// the inputs held at their bounds by the multipliers `mult`, then the whole Hessian by at most `max_global` (relative to
-    /// its size). Returns the absolute shift applied (0 if none), or `None` (and the Hessian as
-    /// it was) if no allowed shift made it positive definite.
+    /// the inputs held at their bounds by the multipliers `mult`, then the whole Hessian by at
+    /// most `max_global` (relative to its size). Returns the absolute shift applied (0 if none),
+    /// or `None` (and the Hessian as it was) if no allowed shift made it positive definite.
     pub fn apply(
         &mut self,
         qp: &mut OcpQp<NX, NU>,
@@ -104,16 +104,6 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         convexity: Convexity,
         max_global: f64,
     ) -> Option<f64> {
-        for (k, (p, st)) in self.pins.iter_mut().zip(&qp.stages).enumerate() {
-            for (i, held_i) in p.iter_mut().enumerate() {
-                *held_i = held(
-                    st.u_lb[i],
-                    st.u_ub[i],
-                    mult.lam_u_lb[k][i],
-                    mult.lam_u_ub[k][i],
-                );
-            }
-        }
         let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
             Convexity::Reduced => self.check.positive_definite(qp),
             Convexity::Stagewise => stages_positive_definite(qp),
@@ -131,7 +121,19 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         // smaller one does: that is tested first (one factorisation instead of eight when the
         // phase fails, as it does at every Gauss–Newton fallback). The shifts are set from the
         // saved diagonal, which is restored exactly.
-        if self.pins.iter().any(|p| p.iter().any(|&b| b)) {
+        let mut any_held = false;
+        for (k, (p, st)) in self.pins.iter_mut().zip(&qp.stages).enumerate() {
+            for (i, held_i) in p.iter_mut().enumerate() {
+                *held_i = held(
+                    st.u_lb[i],
+                    st.u_ub[i],
+                    mult.lam_u_lb[k][i],
+                    mult.lam_u_ub[k][i],
+                );
+                any_held |= *held_i;
+            }
+        }
+        if any_held {
             for (d, st) in self.r_diag.iter_mut().zip(&qp.stages) {
                 *d = st.r.diagonal();
             }
@@ -221,7 +223,7 @@ fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
 /// Whether an input with shifted bounds `lb = lower − u`, `ub = upper − u` sits at one of its
 /// bounds and is held there: the bound's multiplier exceeds [`HELD_TOL`]. An input at its bound
 /// whose multiplier is zero is pushed off it by the gradient, and its curvature decides the step:
-/// shifting it only damped that step (issue 12's stalls, below).
+/// shifting it only damped that step (the stalls [`HELD_TOL`] describes).
 fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64) -> bool {
     let tol = ACTIVE_TOL * (ub - lb).clamp(1.0, 1e300);
     (lb >= -tol && lam_lb > HELD_TOL) || (ub <= tol && lam_ub > HELD_TOL)
