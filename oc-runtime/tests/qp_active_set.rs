@@ -1,10 +1,12 @@
 //! The active-set guess of the Riccati back end (`RiccatiSettings::active_set_guess`): on the
 //! right active set one equality-constrained Riccati solve reproduces the solution of an
 //! independent solver (clarabel) and satisfies the KKT conditions; on a wrong one the
-//! interior-point method takes over and still reaches the same solution.
+//! primal–dual active-set corrections or, if they do not repair it, the interior-point method
+//! take over and still reach the same solution.
 
 mod qp_common;
 
+use oc_runtime::qp::riccati::GUESS_ROUNDS;
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, OcpQp, QpInfo, QpSolution, QpSolver, QpStatus,
     RiccatiSettings, RiccatiSolver,
@@ -93,7 +95,7 @@ fn the_right_active_set_is_solved_in_one_riccati_solve() {
 }
 
 #[test]
-fn a_wrong_active_set_falls_back_to_the_interior_point_method() {
+fn a_wrong_active_set_is_corrected_or_falls_back_to_the_interior_point_method() {
     let qp = random_qp::<12, 4>(20, 21, INPUT_BOUNDS);
     let reference = reference(&qp);
     // No bound held: the unconstrained solution violates the bounds.
@@ -101,10 +103,28 @@ fn a_wrong_active_set_falls_back_to_the_interior_point_method() {
     let info = solve_and_check(&qp, &mut none, &reference);
     // Either the active-set corrections or the interior-point method took over.
     assert!(info.iterations > 1, "{info:?}");
-    // Every bound held, on the wrong side for about half of them.
+    // Every bound held, on the wrong side for about half of them: the primal–dual corrections
+    // release the wrong ones within `GUESS_ROUNDS` solves.
     let mut all = QpSolution::<12, 4>::new(20);
     all.lam_u_lb.iter_mut().for_each(|l| l.fill(1.0));
     let info = solve_and_check(&qp, &mut all, &reference);
+    assert!(info.active_set_guess, "{info:?}");
+    assert!(
+        info.iterations > 1 && info.iterations <= GUESS_ROUNDS,
+        "{info:?}"
+    );
+    // Gradients 100× larger and every upper bound held: the only one of 480 such guesses
+    // (seeds 0..40, gradient scales 3 to 100, lower, upper or no bounds held) the corrections
+    // do not repair in `GUESS_ROUNDS` solves; the interior point solves it.
+    let big = Gen {
+        grad_scale: 100.0,
+        ..INPUT_BOUNDS
+    };
+    let qp = random_qp::<12, 4>(20, 2, big);
+    let big_reference = self::reference(&qp);
+    let mut all = QpSolution::<12, 4>::new(20);
+    all.lam_u_ub.iter_mut().for_each(|l| l.fill(1.0));
+    let info = solve_and_check(&qp, &mut all, &big_reference);
     assert!(!info.active_set_guess, "{info:?}");
 }
 

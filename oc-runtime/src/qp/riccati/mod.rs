@@ -67,8 +67,13 @@ pub struct RiccatiSettings {
 /// A bound multiplier above this in the warm start puts the bound in the guessed active set.
 pub const ACTIVE_MULTIPLIER: f64 = 1e-6;
 /// Equality-constrained solves the active-set guess may take (the guess and its primal–dual
-/// active-set corrections) before the interior-point method takes over.
-pub const GUESS_ROUNDS: usize = 3;
+/// active-set corrections) before the interior-point method takes over. Each is one
+/// factorisation, against about 20 for an interior-point solve from a cold start. On the first
+/// 100 cold problems of `oc bench robustness` (`auto`, callgrind) the full SQP took 4.37 G
+/// instructions with 3 rounds, 3.74 G with 8, 3.68 G with 12, 3.68 G with 16 and 3.70 G with
+/// 24 (QP iterations per SQP iteration 8.5 → 5.3 on 2000 problems); the closed loop of `oc
+/// bench`, whose QPs keep their active set, is unchanged (2.7118 M instructions per step).
+pub const GUESS_ROUNDS: usize = 12;
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
