@@ -21,6 +21,15 @@
 //! a thread-local pointer makes it the tape the [`Adj`] operations write to; an [`Adj`] cannot be
 //! created outside a recording. Adding a constant records nothing (the result shares its
 //! operand's node: the adjoint flows through unchanged).
+//!
+//! Every operation of [`Adj`] is `#[inline(always)]`: with plain `#[inline]` the fat-LTO build
+//! kept `add`, `mul`, `div` and `sin_cos` as calls that pass 152-byte values through memory. Forced
+//! inline, one interval's RK4 map, Jacobians and curvature of the BlueROV2 took 99.6 k instead of
+//! 108.5 k instructions (callgrind, release) and about 10 % less time in paired runs, and the full SQP
+//! on the first 100 cold problems of `oc bench robustness` 3.51 G instead of 3.68 G. Also measured
+//! and not kept: adjoints without `Option` (fewer instructions, 4 % more time: the zeroing of the
+//! tangents costs more memory traffic than the branches it saves), and nodes that keep the
+//! partials' tangents in a side array (no faster).
 
 use std::cell::Cell;
 use std::fmt;
@@ -197,7 +206,7 @@ impl Adj {
     }
 
     /// A constant (nothing recorded).
-    #[inline]
+    #[inline(always)]
     pub fn constant(value: f64) -> Self {
         Adj {
             v: Tan::from(value),
@@ -244,7 +253,7 @@ impl Adj {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn add_(&self, o: &Adj) -> Adj {
         match (self.i == NONE, o.i == NONE) {
             // Adding a constant: the adjoint flows through unchanged, so share the node.
@@ -260,7 +269,7 @@ impl Adj {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn sub_(&self, o: &Adj) -> Adj {
         if o.i == NONE {
             return Adj {
@@ -271,26 +280,26 @@ impl Adj {
         Adj::binary(self, o, self.v - o.v, Tan::from(1.0), Tan::from(-1.0))
     }
 
-    #[inline]
+    #[inline(always)]
     fn mul_(&self, o: &Adj) -> Adj {
         Adj::binary(self, o, self.v * o.v, o.v, self.v)
     }
 
-    #[inline]
+    #[inline(always)]
     fn div_(&self, o: &Adj) -> Adj {
         let inv = o.v.recip();
         let v = self.v * inv;
         Adj::binary(self, o, v, inv, -(v * inv))
     }
 
-    #[inline]
+    #[inline(always)]
     fn rem_(&self, o: &Adj) -> Adj {
         // a − b·trunc(a/b): piecewise a − k b.
         let k = (self.v.re / o.v.re).trunc();
         Adj::binary(self, o, self.v - o.v * k, Tan::from(1.0), Tan::from(-k))
     }
 
-    #[inline]
+    #[inline(always)]
     fn scale_(&self, c: f64) -> Adj {
         Adj::unary(self, self.v * c, Tan::from(c))
     }
@@ -302,39 +311,39 @@ macro_rules! binop {
     ($tr:ident, $m:ident, $f:ident, $atr:ident, $am:ident) => {
         impl $tr<Adj> for Adj {
             type Output = Adj;
-            #[inline]
+            #[inline(always)]
             fn $m(self, o: Adj) -> Adj {
                 self.$f(&o)
             }
         }
         impl<'r> $tr<&'r Adj> for Adj {
             type Output = Adj;
-            #[inline]
+            #[inline(always)]
             fn $m(self, o: &'r Adj) -> Adj {
                 self.$f(o)
             }
         }
         impl<'r> $tr<&'r Adj> for &'r Adj {
             type Output = Adj;
-            #[inline]
+            #[inline(always)]
             fn $m(self, o: &'r Adj) -> Adj {
                 self.$f(o)
             }
         }
         impl $atr<Adj> for Adj {
-            #[inline]
+            #[inline(always)]
             fn $am(&mut self, o: Adj) {
                 *self = self.$f(&o);
             }
         }
         impl<'r> $atr<&'r Adj> for Adj {
-            #[inline]
+            #[inline(always)]
             fn $am(&mut self, o: &'r Adj) {
                 *self = self.$f(o);
             }
         }
         impl $atr<f64> for Adj {
-            #[inline]
+            #[inline(always)]
             fn $am(&mut self, o: f64) {
                 *self = $tr::$m(*self, o);
             }
@@ -350,7 +359,7 @@ binop!(Rem, rem, rem_, RemAssign, rem_assign);
 
 impl Add<f64> for Adj {
     type Output = Adj;
-    #[inline]
+    #[inline(always)]
     fn add(self, o: f64) -> Adj {
         Adj {
             v: self.v + o,
@@ -361,7 +370,7 @@ impl Add<f64> for Adj {
 
 impl Sub<f64> for Adj {
     type Output = Adj;
-    #[inline]
+    #[inline(always)]
     fn sub(self, o: f64) -> Adj {
         Adj {
             v: self.v - o,
@@ -372,7 +381,7 @@ impl Sub<f64> for Adj {
 
 impl Mul<f64> for Adj {
     type Output = Adj;
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: f64) -> Adj {
         self.scale_(o)
     }
@@ -380,7 +389,7 @@ impl Mul<f64> for Adj {
 
 impl Div<f64> for Adj {
     type Output = Adj;
-    #[inline]
+    #[inline(always)]
     fn div(self, o: f64) -> Adj {
         self.scale_(1.0 / o)
     }
@@ -388,7 +397,7 @@ impl Div<f64> for Adj {
 
 impl Rem<f64> for Adj {
     type Output = Adj;
-    #[inline]
+    #[inline(always)]
     fn rem(self, o: f64) -> Adj {
         self.rem_(&Adj::constant(o))
     }
@@ -396,52 +405,60 @@ impl Rem<f64> for Adj {
 
 impl Neg for Adj {
     type Output = Adj;
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Adj {
         self.scale_(-1.0)
     }
 }
 
 impl PartialEq for Adj {
+    #[inline(always)]
     fn eq(&self, o: &Adj) -> bool {
         self.v.re == o.v.re
     }
 }
 
 impl PartialOrd for Adj {
+    #[inline(always)]
     fn partial_cmp(&self, o: &Adj) -> Option<std::cmp::Ordering> {
         self.v.re.partial_cmp(&o.v.re)
     }
 }
 
 impl PartialEq<f64> for Adj {
+    #[inline(always)]
     fn eq(&self, o: &f64) -> bool {
         self.v.re == *o
     }
 }
 
 impl PartialOrd<f64> for Adj {
+    #[inline(always)]
     fn partial_cmp(&self, o: &f64) -> Option<std::cmp::Ordering> {
         self.v.re.partial_cmp(o)
     }
 }
 
 impl From<f64> for Adj {
+    #[inline(always)]
     fn from(v: f64) -> Self {
         Adj::constant(v)
     }
 }
 
 impl Zero for Adj {
+    #[inline(always)]
     fn zero() -> Self {
         Adj::constant(0.0)
     }
+    #[inline(always)]
     fn is_zero(&self) -> bool {
         self.v.re == 0.0
     }
 }
 
 impl One for Adj {
+    #[inline(always)]
     fn one() -> Self {
         Adj::constant(1.0)
     }
@@ -455,6 +472,7 @@ impl Num for Adj {
 }
 
 impl Signed for Adj {
+    #[inline(always)]
     fn abs(&self) -> Self {
         // By the sign bit, as num-dual's duals: x·|x| stays smooth at 0.
         let s = if self.v.re.is_sign_negative() {
@@ -520,6 +538,7 @@ impl FromPrimitive for Adj {
     fn from_u64(n: u64) -> Option<Self> {
         Some(Adj::constant(n as f64))
     }
+    #[inline(always)]
     fn from_f64(n: f64) -> Option<Self> {
         Some(Adj::constant(n))
     }
@@ -528,9 +547,11 @@ impl FromPrimitive for Adj {
 impl DualStruct for Adj {
     type Real = f64;
     type Inner = f64;
+    #[inline(always)]
     fn re(&self) -> f64 {
         self.v.re
     }
+    #[inline(always)]
     fn from_inner(inner: &f64) -> Self {
         Adj::constant(*inner)
     }
@@ -547,7 +568,7 @@ impl Mappable<Adj> for Adj {
 /// `a` and the value `v` (both [`Tan`]).
 macro_rules! unary {
     ($name:ident, |$a:ident, $v:ident| $value:expr, $deriv:expr) => {
-        #[inline]
+        #[inline(always)]
         fn $name(&self) -> Self {
             let $a = self.v;
             let $v: Tan = $value;
@@ -561,10 +582,12 @@ impl DualNum for Adj {
     const NDERIV: usize = 2;
     type InnerDual = f64;
 
+    #[inline(always)]
     fn from_re(re: f64) -> Self {
         Adj::constant(re)
     }
 
+    #[inline(always)]
     fn scale(self, factor: &f64) -> Self {
         self.scale_(*factor)
     }
@@ -596,6 +619,7 @@ impl DualNum for Adj {
     unary!(acosh, |a, v| a.acosh(), (a * a - 1.0).sqrt().recip());
     unary!(atanh, |a, v| a.atanh(), (-(a * a) + 1.0).recip());
 
+    #[inline(always)]
     fn powi(&self, n: i32) -> Self {
         match n {
             0 => Adj::constant(1.0),
@@ -624,11 +648,13 @@ impl DualNum for Adj {
         Adj::unary(self, a.log(base), (a * base.ln()).recip())
     }
 
+    #[inline(always)]
     fn sin_cos(&self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
         (Adj::unary(self, s, c), Adj::unary(self, c, -s))
     }
 
+    #[inline(always)]
     fn atan2(&self, other: Self) -> Self {
         // ∂/∂y atan2(y, x) = x / (x² + y²), ∂/∂x = −y / (x² + y²).
         let (y, x) = (self.v, other.v);
