@@ -250,14 +250,15 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         trsm_right_lt(&mut lxu, &luu);
         if k > 0 {
             let pa = gemm(p, &st.a);
-            let mut pk = st.q;
+            // Formed in place: a 12×12 `P` is 1152 bytes, and a local copy costs a `memcpy`.
+            let pk = &mut cur.p;
+            *pk = st.q;
             for i in 0..NX {
                 pk[(i, i)] += rhs[k].dx[i];
             }
-            gemm_acc(&mut pk, &d.at, &pa);
-            gemm_nt_sub(&mut pk, &lxu, &lxu);
-            symmetrise(&mut pk);
-            cur.p = pk;
+            gemm_acc(pk, &d.at, &pa);
+            gemm_nt_sub(pk, &lxu, &lxu);
+            symmetrise(pk);
         }
         cur.luu_inv_diag = SVector::from_fn(|i, _| 1.0 / luu[(i, i)]);
         cur.luu = luu;
