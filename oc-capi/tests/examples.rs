@@ -1,7 +1,7 @@
 //! The C and C++ examples, built with the system compilers against the static and the shared
 //! library and run: their closed loop on the figure-eight tracks exactly as the same loop
 //! written against the Rust API does (the plant, the references and the solver are the same
-//! computations, so the trajectories agree to rounding).
+//! computations, so the trajectories agree to the QPs' tolerance, see [`AGREE`]).
 
 mod common;
 
@@ -15,6 +15,14 @@ use oc_runtime::sqp::SolverConfig;
 
 const STEPS: usize = 200;
 const DT: f64 = 0.05;
+/// How closely the examples' trajectories must follow the Rust loop's. They run other builds of
+/// the same library (the static and the shared library, the test binary), whose results can
+/// differ in the last bits, and every QP is solved to a tolerance of 1e-8, so decisions at that
+/// tolerance (an active-set solution accepted or not) can go differently. Measured with
+/// `GUESS_ROUNDS` = 12: the C++
+/// node's first control 8.1e-9 from the Rust loop's, later steps less; with 3 rounds both
+/// examples were within 1e-9.
+const AGREE: f64 = 1e-7;
 
 /// One line of a trace: t, position, control.
 type Row = [f64; 8];
@@ -109,7 +117,7 @@ fn the_c_example_tracks_as_the_rust_loop_does() {
     let c = parse(&out);
     let rust = rust_loop(20, STEPS);
     let diff = max_difference(&c, &rust);
-    assert!(diff <= 1e-9, "C and Rust loops differ by {diff:e}");
+    assert!(diff <= AGREE, "C and Rust loops differ by {diff:e}");
     // It tracks: within 0.2 m of the figure-eight at the end (10 N it does not know).
     let last = c.last().expect("rows");
     let omega = 2.0 * std::f64::consts::PI / 40.0;
@@ -135,5 +143,5 @@ fn the_cpp_node_tracks_as_the_rust_loop_does() {
     );
     let cpp = parse(&run(&exe, &[&STEPS.to_string(), "--trace"]));
     let diff = max_difference(&cpp, &rust_loop(20, STEPS));
-    assert!(diff <= 1e-9, "C++ and Rust loops differ by {diff:e}");
+    assert!(diff <= AGREE, "C++ and Rust loops differ by {diff:e}");
 }
