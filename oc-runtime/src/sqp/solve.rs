@@ -8,6 +8,7 @@ use super::linearise::{cost_and_defects, rollout};
 use super::settings::{Hessian, AUTO_CONTRACTION};
 use super::solver::Solver;
 use super::statistics::{SolveStats, SqpStatus};
+use crate::kkt::KktTolerances;
 use crate::model::LeastSquares;
 
 /// How a line search ended.
@@ -20,6 +21,17 @@ enum Search {
     OutOfTime,
     /// The second-order correction's QP failed.
     QpFailed(SqpStatus),
+}
+
+/// The square roots of the tolerances `tol`: after a full step from residuals within them, the
+/// next iterate's residuals are likely within `tol` (Newton's quadratic convergence).
+fn near_tolerances(tol: &KktTolerances) -> KktTolerances {
+    KktTolerances {
+        stat: tol.stat.sqrt(),
+        eq: tol.eq.sqrt(),
+        ineq: tol.ineq.sqrt(),
+        comp: tol.comp.sqrt(),
+    }
 }
 
 /// Accepted steps shorter than this count as short ...
@@ -59,9 +71,20 @@ where
         // Accepted steps shorter than `SHORT_STEP` in a row.
         let mut short_steps = 0;
         self.back_alpha = 0.0;
+        // The last step was a full one from an iterate within the square roots of the
+        // tolerances: this iterate likely passes the termination test (see `lazy` below).
+        let mut near_solution = false;
+        let near = near_tolerances(&self.settings.tol);
         loop {
             let t = Instant::now();
-            let cost = self.build(hessian);
+            // In Newton's local phase the residuals square from one iterate to the next, so
+            // after a full step from within `near` this iterate likely converges, and the test
+            // needs only the gradients and Jacobians: the curvature (most of an exact build) is
+            // computed after the test, if the solve goes on. On the first 100 cold problems of
+            // `oc bench robustness`: 3.49 → 3.37 G instructions, the same iterations.
+            let lazy = hessian == Hessian::Exact && near_solution;
+            near_solution = false;
+            let cost = self.build(if lazy { Hessian::GaussNewton } else { hessian });
             stats.time_linearise += t.elapsed().as_secs_f64();
             let res = self.residuals();
             stats.cost = cost;
@@ -95,6 +118,11 @@ where
             if out_of_time(&start, self.settings.max_time, last_iteration) {
                 stats.status = SqpStatus::TimeLimit;
                 break;
+            }
+            if lazy {
+                let t = Instant::now();
+                self.build(Hessian::Exact);
+                stats.time_linearise += t.elapsed().as_secs_f64();
             }
             if self.settings.hessian == Hessian::Auto
                 && hessian == Hessian::GaussNewton
@@ -173,6 +201,7 @@ where
                         std::mem::swap(&mut self.qp_sol, &mut self.soc_sol);
                     }
                     stats.step = alpha;
+                    near_solution = alpha == 1.0 && res.scaled.within(&near);
                     self.remember(alpha);
                     self.take_step(alpha);
                     if alpha >= SHORT_STEP {
