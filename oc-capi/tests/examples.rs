@@ -19,9 +19,8 @@ const DT: f64 = 0.05;
 /// the same library (the static and the shared library, the test binary), whose results can
 /// differ in the last bits, and every QP is solved to a tolerance of 1e-8, so decisions at that
 /// tolerance (an active-set solution accepted or not) can go differently. Measured with
-/// `GUESS_ROUNDS` = 12: the C++
-/// node's first control 8.1e-9 from the Rust loop's, later steps less; with 3 rounds both
-/// examples were within 1e-9.
+/// `GUESS_ROUNDS` = 12: the C++ node's first control 8.1e-9 from the Rust loop's, later steps
+/// less; with 3 rounds both examples were within 1e-9.
 const AGREE: f64 = 1e-7;
 
 /// One line of a trace: t, position, control.
