@@ -10,6 +10,22 @@
 
 use nalgebra::SMatrix;
 
+/// `a b + c`, fused where the target has FMA (x86-64-v3 and later, as this repository's
+/// `.cargo/config.toml` selects). Without the target feature `f64::mul_add` is a call into a
+/// software routine: built for plain x86-64, the Riccati kernels then spent about 40 % of a
+/// closed-loop run in it (callgrind, 2026-12-22). There the product is rounded before the sum.
+#[inline(always)]
+fn fma(a: f64, b: f64, c: f64) -> f64 {
+    #[cfg(target_feature = "fma")]
+    {
+        a.mul_add(b, c)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        a * b + c
+    }
+}
+
 /// `C += A B`.
 #[inline(always)]
 pub(crate) fn gemm_acc<const M: usize, const K: usize, const N: usize>(
@@ -22,7 +38,7 @@ pub(crate) fn gemm_acc<const M: usize, const K: usize, const N: usize>(
         let mut col = *cj;
         for (al, &s) in a.iter().zip(bj.iter()) {
             for (ci, &ai) in col.iter_mut().zip(al.iter()) {
-                *ci = ai.mul_add(s, *ci);
+                *ci = fma(ai, s, *ci);
             }
         }
         *cj = col;
@@ -41,7 +57,7 @@ pub(crate) fn gemm_sub<const M: usize, const K: usize, const N: usize>(
         let mut col = *cj;
         for (al, &s) in a.iter().zip(bj.iter()) {
             for (ci, &ai) in col.iter_mut().zip(al.iter()) {
-                *ci = (-ai).mul_add(s, *ci);
+                *ci = fma(-ai, s, *ci);
             }
         }
         *cj = col;
@@ -62,7 +78,7 @@ pub(crate) fn gemm_nt_sub<const M: usize, const K: usize, const N: usize>(
         for (al, bl) in a.iter().zip(b.iter()) {
             let s = bl[j];
             for (ci, &ai) in col.iter_mut().zip(al.iter()) {
-                *ci = (-ai).mul_add(s, *ci);
+                *ci = fma(-ai, s, *ci);
             }
         }
         *cj = col;
@@ -80,7 +96,7 @@ pub(crate) fn gemv_t_acc<const M: usize, const N: usize>(
     for (yi, ai) in y.data.0[0].iter_mut().zip(a.data.0.iter()) {
         let mut acc = [0.0; LANES];
         for (r, (&av, &xv)) in ai.iter().zip(x.iter()).enumerate() {
-            acc[r % LANES] = av.mul_add(xv, acc[r % LANES]);
+            acc[r % LANES] = fma(av, xv, acc[r % LANES]);
         }
         *yi += (acc[0] + acc[1]) + (acc[2] + acc[3]);
     }
@@ -143,7 +159,7 @@ pub(crate) fn trsm_right_lt<const M: usize, const D: usize>(
             let s = l[p][j];
             let xp = x[p];
             for (ci, &v) in col.iter_mut().zip(xp.iter()) {
-                *ci = (-v).mul_add(s, *ci);
+                *ci = fma(-v, s, *ci);
             }
         }
         let inv = 1.0 / l[j][j];
