@@ -96,7 +96,7 @@ impl<const NX: usize, const NU: usize> ClarabelQpSolver<NX, NU> {
 fn push_sym_upper<const D: usize>(
     m: &nalgebra::SMatrix<f64, D, D>,
     off: usize,
-    trip: &mut (Vec<usize>, Vec<usize>, Vec<f64>),
+    trip: &mut Triplets,
 ) {
     for j in 0..D {
         for i in 0..=j {
@@ -131,7 +131,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
 
         let nz = n * (NX + NU) + NX;
         // Objective.
-        let mut p = (Vec::new(), Vec::new(), Vec::new());
+        let mut p: Triplets = (Vec::new(), Vec::new(), Vec::new());
         let mut q = vec![0.0; nz];
         for (k, st) in qp.stages.iter().enumerate() {
             let (ix, iu) = (Self::ix(k), Self::iu(k));
@@ -149,10 +149,9 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
         }
         push_sym_upper(&qp.terminal.q, Self::ix(n), &mut p);
         q[Self::ix(n)..].copy_from_slice(qp.terminal.qv.as_slice());
-        let p = CscMatrix::new_from_triplets(nz, nz, p.0, p.1, p.2);
 
         // Equalities: x_0 = x0, then the dynamics.
-        let mut a = (Vec::new(), Vec::new(), Vec::new());
+        let mut a: Triplets = (Vec::new(), Vec::new(), Vec::new());
         let mut b = Vec::new();
         for i in 0..NX {
             a.0.push(i);
@@ -217,29 +216,8 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
                 }
             }
         }
-        let m = b.len();
-        let amat = CscMatrix::new_from_triplets(m, nz, a.0, a.1, a.2);
-        let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(n_eq)];
-        if m > n_eq {
-            cones.push(NonnegativeConeT(m - n_eq));
-        }
-
-        let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, settings)
-            .map_err(|e| QpError::Backend(format!("clarabel setup: {e}")))?;
-        solver.solve();
-        let cs = &solver.solution;
-
-        let status = match cs.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Solved,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                QpStatus::PrimalInfeasible
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                QpStatus::DualInfeasible
-            }
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-            _ => QpStatus::NumericalFailure,
-        };
+        let cs = solve_sparse(nz, p, &q, a, &b, n_eq, settings)?;
+        let status = cs.status;
         let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
         let get = |v: &[f64], i: usize| v.get(i).copied().map_or(0.0, fin);
 
@@ -270,14 +248,13 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
             }
         }
 
-        let (res_eq, res_ineq, res_comp) = bound_residuals(&amat, &b, n_eq, &cs.x, &cs.z);
         Ok(QpInfo {
             status,
-            iterations: cs.iterations as usize,
+            iterations: cs.iterations,
             res_stat: fin(cs.r_dual),
-            res_eq,
-            res_ineq,
-            res_comp,
+            res_eq: cs.res_eq,
+            res_ineq: cs.res_ineq,
+            res_comp: cs.res_comp,
             objective: qp.objective(sol),
             active_set_guess: false,
         })
@@ -290,6 +267,74 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
     fn horizon(&self) -> usize {
         self.n
     }
+}
+
+/// What [`solve_sparse`] returns: clarabel's solution and the residuals of the sparse problem.
+struct SparseSolution {
+    status: QpStatus,
+    x: Vec<f64>,
+    z: Vec<f64>,
+    iterations: usize,
+    r_dual: f64,
+    res_eq: f64,
+    res_ineq: f64,
+    res_comp: f64,
+}
+
+/// Triplets `(rows, columns, values)` of a sparse matrix.
+type Triplets = (Vec<usize>, Vec<usize>, Vec<f64>);
+
+/// Solves `min ½ z'Pz + q'z` s.t. `A z + s = b`, `s` in the zero cone for the first `n_eq` rows
+/// and in the nonnegative cone for the rest (`P` upper triangle, `nz` columns).
+///
+/// Not generic, and never inlined, on purpose: every call of clarabel is here, so clarabel's
+/// solver (generic over its float type) is compiled once, with oc-runtime. Called from the
+/// generic back end directly, it was compiled again in every crate that instantiates a solver:
+/// about 300 KB of code optimised again after each edit of a model.
+#[inline(never)]
+fn solve_sparse(
+    nz: usize,
+    p: Triplets,
+    q: &[f64],
+    a: Triplets,
+    b: &[f64],
+    n_eq: usize,
+    settings: DefaultSettings<f64>,
+) -> Result<SparseSolution, QpError> {
+    let m = b.len();
+    let p = CscMatrix::new_from_triplets(nz, nz, p.0, p.1, p.2);
+    let amat = CscMatrix::new_from_triplets(m, nz, a.0, a.1, a.2);
+    let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(n_eq)];
+    if m > n_eq {
+        cones.push(NonnegativeConeT(m - n_eq));
+    }
+    let mut solver = DefaultSolver::new(&p, q, &amat, b, &cones, settings)
+        .map_err(|e| QpError::Backend(format!("clarabel setup: {e}")))?;
+    solver.solve();
+    let cs = &mut solver.solution;
+    let status = match cs.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Solved,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            QpStatus::PrimalInfeasible
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            QpStatus::DualInfeasible
+        }
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+        _ => QpStatus::NumericalFailure,
+    };
+    let (res_eq, res_ineq, res_comp) = bound_residuals(&amat, b, n_eq, &cs.x, &cs.z);
+    let (iterations, r_dual) = (cs.iterations as usize, cs.r_dual);
+    Ok(SparseSolution {
+        status,
+        iterations,
+        r_dual,
+        x: std::mem::take(&mut cs.x),
+        z: std::mem::take(&mut cs.z),
+        res_eq,
+        res_ineq,
+        res_comp,
+    })
 }
 
 /// `(‖A_eq z − b_eq‖∞, ‖max(A_in z − b_in, 0)‖∞, max |y_i (b − A z)_i|)` of the sparse problem.
