@@ -290,7 +290,7 @@ type Triplets = (Vec<usize>, Vec<usize>, Vec<f64>);
 /// Not generic, and never inlined, on purpose: every call of clarabel is here, so clarabel's
 /// solver (generic over its float type) is compiled once, with oc-runtime. Called from the
 /// generic back end directly, it was compiled again in every crate that instantiates a solver:
-/// about 300 KB of code optimised again after each edit of a model.
+/// about 200 KB of code optimised again after each edit of a model.
 #[inline(never)]
 fn solve_sparse(
     nz: usize,
