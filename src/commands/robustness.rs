@@ -221,24 +221,42 @@ struct Summary {
     time_share_qp: f64,
     /// QP iterations per SQP iteration (all solves together).
     qp_iterations_per_iteration: f64,
-    /// Against the reference solvers (cold start only, with `--reference`).
+    /// Against the best of the reference solvers (cold start only, with `--reference`).
     #[serde(skip_serializing_if = "Option::is_none")]
     versus_reference: Option<Versus>,
+    /// Against each reference solver on its own (issue 12's cost goal is stated against
+    /// IPOPT's), by solver name.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    versus_each: BTreeMap<String, Versus>,
 }
 
-/// Cost comparison with the reference solvers on the problems both solved.
-#[derive(Serialize, Clone, Copy)]
+/// Cost comparison with reference costs (one solver's, or the best of several) on the problems
+/// both solved.
+#[derive(Serialize, Clone, Copy, Debug, PartialEq)]
 struct Versus {
-    /// Problems some reference solver solved.
+    /// Problems the reference solved.
     reference_solved: usize,
     /// Of those, converged here too.
     both_solved: usize,
-    /// Of those, cost within 1e-6 (relative) of the best reference cost or lower.
+    /// Of those, cost within 1e-6 (relative) of the reference cost or lower.
     same_or_lower_cost: usize,
-    /// Of those, cost higher by more than 1e-6 (relative): another local minimum.
+    /// Of `same_or_lower_cost`, lower by more than 1e-6 (relative): a better local minimum.
+    lower_cost: usize,
+    /// Cost higher by more than 1e-6 (relative): another local minimum.
     higher_cost: usize,
-    /// Largest relative excess over the best reference cost.
+    /// Largest relative excess over the reference cost.
     worst_relative_excess: f64,
+}
+
+/// Relative cost difference below which two solvers reached the same minimum.
+const SAME_COST: f64 = 1e-6;
+
+/// The costs of the problems the reference solvers solved.
+struct ReferenceCosts {
+    /// Per problem, the lowest cost of any solver.
+    best: BTreeMap<usize, f64>,
+    /// Per solver, per problem.
+    by_solver: BTreeMap<String, BTreeMap<usize, f64>>,
 }
 
 #[derive(Deserialize)]
@@ -249,6 +267,7 @@ struct CasadiResults {
 #[derive(Deserialize)]
 struct CasadiResult {
     id: usize,
+    solver: String,
     success: bool,
     cost: Option<f64>,
 }
@@ -277,7 +296,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
         })?;
         eprintln!("wrote {} problems to {}", set.len(), path.display());
     }
-    let best_reference = match &args.reference {
+    let reference = match &args.reference {
         Some(path) => Some(read_reference(path)?),
         None => None,
     };
@@ -292,11 +311,18 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
                     set.len()
                 };
                 let outcomes = solve_set(&set[..count], qp, hessian, start, args)?;
-                let versus = match (&best_reference, start) {
-                    (Some(best), Start::Cold) => Some(compare(&outcomes, best)),
-                    _ => None,
+                let (versus, versus_each) = match (&reference, start) {
+                    (Some(r), Start::Cold) => (
+                        Some(compare(&outcomes, &r.best)),
+                        r.by_solver
+                            .iter()
+                            .map(|(name, costs)| (name.clone(), compare(&outcomes, costs)))
+                            .collect(),
+                    ),
+                    _ => (None, BTreeMap::new()),
                 };
-                let s = summarise(&outcomes, qp, hessian, start, args.max_time, versus);
+                let mut s = summarise(&outcomes, qp, hessian, start, args.max_time, versus);
+                s.versus_each = versus_each;
                 print_summary(&s);
                 summaries.push(s);
                 all.push((qp.to_string(), hessian.to_string(), start, outcomes));
@@ -349,7 +375,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
     Ok(())
 }
 
-fn read_reference(path: &PathBuf) -> Result<BTreeMap<usize, f64>, RobustnessError> {
+fn read_reference(path: &PathBuf) -> Result<ReferenceCosts, RobustnessError> {
     let text = std::fs::read_to_string(path).map_err(|source| RobustnessError::Io {
         path: path.clone(),
         source,
@@ -358,14 +384,22 @@ fn read_reference(path: &PathBuf) -> Result<BTreeMap<usize, f64>, RobustnessErro
         path: path.clone(),
         source,
     })?;
-    let mut best = BTreeMap::new();
+    let mut costs = ReferenceCosts {
+        best: BTreeMap::new(),
+        by_solver: BTreeMap::new(),
+    };
     for res in r.results {
         if let (true, Some(c)) = (res.success, res.cost) {
-            let e = best.entry(res.id).or_insert(f64::INFINITY);
+            let e = costs.best.entry(res.id).or_insert(f64::INFINITY);
             *e = c.min(*e);
+            costs
+                .by_solver
+                .entry(res.solver)
+                .or_default()
+                .insert(res.id, c);
         }
     }
-    Ok(best)
+    Ok(costs)
 }
 
 fn solve_set(
@@ -432,16 +466,20 @@ fn solve_set(
     Ok(out)
 }
 
-fn compare(outcomes: &[Outcome], best: &BTreeMap<usize, f64>) -> Versus {
+/// The converged costs of `outcomes` against the reference costs `reference` (by problem id).
+fn compare(outcomes: &[Outcome], reference: &BTreeMap<usize, f64>) -> Versus {
     let mut v = Versus {
         reference_solved: 0,
         both_solved: 0,
         same_or_lower_cost: 0,
+        lower_cost: 0,
         higher_cost: 0,
         worst_relative_excess: 0.0,
     };
     for o in outcomes {
-        let Some(&c) = best.get(&o.id) else { continue };
+        let Some(&c) = reference.get(&o.id) else {
+            continue;
+        };
         v.reference_solved += 1;
         if o.status != "converged" {
             continue;
@@ -449,8 +487,9 @@ fn compare(outcomes: &[Outcome], best: &BTreeMap<usize, f64>) -> Versus {
         v.both_solved += 1;
         let excess = (o.cost - c) / c.abs().max(1e-12);
         v.worst_relative_excess = v.worst_relative_excess.max(excess);
-        if excess <= 1e-6 {
+        if excess <= SAME_COST {
             v.same_or_lower_cost += 1;
+            v.lower_cost += usize::from(excess < -SAME_COST);
         } else {
             v.higher_cost += 1;
         }
@@ -500,6 +539,7 @@ fn summarise(
         time_share_qp: sum(|o| o.time_qp_ms) / sum(|o| o.time_ms),
         qp_iterations_per_iteration: sum(|o| o.qp_iterations as f64) / sum(|o| o.iterations as f64),
         versus_reference,
+        versus_each: BTreeMap::new(),
     }
 }
 
@@ -543,16 +583,97 @@ fn print_summary(s: &Summary) {
     if !failures.is_empty() {
         println!("{:>28} not converged: {}", "", failures.join(", "));
     }
-    if let Some(v) = s.versus_reference {
+    let each = s.versus_each.iter().map(|(name, v)| (name.as_str(), v));
+    let names: Vec<&str> = s.versus_each.keys().map(String::as_str).collect();
+    let best = format!("the best of {}", names.join(", "));
+    for (name, v) in s
+        .versus_reference
+        .iter()
+        .map(|v| (best.as_str(), v))
+        .filter(|_| names.len() > 1)
+        .chain(each)
+    {
         println!(
-            "{:>28} vs reference: {} solved by it, {} by both, {} at its cost or lower, {} higher \
-             (worst +{:.2e} relative)",
+            "{:>28} vs {name}: {} solved by it, {} by both, {} at its cost or lower ({} lower), \
+             {} higher (worst +{:.2e} relative)",
             "",
             v.reference_solved,
             v.both_solved,
             v.same_or_lower_cost,
+            v.lower_cost,
             v.higher_cost,
             v.worst_relative_excess
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(id: usize, status: &str, cost: f64) -> Outcome {
+        Outcome {
+            id,
+            status: status.into(),
+            iterations: 1,
+            cost,
+            time_ms: 1.0,
+            time_linearise_ms: 0.0,
+            time_qp_ms: 0.0,
+            qp_iterations: 1,
+            qp_active_set_hits: 0,
+            soc_steps: 0,
+            gauss_newton_steps: 0,
+            kkt_stat_scaled: 0.0,
+            kkt_eq: 0.0,
+        }
+    }
+
+    /// Two reference solvers that disagree on problem 1 and each miss one problem; the counts
+    /// are worked out by hand.
+    #[test]
+    fn costs_are_compared_with_each_solver_and_with_the_best() {
+        let dir = std::env::temp_dir().join(format!("oc-robustness-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("reference.json");
+        let results = serde_json::json!({"results": [
+            {"id": 0, "solver": "ipopt", "success": true, "cost": 100.0},
+            {"id": 0, "solver": "fatrop", "success": true, "cost": 100.00001},
+            {"id": 1, "solver": "ipopt", "success": true, "cost": 200.0},
+            {"id": 1, "solver": "fatrop", "success": true, "cost": 190.0},
+            {"id": 2, "solver": "ipopt", "success": false, "cost": 1.0},
+            {"id": 2, "solver": "fatrop", "success": true, "cost": 50.0},
+            {"id": 3, "solver": "ipopt", "success": true, "cost": 10.0},
+            {"id": 3, "solver": "fatrop", "success": false, "cost": null},
+        ]});
+        std::fs::write(&path, results.to_string()).unwrap();
+        let r = read_reference(&path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(r.best.len(), 4);
+        assert_eq!(r.best[&1], 190.0);
+        assert_eq!(r.best[&2], 50.0);
+        let outcomes = [
+            outcome(0, "converged", 100.0), // IPOPT's; below fatrop's by 1e-7: the same
+            outcome(1, "converged", 195.0), // below IPOPT's, above fatrop's
+            outcome(2, "converged", 49.0),  // below fatrop's
+            outcome(3, "max_iterations", 5.0), // not converged: not compared
+            outcome(4, "converged", 1.0),   // no reference
+        ];
+        let v = |solved, both, same, lower, higher, worst| Versus {
+            reference_solved: solved,
+            both_solved: both,
+            same_or_lower_cost: same,
+            lower_cost: lower,
+            higher_cost: higher,
+            worst_relative_excess: worst,
+        };
+        let ipopt = compare(&outcomes, &r.by_solver["ipopt"]);
+        assert_eq!(ipopt, v(3, 2, 2, 1, 0, 0.0));
+        let fatrop = compare(&outcomes, &r.by_solver["fatrop"]);
+        let worst = fatrop.worst_relative_excess;
+        assert!((worst - 5.0 / 190.0).abs() < 1e-15, "{worst}");
+        assert_eq!(fatrop, v(3, 3, 2, 1, 1, worst));
+        let best = compare(&outcomes, &r.best);
+        assert_eq!(best, v(4, 3, 2, 1, 1, worst));
     }
 }
