@@ -92,3 +92,17 @@ fn riccati_reproduces_the_reference_solution_with_every_hessian() {
 fn clarabel_reproduces_the_reference_solution() {
     check(QpBackend::Clarabel, Hessian::GaussNewton);
 }
+
+/// Near the solution an exact-Hessian iteration may keep the previous iteration's curvature
+/// (`REUSE_TOL` in `sqp/solve.rs`). On this problem it does once, and the solve still reaches
+/// the reference within its tolerances (`check` above runs the same solve) in the 7 iterations
+/// it took with the curvature built at every iteration: the reused step takes stationarity from
+/// 6.5e-6 to 2.0e-9 (`oc solve tests/data/bluerov2_open_loop_N20.json --hessian exact
+/// --max-iter k --tol 1e-12`), where a fresh one reached 4.3e-13, and the next fresh one ends it.
+#[test]
+fn the_exact_solve_reuses_the_curvature_and_still_converges_fast() {
+    let (solver, _) = solve_reference(QpBackend::Riccati, Hessian::Exact);
+    let stats = solver.stats();
+    assert_eq!(stats.curvature_reuses, 1, "{stats:?}");
+    assert!(stats.iterations <= 7, "{stats:?}");
+}

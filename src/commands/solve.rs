@@ -147,10 +147,12 @@ struct Output {
     converged: bool,
     iterations: usize,
     qp_iterations: usize,
-    /// Second-order corrections, Gauss–Newton fallbacks of the exact Hessian, step-backs and
-    /// restorations by rollout (docs/solver.md).
+    /// Second-order corrections, Gauss–Newton fallbacks of the exact Hessian, iterations that
+    /// kept the previous iteration's curvature, step-backs and restorations by rollout
+    /// (docs/solver.md).
     soc_steps: usize,
     gauss_newton_steps: usize,
+    curvature_reuses: usize,
     step_backs: usize,
     restorations: usize,
     cost: Num,
@@ -245,6 +247,7 @@ where
         qp_iterations: stats.qp_iterations,
         soc_steps: stats.soc_steps,
         gauss_newton_steps: stats.gauss_newton_steps,
+        curvature_reuses: stats.curvature_reuses,
         step_backs: stats.step_backs,
         restorations: stats.restorations,
         cost: Num(s.cost()),

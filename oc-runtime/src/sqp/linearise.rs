@@ -127,6 +127,22 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
         true
     }
 
+    /// Adds the curvature cached last for every interval, wherever and with whatever
+    /// multipliers it was taken, to the stage Hessians of `qp` (built with Gauss–Newton at the
+    /// current iterate): the previous iteration's curvature with this iteration's Jacobians.
+    /// `false` (nothing added) if an interval has no linearisation cached.
+    pub fn add_previous_curvature(&self, qp: &mut OcpQp<NX, NU>) -> bool {
+        if !self.entries.iter().all(|e| e.valid) {
+            return false;
+        }
+        for (st, e) in qp.stages.iter_mut().zip(&self.entries) {
+            st.q += e.curv.xx;
+            st.s += e.curv.ux;
+            st.r += e.curv.uu;
+        }
+        true
+    }
+
     /// How many interval linearisations were reused so far.
     #[cfg(test)]
     pub fn reused(&self) -> usize {

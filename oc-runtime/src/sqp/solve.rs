@@ -34,6 +34,15 @@ fn near_tolerances(tol: &KktTolerances) -> KktTolerances {
     }
 }
 
+/// After a full step (no second-order correction) from an iterate whose scaled stationarity
+/// and dynamics residual were both within this, the next iteration keeps the curvature the
+/// previous one built and rebuilds only the Jacobians and gradients: a Newton step with a
+/// Hessian one iteration old (Shamanskii's method, superlinear), after which the curvature is
+/// built again. On the first 100 cold problems of `oc bench robustness` (callgrind): 3.366 →
+/// 3.258 G instructions; with 0.3 3.281 G, with 1 3.221 G but two more warm-started failures
+/// in 10 000 (docs/solver.md).
+const REUSE_TOL: f64 = 0.1;
+
 /// Accepted steps shorter than this count as short ...
 const SHORT_STEP: f64 = 1e-2;
 /// ... and this many in a row trigger a restoration.
@@ -75,15 +84,21 @@ where
         // tolerances: this iterate likely passes the termination test (see `lazy` below).
         let mut near_solution = false;
         let near = near_tolerances(&self.settings.tol);
+        // The last iteration built the curvature and took a full step from within `REUSE_TOL`:
+        // this one keeps that curvature. `built` below says whether an iteration built it.
+        let mut reuse_next = false;
         loop {
+            let reuse = hessian == Hessian::Exact && reuse_next;
+            reuse_next = false;
             let t = Instant::now();
             // In Newton's local phase the residuals square from one iterate to the next, so
             // after a full step from within `near` this iterate likely converges, and the test
             // needs only the gradients and Jacobians: the curvature (most of an exact build) is
             // computed after the test, if the solve goes on. On the first 100 cold problems of
             // `oc bench robustness`: 3.49 → 3.37 G instructions, the same iterations.
-            let lazy = hessian == Hessian::Exact && near_solution;
+            let lazy = hessian == Hessian::Exact && (near_solution || reuse);
             near_solution = false;
+            let mut built = hessian == Hessian::Exact && !lazy;
             let cost = self.build(if lazy { Hessian::GaussNewton } else { hessian });
             stats.time_linearise += t.elapsed().as_secs_f64();
             let res = self.residuals();
@@ -121,7 +136,12 @@ where
             }
             if lazy {
                 let t = Instant::now();
-                self.build(Hessian::Exact);
+                if reuse && self.lin.cache.add_previous_curvature(&mut self.qp) {
+                    stats.curvature_reuses += 1;
+                } else {
+                    self.build(Hessian::Exact);
+                    built = true;
+                }
                 stats.time_linearise += t.elapsed().as_secs_f64();
             }
             if self.settings.hessian == Hessian::Auto
@@ -131,6 +151,7 @@ where
                 // Gauss–Newton converges slowly here: exact from now on.
                 hessian = Hessian::Exact;
                 self.build(hessian);
+                built = true;
             }
             last_stat = res.scaled.stat;
             if hessian == Hessian::Exact {
@@ -202,6 +223,11 @@ where
                     }
                     stats.step = alpha;
                     near_solution = alpha == 1.0 && res.scaled.within(&near);
+                    reuse_next = built
+                        && alpha == 1.0
+                        && !corrected
+                        && res.scaled.stat <= REUSE_TOL
+                        && res.scaled.eq <= REUSE_TOL;
                     self.remember(alpha);
                     self.take_step(alpha);
                     if alpha >= SHORT_STEP {

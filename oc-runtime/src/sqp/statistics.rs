@@ -83,6 +83,9 @@ pub struct SolveStats {
     /// Iterations of an exact-Hessian solve that took the Gauss–Newton Hessian because the
     /// exact one was not convex enough (`sqp::regularise`, docs/solver.md).
     pub gauss_newton_steps: usize,
+    /// Exact-Hessian iterations that kept the previous iteration's curvature (with new
+    /// Jacobians) instead of building it again (docs/solver.md, "One SQP iteration").
+    pub curvature_reuses: usize,
     /// Steps replaced by a quarter of themselves because the QP at their end failed.
     pub step_backs: usize,
     /// Feasibility restorations: after a failed line search, the states replaced by the
@@ -117,6 +120,7 @@ impl SolveStats {
             qp_active_set_hits: 0,
             soc_steps: 0,
             gauss_newton_steps: 0,
+            curvature_reuses: 0,
             step_backs: 0,
             restorations: 0,
             kkt: KktResiduals::default(),
