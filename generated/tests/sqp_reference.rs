@@ -16,15 +16,22 @@ fn reference() -> serde_json::Value {
 }
 
 fn solve_reference(qp: QpBackend, hessian: Hessian) -> (Solver, serde_json::Value) {
+    solve_reference_to(qp, hessian, true)
+}
+
+/// With `tight`, to the reference's own KKT level; else with the default tolerances.
+fn solve_reference_to(qp: QpBackend, hessian: Hessian, tight: bool) -> (Solver, serde_json::Value) {
     let json = reference();
     let pb = &json["problem"];
     let n = pb["N"].as_u64().unwrap() as usize;
     let dt = pb["dt_s"].as_f64().unwrap();
     let mut config = SolverConfig::new(n, dt).with_qp(qp);
-    config.sqp = config.sqp.with_tol(1e-10);
-    config.sqp.tol.stat = 1e-9;
-    config.sqp.tol.comp = 1e-8; // the interior-point QPs stop at complementarity ~1e-10
-    config.qp_tol = oc_runtime::sqp::KktTolerances::uniform(1e-11);
+    if tight {
+        config.sqp = config.sqp.with_tol(1e-10);
+        config.sqp.tol.stat = 1e-9;
+        config.sqp.tol.comp = 1e-8; // the interior-point QPs stop at complementarity ~1e-10
+        config.qp_tol = oc_runtime::sqp::KktTolerances::uniform(1e-11);
+    }
     config.sqp.hessian = hessian;
     let mut solver = Solver::new(config).unwrap();
     solver.set_x0_slice(&floats(&pb["x0"])).unwrap();
@@ -94,15 +101,28 @@ fn clarabel_reproduces_the_reference_solution() {
 }
 
 /// Near the solution an exact-Hessian iteration may keep the previous iteration's curvature
-/// (`REUSE_TOL` in `sqp/solve.rs`). On this problem it does once, and the solve still reaches
-/// the reference within its tolerances (`check` above runs the same solve) in the 7 iterations
-/// it took with the curvature built at every iteration: the reused step takes stationarity from
-/// 6.5e-6 to 2.0e-9 (`oc solve tests/data/bluerov2_open_loop_N20.json --hessian exact
-/// --max-iter k --tol 1e-12`), where a fresh one reached 4.3e-13, and the next fresh one ends it.
+/// when the step is predicted to end within the tolerances (`REUSE_TOL` in `sqp/solve.rs`).
+/// With the default tolerances it does so on this problem at the last step. The solve then
+/// converges in the 6 iterations it took with the curvature built at every iteration. The
+/// reused step takes stationarity from 6.5e-6 to 2.0e-9 (`oc solve
+/// tests/data/bluerov2_open_loop_N20.json --hessian exact --max-iter k`), where a fresh one
+/// reached 4.3e-13. The cost still matches the reference's to 1e-9 (relative), and every
+/// control to 1e-5. At the tight tolerances of `check` the prediction says no (a step to 2e-9
+/// would not be within them): the curvature is built at every iteration there.
 #[test]
-fn the_exact_solve_reuses_the_curvature_and_still_converges_fast() {
-    let (solver, _) = solve_reference(QpBackend::Riccati, Hessian::Exact);
+fn the_exact_solve_reuses_the_curvature_for_its_last_step() {
+    let (solver, json) = solve_reference_to(QpBackend::Riccati, Hessian::Exact, false);
     let stats = solver.stats();
     assert_eq!(stats.curvature_reuses, 1, "{stats:?}");
-    assert!(stats.iterations <= 7, "{stats:?}");
+    assert!(stats.iterations <= 6, "{stats:?}");
+    let sol = &json["solution"];
+    let cost_ref = sol["optimal_cost"].as_f64().unwrap();
+    let rel = (solver.cost() - cost_ref).abs() / cost_ref;
+    assert!(rel <= 1e-9, "cost {} vs {cost_ref}", solver.cost());
+    for (k, row) in sol["U"].as_array().unwrap().iter().enumerate() {
+        let e = (solver.controls()[k] - SVector::<f64, NU>::from_column_slice(&floats(row))).amax();
+        assert!(e <= 1e-5, "u_{k} differs by {e:e}");
+    }
+    let (tight, _) = solve_reference(QpBackend::Riccati, Hessian::Exact);
+    assert_eq!(tight.stats().curvature_reuses, 0, "{:?}", tight.stats());
 }

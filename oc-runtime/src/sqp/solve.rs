@@ -35,13 +35,26 @@ fn near_tolerances(tol: &KktTolerances) -> KktTolerances {
 }
 
 /// After a full step (no second-order correction) from an iterate whose scaled stationarity
-/// and dynamics residual were both within this, the next iteration keeps the curvature the
-/// previous one built and rebuilds only the Jacobians and gradients: a Newton step with a
-/// Hessian one iteration old (Shamanskii's method, superlinear), after which the curvature is
-/// built again. On the first 100 cold problems of `oc bench robustness` (callgrind): 3.366 →
-/// 3.258 G instructions; with 0.3 3.281 G, with 1 3.221 G but two more warm-started failures
-/// in 10 000 (docs/solver.md).
+/// and dynamics residual were both within this, the next iteration may keep the curvature the
+/// previous one built and rebuild only the Jacobians and gradients: a Newton step with a
+/// Hessian one iteration old (Shamanskii's method). It does so only if that step is predicted to
+/// end within the tolerances: with residual ratios (residual over tolerance, the largest of
+/// the four) `e_{k-1}`, `e_k`, Newton's `e_k ≈ C e_{k-1}²` gives `C`, and the old Hessian's
+/// `e_{k+1} ≈ C e_k e_{k-1} = e_k² / e_{k-1}` must be ≤ 1. So the reuse saves the curvature of
+/// the last step without adding an iteration. On the first 100 cold problems of `oc bench
+/// robustness` (callgrind): 3.366 → 3.268 G instructions at the same iteration counts; without
+/// the prediction 3.258 G but one iteration more in the median, and looser thresholds lose
+/// warm-started problems (docs/solver.md).
 const REUSE_TOL: f64 = 0.1;
+
+/// The largest residual over its tolerance (the residuals are finite here: a non-finite one
+/// has ended the solve).
+fn ratio_to(r: &crate::kkt::KktResiduals, tol: &KktTolerances) -> f64 {
+    (r.stat / tol.stat)
+        .max(r.eq / tol.eq)
+        .max(r.ineq / tol.ineq)
+        .max(r.comp / tol.comp)
+}
 
 /// Accepted steps shorter than this count as short ...
 const SHORT_STEP: f64 = 1e-2;
@@ -85,8 +98,10 @@ where
         let mut near_solution = false;
         let near = near_tolerances(&self.settings.tol);
         // The last iteration built the curvature and took a full step from within `REUSE_TOL`:
-        // this one keeps that curvature. `built` below says whether an iteration built it.
+        // this one may keep that curvature. `built` below says whether an iteration built it.
         let mut reuse_next = false;
+        // The residual ratio of the last iterate (`REUSE_TOL`'s prediction).
+        let mut last_ratio = f64::INFINITY;
         loop {
             let reuse = hessian == Hessian::Exact && reuse_next;
             reuse_next = false;
@@ -136,7 +151,11 @@ where
             }
             if lazy {
                 let t = Instant::now();
-                if reuse && self.lin.cache.add_previous_curvature(&mut self.qp) {
+                let ratio = ratio_to(&res.scaled, &self.settings.tol);
+                if reuse
+                    && ratio * ratio <= last_ratio
+                    && self.lin.cache.add_previous_curvature(&mut self.qp)
+                {
                     stats.curvature_reuses += 1;
                 } else {
                     self.build(Hessian::Exact);
@@ -154,6 +173,7 @@ where
                 built = true;
             }
             last_stat = res.scaled.stat;
+            last_ratio = ratio_to(&res.scaled, &self.settings.tol);
             if hessian == Hessian::Exact {
                 match self.convexify(0.0) {
                     Some(delta) => stats.regularisation = stats.regularisation.max(delta),
