@@ -321,8 +321,15 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
                     ),
                     _ => (None, BTreeMap::new()),
                 };
-                let mut s = summarise(&outcomes, qp, hessian, start, args.max_time, versus);
-                s.versus_each = versus_each;
+                let s = summarise(
+                    &outcomes,
+                    qp,
+                    hessian,
+                    start,
+                    args.max_time,
+                    versus,
+                    versus_each,
+                );
                 print_summary(&s);
                 summaries.push(s);
                 all.push((qp.to_string(), hessian.to_string(), start, outcomes));
@@ -504,6 +511,7 @@ fn summarise(
     start: Start,
     max_time: f64,
     versus_reference: Option<Versus>,
+    versus_each: BTreeMap<String, Versus>,
 ) -> Summary {
     let mut statuses = BTreeMap::new();
     for o in outcomes {
@@ -539,7 +547,7 @@ fn summarise(
         time_share_qp: sum(|o| o.time_qp_ms) / sum(|o| o.time_ms),
         qp_iterations_per_iteration: sum(|o| o.qp_iterations as f64) / sum(|o| o.iterations as f64),
         versus_reference,
-        versus_each: BTreeMap::new(),
+        versus_each,
     }
 }
 
@@ -583,28 +591,29 @@ fn print_summary(s: &Summary) {
     if !failures.is_empty() {
         println!("{:>28} not converged: {}", "", failures.join(", "));
     }
-    let each = s.versus_each.iter().map(|(name, v)| (name.as_str(), v));
-    let names: Vec<&str> = s.versus_each.keys().map(String::as_str).collect();
-    let best = format!("the best of {}", names.join(", "));
-    for (name, v) in s
-        .versus_reference
-        .iter()
-        .map(|v| (best.as_str(), v))
-        .filter(|_| names.len() > 1)
-        .chain(each)
-    {
-        println!(
-            "{:>28} vs {name}: {} solved by it, {} by both, {} at its cost or lower ({} lower), \
-             {} higher (worst +{:.2e} relative)",
-            "",
-            v.reference_solved,
-            v.both_solved,
-            v.same_or_lower_cost,
-            v.lower_cost,
-            v.higher_cost,
-            v.worst_relative_excess
-        );
+    // The best of the solvers is a line of its own only if it is not one solver's.
+    if let (Some(v), false) = (&s.versus_reference, s.versus_each.len() == 1) {
+        let names: Vec<&str> = s.versus_each.keys().map(String::as_str).collect();
+        print_versus(&format!("the best of {}", names.join(", ")), v);
     }
+    for (name, v) in &s.versus_each {
+        print_versus(name, v);
+    }
+}
+
+/// One line of the cost comparison with `name`.
+fn print_versus(name: &str, v: &Versus) {
+    println!(
+        "{:>28} vs {name}: {} solved by it, {} by both, {} at its cost or lower ({} lower), {} \
+         higher (worst +{:.2e} relative)",
+        "",
+        v.reference_solved,
+        v.both_solved,
+        v.same_or_lower_cost,
+        v.lower_cost,
+        v.higher_cost,
+        v.worst_relative_excess
+    );
 }
 
 #[cfg(test)]

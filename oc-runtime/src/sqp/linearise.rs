@@ -116,15 +116,7 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
     /// (which must have been built at the same point with Gauss–Newton); `false` if an
     /// interval has no curvature cached.
     pub fn add_curvature(&self, qp: &mut OcpQp<NX, NU>, t: f64) -> bool {
-        if !self.entries.iter().all(|e| e.valid && e.has_curv) {
-            return false;
-        }
-        for (st, e) in qp.stages.iter_mut().zip(&self.entries) {
-            st.q += e.curv.xx * t;
-            st.s += e.curv.ux * t;
-            st.r += e.curv.uu * t;
-        }
-        true
+        self.add_cached_curvature(qp, t, true)
     }
 
     /// Adds the curvature cached last for every interval, wherever and with whatever
@@ -132,13 +124,23 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
     /// current iterate): the previous iteration's curvature with this iteration's Jacobians.
     /// `false` (nothing added) if an interval has no linearisation cached.
     pub fn add_previous_curvature(&self, qp: &mut OcpQp<NX, NU>) -> bool {
-        if !self.entries.iter().all(|e| e.valid) {
+        self.add_cached_curvature(qp, 1.0, false)
+    }
+
+    /// `t` times the cached curvature into `qp`; with `here`, only if every interval's was
+    /// taken at its current point.
+    fn add_cached_curvature(&self, qp: &mut OcpQp<NX, NU>, t: f64, here: bool) -> bool {
+        if !self
+            .entries
+            .iter()
+            .all(|e| e.valid && (e.has_curv || !here))
+        {
             return false;
         }
         for (st, e) in qp.stages.iter_mut().zip(&self.entries) {
-            st.q += e.curv.xx;
-            st.s += e.curv.ux;
-            st.r += e.curv.uu;
+            st.q += e.curv.xx * t;
+            st.s += e.curv.ux * t;
+            st.r += e.curv.uu * t;
         }
         true
     }

@@ -117,6 +117,7 @@ where
             let cost = self.build(if lazy { Hessian::GaussNewton } else { hessian });
             stats.time_linearise += t.elapsed().as_secs_f64();
             let res = self.residuals();
+            let ratio = ratio_to(&res.scaled, &self.settings.tol);
             stats.cost = cost;
             stats.kkt = res.raw;
             stats.kkt_scaled = res.scaled;
@@ -151,7 +152,6 @@ where
             }
             if lazy {
                 let t = Instant::now();
-                let ratio = ratio_to(&res.scaled, &self.settings.tol);
                 if reuse
                     && ratio * ratio <= last_ratio
                     && self.lin.cache.add_previous_curvature(&mut self.qp)
@@ -173,7 +173,7 @@ where
                 built = true;
             }
             last_stat = res.scaled.stat;
-            last_ratio = ratio_to(&res.scaled, &self.settings.tol);
+            last_ratio = ratio;
             if hessian == Hessian::Exact {
                 match self.convexify(0.0) {
                     Some(delta) => stats.regularisation = stats.regularisation.max(delta),
