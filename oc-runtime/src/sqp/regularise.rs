@@ -55,6 +55,14 @@ const DELTA_FIRST: f64 = 1e-8;
 const DELTA_MIN: f64 = 1e-12;
 /// Largest shift tried before the Hessian is given up on (relative).
 pub(crate) const DELTA_MAX: f64 = 1e6;
+/// Room for phase 1's grid of shifts: 0 and `DELTA_FIRST · 100^j` below `DELTA_MAX` (seven,
+/// or eight when the rounding of the products leaves the last just below `DELTA_MAX`).
+const PHASE1_GRID: usize = 9;
+/// Where phase 1's search starts in its grid: `1e-4` (relative). Of the 707 successful searches
+/// on the first 100 cold problems of `oc bench robustness` (2026-12-22), 17 ended at 1e-6, 408 at
+/// 1e-4, 260 at 1e-2 and 17 at 1 or more: from here it takes 2 tests for most of them, against 3–4
+/// upwards from `1e-8`. The smallest shift that works is the same either way.
+const PHASE1_START: usize = 3;
 /// An input within `ACTIVE_TOL · max(1, ub − lb)` of a bound counts as at the bound.
 pub(crate) const ACTIVE_TOL: f64 = 1e-6;
 /// ... and as held there when the bound's multiplier exceeds this (an interior-point QP leaves
@@ -108,19 +116,11 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             Convexity::Reduced => self.check.positive_definite(qp),
             Convexity::Stagewise => stages_positive_definite(qp),
         };
-        if convex(qp) {
-            self.last = 0.0;
-            return Some(0.0);
-        }
+        // Non-finite data never passes the test: no shift helps.
         let scale = hessian_scale(qp);
         if !scale.is_finite() {
             return None;
         }
-        // Phase 1: the inputs at their bounds only. The shift adds a positive semidefinite
-        // term, so if the largest one does not make the reduced Hessian positive definite, no
-        // smaller one does: that is tested first (one factorisation instead of eight when the
-        // phase fails, as it does at every Gauss–Newton fallback). The shifts are set from the
-        // saved diagonal, which is restored exactly.
         let mut any_held = false;
         for (k, (p, st)) in self.pins.iter_mut().zip(&qp.stages).enumerate() {
             for (i, held_i) in p.iter_mut().enumerate() {
@@ -134,25 +134,53 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             }
         }
         if any_held {
+            // Phase 1: the inputs at their bounds only. The shift adds a positive semidefinite
+            // term, so whether the reduced Hessian is positive definite is monotone in it: the
+            // largest shift is tested first (if it fails, so do the smaller ones and no shift at
+            // all, as at every Gauss–Newton fallback), then the smallest of the grid `0,
+            // δ_first·100^j` that works is found from `PHASE1_START` (see there). The shifts are
+            // set from the saved diagonal, which is restored exactly.
             for (d, st) in self.r_diag.iter_mut().zip(&qp.stages) {
                 *d = st.r.diagonal();
             }
             set_pinned(qp, DELTA_MAX * scale, &self.r_diag, &self.pins);
             if convex(qp) {
-                // The smallest shift that works, from below (bisection over the eight takes
-                // more factorisations: the first or second usually does).
+                let mut grid = [0.0; PHASE1_GRID];
+                let mut len = 1;
                 let mut delta = DELTA_FIRST * scale;
-                while delta < DELTA_MAX * scale {
-                    set_pinned(qp, delta, &self.r_diag, &self.pins);
-                    if convex(qp) {
-                        return Some(delta);
-                    }
+                while delta < DELTA_MAX * scale && len < PHASE1_GRID {
+                    grid[len] = delta;
+                    len += 1;
                     delta *= 100.0;
                 }
-                set_pinned(qp, DELTA_MAX * scale, &self.r_diag, &self.pins);
-                return Some(DELTA_MAX * scale);
+                let mut works = |j: usize, qp: &mut OcpQp<NX, NU>| {
+                    set_pinned(qp, grid[j], &self.r_diag, &self.pins);
+                    convex(qp)
+                };
+                let mut j = PHASE1_START.min(len - 1);
+                let found = if works(j, qp) {
+                    while j > 0 && works(j - 1, qp) {
+                        j -= 1;
+                    }
+                    Some(j)
+                } else {
+                    j += 1;
+                    while j < len && !works(j, qp) {
+                        j += 1;
+                    }
+                    (j < len).then_some(j)
+                };
+                let delta = found.map_or(DELTA_MAX * scale, |j| grid[j]);
+                set_pinned(qp, delta, &self.r_diag, &self.pins);
+                if delta == 0.0 {
+                    self.last = 0.0;
+                }
+                return Some(delta);
             }
             set_pinned(qp, 0.0, &self.r_diag, &self.pins);
+        } else if convex(qp) {
+            self.last = 0.0;
+            return Some(0.0);
         }
         if max_global <= 0.0 {
             return None;
@@ -291,6 +319,38 @@ mod tests {
         // The smallest of δ = 1e-8 · 100^j (relative to 1 + max |diag| = 2) above 1: 2e-8 · 1e8.
         assert!((delta - 2.0).abs() < 1e-12, "{delta}");
         assert_eq!(qp.stages[0].r[(0, 0)], -1.0 + delta);
+    }
+
+    #[test]
+    fn the_shift_at_held_inputs_is_the_smallest_of_its_grid_that_works() {
+        // One stage, `x_1 = x_0 + 0·u`: the reduced Hessian is `R`, positive definite exactly
+        // when `R + δ > 0`. The grid is 0 and `(1 + max |diag|) · 1e-8 · 100^j`; the search
+        // starts in its middle and must find the same shift as a scan from below, on either
+        // side of its start.
+        for r in [-3e3, -1.0, -1e-3, -1e-5, -1e-7, -1e-9, 0.5] {
+            let mut qp = qp_at_bound();
+            qp.stages[0].r[(0, 0)] = r;
+            let scale = 1.0 + r.abs().max(1.0);
+            let expected = if r > 0.0 {
+                0.0
+            } else {
+                (0..7)
+                    .map(|j| scale * 1e-8 * 100f64.powi(j))
+                    .find(|d| r + d > 1e-9 * scale)
+                    .expect("a grid shift above -r")
+            };
+            let mut mult = QpSolution::<1, 1>::new(1);
+            mult.lam_u_lb[0][0] = 0.5;
+            let mut ic = InertiaCorrection::<1, 1>::new(1);
+            let delta = ic
+                .apply(&mut qp, &mult, Convexity::Reduced, 0.0)
+                .expect("a shift at the held input makes it convex");
+            assert!(
+                (delta - expected).abs() <= 1e-12 * expected,
+                "R = {r}: {delta} against {expected}"
+            );
+            assert_eq!(qp.stages[0].r[(0, 0)], r + delta, "R = {r}");
+        }
     }
 
     #[test]

@@ -49,7 +49,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         if !self.guess_active_set(sol) {
             return None;
         }
-        let reg = self.factorize_on_active_set(qp)?;
+        let reg = self.factorize_on_active_set(qp, factor::ALL)?;
         self.active_set_rounds(qp, sol, m, reg)
     }
 
@@ -77,17 +77,24 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.write_solution(sol);
                 return Some(info(QpStatus::Solved, rounds, &nr, qp.objective(sol), true));
             }
-            if rounds == GUESS_ROUNDS || !self.update_active_set() {
+            if rounds == GUESS_ROUNDS {
                 return None;
             }
-            reg = self.factorize_on_active_set(qp)?;
+            let changed = self.update_active_set()?;
+            reg = self.factorize_on_active_set(qp, changed)?;
         }
     }
 
     /// The Riccati factorisation of the QP with the inputs of `self.fixed` held (no bound
-    /// terms: the Hessian at the zero point). It does not depend on `qp.x0`. Returns the
-    /// regularisation used.
-    pub(super) fn factorize_on_active_set(&mut self, qp: &OcpQp<NX, NU>) -> Option<f64> {
+    /// terms: the Hessian at the zero point). It does not depend on `qp.x0`. `changed`: the
+    /// last stage whose held inputs changed since the last factorisation of this QP
+    /// ([`factor::ALL`] for a new one; see [`factor::factorize`]). Returns the regularisation
+    /// used.
+    pub(super) fn factorize_on_active_set(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        changed: usize,
+    ) -> Option<f64> {
         for h in self.rhs.iter_mut() {
             h.dx = nalgebra::SVector::zeros();
             h.du = nalgebra::SVector::zeros();
@@ -100,6 +107,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             factor::REG_MAX_REL,
             Some(&self.fixed),
             &mut self.fac,
+            changed,
         )
         .ok()
     }
@@ -193,10 +201,10 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// The primal–dual active-set update from the last point, after the clamp and with its
     /// residuals: a held bound whose multiplier came out negative (clamped to 0, leaving a
     /// stationarity residual) is released, a free input beyond a bound is held there. Returns
-    /// whether the set changed.
-    fn update_active_set(&mut self) -> bool {
+    /// the last stage whose held inputs changed, `None` if none did.
+    fn update_active_set(&mut self) -> Option<usize> {
         let (tol_lam, tol_s) = (self.settings.tol.stat, self.settings.tol.ineq);
-        let mut changed = false;
+        let mut changed = None;
         for k in 0..self.n {
             let (v, r, b, f) = (&self.it[k], &self.res[k], &self.bu[k], &mut self.fixed[k]);
             for i in 0..NU {
@@ -210,14 +218,14 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                     let wrong_sign = lam == 0.0 && r.stat_u[i].abs() > tol_lam;
                     if wrong_sign {
                         f.release(i);
-                        changed = true;
+                        changed = Some(k);
                     }
                 } else if b.m_lb[i] > 0.0 && v.u[i] < b.lb[i] - tol_s {
                     f.fix(i, b.lb[i]);
-                    changed = true;
+                    changed = Some(k);
                 } else if b.m_ub[i] > 0.0 && v.u[i] > b.ub[i] + tol_s {
                     f.fix(i, b.ub[i]);
-                    changed = true;
+                    changed = Some(k);
                 }
             }
         }

@@ -160,6 +160,8 @@ pub(crate) struct StageFactor<const NX: usize, const NU: usize> {
     pub fix_u: SVector<f64, NU>,
     /// What the fixed inputs add to `hx`: `Hxu_a δ_a`.
     pub fix_x: SVector<f64, NX>,
+    /// The regularisation added to this stage's `R + B'PB`.
+    pub reg: f64,
 }
 
 impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
@@ -176,6 +178,7 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
             free: SVector::repeat(1.0),
             fix_u: SVector::zeros(),
             fix_x: SVector::zeros(),
+            reg: 0.0,
         }
     }
 }
@@ -190,7 +193,14 @@ pub(crate) const REG_MAX_REL: f64 = 1e-4;
 /// held at its values ([`FixedInputs`]). Returns the largest regularisation used, or `Err(k)`
 /// with the stage where the reduced Hessian is not positive definite or not finite (a pivot
 /// that overflowed from finite data never loops: it fails at once).
+///
+/// `changed` is the last stage whose data, `rhs` diagonal, `fixed` inputs or `reg` differ from
+/// the previous successful call on `fac` ([`ALL`]: every stage and the terminal one). Stage `k`
+/// depends only on `P_{k+1}` and its own data, so the stages after `changed` keep their factors,
+/// and the result is the full factorisation's, bit for bit. The active-set rounds change the
+/// held inputs mostly at the first stages (where the inputs saturate), and refactorise only those.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn factorize<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
     data: &[StageData<NX, NU>],
@@ -199,16 +209,18 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
     reg_max_rel: f64,
     fixed: Option<&[FixedInputs<NU>]>,
     fac: &mut [StageFactor<NX, NU>],
+    changed: usize,
 ) -> Result<f64, usize> {
     let n = qp.horizon();
-    let mut pn = qp.terminal.q;
-    for i in 0..NX {
-        pn[(i, i)] += rhs[n].dx[i];
+    if changed >= n {
+        let mut pn = qp.terminal.q;
+        for i in 0..NX {
+            pn[(i, i)] += rhs[n].dx[i];
+        }
+        symmetrise(&mut pn);
+        fac[n].p = pn;
     }
-    symmetrise(&mut pn);
-    fac[n].p = pn;
-    let mut reg_used = reg;
-    for k in (0..n).rev() {
+    for k in (0..n.min(changed.saturating_add(1))).rev() {
         let st = &qp.stages[k];
         let d = &data[k];
         let (head, tail) = fac.split_at_mut(k + 1);
@@ -246,7 +258,7 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
                 return Err(k);
             }
         };
-        reg_used = reg_used.max(r);
+        cur.reg = r;
         trsm_right_lt(&mut lxu, &luu);
         if k > 0 {
             let pa = gemm(p, &st.a);
@@ -264,8 +276,11 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         cur.luu = luu;
         cur.lxu = lxu;
     }
-    Ok(reg_used)
+    Ok(fac[..n].iter().fold(reg, |m, f| m.max(f.reg)))
 }
+
+/// [`factorize`]'s `changed` for a factorisation from scratch.
+pub(crate) const ALL: usize = usize::MAX;
 
 /// Moves the fixed inputs of `f` out of `Huu` and `Hxu` into `cur`'s gradient terms.
 fn fix_inputs<const NX: usize, const NU: usize>(
@@ -345,4 +360,126 @@ pub(crate) fn solve<const NX: usize, const NU: usize>(
     }
     out[n].u = SVector::zeros();
     out[n].pi = SVector::zeros();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A QP with deterministic pseudo-random data and convex stages.
+    fn qp(n: usize) -> OcpQp<3, 2> {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut qp = OcpQp::<3, 2>::new(n);
+        for st in &mut qp.stages {
+            st.a = SMatrix::from_fn(|i, j| f64::from(u8::from(i == j)) + 0.3 * next());
+            st.b = SMatrix::from_fn(|_, _| next());
+            let m = SMatrix::<f64, 5, 5>::from_fn(|_, _| next());
+            let h = m * m.transpose() + SMatrix::<f64, 5, 5>::identity() * 0.1;
+            st.q = h.fixed_view::<3, 3>(0, 0).into();
+            st.s = h.fixed_view::<2, 3>(3, 0).into();
+            st.r = h.fixed_view::<2, 2>(3, 3).into();
+        }
+        qp.terminal.q = SMatrix::identity();
+        qp
+    }
+
+    #[test]
+    fn refactorising_below_a_change_is_the_full_factorisation() {
+        let n = 8;
+        let qp = qp(n);
+        let mut data = vec![StageData::zeros(); n];
+        setup(&qp, &mut data);
+        let rhs = vec![NewtonStage::zeros(); n + 1];
+        let mut fixed = vec![FixedInputs::none(); n];
+        fixed[1].fix(0, 0.5);
+        fixed[5].fix(1, -0.25);
+        let mut fac = vec![StageFactor::new(); n + 1];
+        factorize(
+            &qp,
+            &data,
+            &rhs,
+            1e-10,
+            REG_MAX_REL,
+            Some(&fixed),
+            &mut fac,
+            ALL,
+        )
+        .expect("convex");
+        // The active-set rounds' changes: one released, one held, at stages 5 and 3.
+        fixed[5].release(1);
+        fixed[3].fix(0, 1.0);
+        let reg = factorize(
+            &qp,
+            &data,
+            &rhs,
+            1e-10,
+            REG_MAX_REL,
+            Some(&fixed),
+            &mut fac,
+            5,
+        )
+        .expect("convex");
+        let mut full = vec![StageFactor::new(); n + 1];
+        let reg_full = factorize(
+            &qp,
+            &data,
+            &rhs,
+            1e-10,
+            REG_MAX_REL,
+            Some(&fixed),
+            &mut full,
+            ALL,
+        )
+        .expect("convex");
+        assert_eq!(reg, reg_full);
+        for (k, (a, b)) in fac.iter().zip(&full).enumerate() {
+            assert_eq!(a.p, b.p, "P_{k}");
+            if k < n {
+                assert_eq!(
+                    (a.luu, a.lxu, a.fixed),
+                    (b.luu, b.lxu, b.fixed),
+                    "stage {k}"
+                );
+                if a.fixed {
+                    // (Read only at stages with fixed inputs.)
+                    assert_eq!((a.fix_u, a.fix_x), (b.fix_u, b.fix_x), "stage {k}");
+                }
+            }
+        }
+        // Telling it a change was later than it was is harmless; earlier is not what it is
+        // for, and gives the old factors above it.
+        fixed[6].fix(1, 0.1);
+        factorize(
+            &qp,
+            &data,
+            &rhs,
+            1e-10,
+            REG_MAX_REL,
+            Some(&fixed),
+            &mut fac,
+            2,
+        )
+        .expect("convex");
+        factorize(
+            &qp,
+            &data,
+            &rhs,
+            1e-10,
+            REG_MAX_REL,
+            Some(&fixed),
+            &mut full,
+            ALL,
+        )
+        .expect("convex");
+        assert_ne!(
+            fac[2].p, full[2].p,
+            "the change at stage 6 was not refactorised"
+        );
+    }
 }

@@ -46,6 +46,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             PIVOT_REG_REL,
             None,
             &mut self.fac,
+            factor::ALL,
         )
         .is_ok()
     }

@@ -202,7 +202,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let m = self.setup_bounds(qp);
         factor::setup(qp, &mut self.data);
         let factorised = if self.settings.active_set_guess && m > 0 && self.guess_active_set(sol) {
-            self.factorize_on_active_set(qp)
+            self.factorize_on_active_set(qp, factor::ALL)
         } else {
             None
         };
@@ -540,6 +540,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 factor::REG_MAX_REL,
                 None,
                 &mut self.fac,
+                factor::ALL,
             ) {
                 Ok(r) => last_reg = last_reg.max(r),
                 Err(_) => break (QpStatus::NumericalFailure, nr),
