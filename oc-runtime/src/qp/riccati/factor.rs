@@ -396,48 +396,30 @@ mod tests {
         let mut data = vec![StageData::zeros(); n];
         setup(&qp, &mut data);
         let rhs = vec![NewtonStage::zeros(); n + 1];
+        let factorise = |fixed: &[FixedInputs<2>], fac: &mut [StageFactor<3, 2>], changed| {
+            factorize(
+                &qp,
+                &data,
+                &rhs,
+                1e-10,
+                REG_MAX_REL,
+                Some(fixed),
+                fac,
+                changed,
+            )
+            .expect("convex")
+        };
         let mut fixed = vec![FixedInputs::none(); n];
         fixed[1].fix(0, 0.5);
         fixed[5].fix(1, -0.25);
         let mut fac = vec![StageFactor::new(); n + 1];
-        factorize(
-            &qp,
-            &data,
-            &rhs,
-            1e-10,
-            REG_MAX_REL,
-            Some(&fixed),
-            &mut fac,
-            ALL,
-        )
-        .expect("convex");
-        // The active-set rounds' changes: one released, one held, at stages 5 and 3.
+        factorise(&fixed, &mut fac, ALL);
+        // An active-set round's changes: one input released, one held, at stages 5 and 3.
         fixed[5].release(1);
         fixed[3].fix(0, 1.0);
-        let reg = factorize(
-            &qp,
-            &data,
-            &rhs,
-            1e-10,
-            REG_MAX_REL,
-            Some(&fixed),
-            &mut fac,
-            5,
-        )
-        .expect("convex");
+        let reg = factorise(&fixed, &mut fac, 5);
         let mut full = vec![StageFactor::new(); n + 1];
-        let reg_full = factorize(
-            &qp,
-            &data,
-            &rhs,
-            1e-10,
-            REG_MAX_REL,
-            Some(&fixed),
-            &mut full,
-            ALL,
-        )
-        .expect("convex");
-        assert_eq!(reg, reg_full);
+        assert_eq!(reg, factorise(&fixed, &mut full, ALL));
         for (k, (a, b)) in fac.iter().zip(&full).enumerate() {
             assert_eq!(a.p, b.p, "P_{k}");
             if k < n {
@@ -452,34 +434,10 @@ mod tests {
                 }
             }
         }
-        // Telling it a change was later than it was is harmless; earlier is not what it is
-        // for, and gives the old factors above it.
+        // A change after `changed` is not seen: the caller names the last changed stage.
         fixed[6].fix(1, 0.1);
-        factorize(
-            &qp,
-            &data,
-            &rhs,
-            1e-10,
-            REG_MAX_REL,
-            Some(&fixed),
-            &mut fac,
-            2,
-        )
-        .expect("convex");
-        factorize(
-            &qp,
-            &data,
-            &rhs,
-            1e-10,
-            REG_MAX_REL,
-            Some(&fixed),
-            &mut full,
-            ALL,
-        )
-        .expect("convex");
-        assert_ne!(
-            fac[2].p, full[2].p,
-            "the change at stage 6 was not refactorised"
-        );
+        factorise(&fixed, &mut fac, 2);
+        factorise(&fixed, &mut full, ALL);
+        assert_ne!(fac[2].p, full[2].p);
     }
 }
