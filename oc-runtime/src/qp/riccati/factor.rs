@@ -17,8 +17,8 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::kernels::{
-    chol_in_place, gemm, gemm_acc, gemm_nt_sub, gemm_sub, gemv_t_acc, symmetrise, trsm_right_lt,
-    trsv_l, trsv_lt,
+    chol_in_place, gemm, gemm_acc, gemm_acc_congruence, gemm_nt_sub, gemm_sub, gemv_t_acc,
+    symmetrise, trsm_right_lt, trsv_l, trsv_lt,
 };
 use crate::qp::OcpQp;
 
@@ -261,14 +261,13 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         cur.reg = r;
         trsm_right_lt(&mut lxu, &luu);
         if k > 0 {
-            let pa = gemm(p, &st.a);
             // Formed in place: a 12×12 `P` is 1152 bytes, and a local copy costs a `memcpy`.
             let pk = &mut cur.p;
             *pk = st.q;
             for i in 0..NX {
                 pk[(i, i)] += rhs[k].dx[i];
             }
-            gemm_acc(pk, &d.at, &pa);
+            gemm_acc_congruence(pk, &d.at, p, &st.a);
             gemm_nt_sub(pk, &lxu, &lxu);
             symmetrise(pk);
         }

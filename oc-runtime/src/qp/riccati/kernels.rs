@@ -46,6 +46,34 @@ pub(crate) fn gemm_acc<const M: usize, const K: usize, const N: usize>(
     }
 }
 
+/// `C += A' (P B)` with `A'` given: one column of `P B` at a time, so that no `P B` temporary
+/// is formed (for `12 × 12` it was returned through a 1152-byte `memcpy`). The sums run in the
+/// order of `gemm_acc(c, at, &gemm(p, b))`, with the same result.
+#[inline(always)]
+pub(crate) fn gemm_acc_congruence<const M: usize, const K: usize, const N: usize>(
+    c: &mut SMatrix<f64, M, N>,
+    at: &SMatrix<f64, M, K>,
+    p: &SMatrix<f64, K, K>,
+    b: &SMatrix<f64, K, N>,
+) {
+    let (at, p, b) = (&at.data.0, &p.data.0, &b.data.0);
+    for (cj, bj) in c.data.0.iter_mut().zip(b.iter()) {
+        let mut t = [0.0; K];
+        for (pl, &s) in p.iter().zip(bj.iter()) {
+            for (ti, &pi) in t.iter_mut().zip(pl.iter()) {
+                *ti = fma(pi, s, *ti);
+            }
+        }
+        let mut col = *cj;
+        for (al, &s) in at.iter().zip(t.iter()) {
+            for (ci, &ai) in col.iter_mut().zip(al.iter()) {
+                *ci = fma(ai, s, *ci);
+            }
+        }
+        *cj = col;
+    }
+}
+
 /// `C -= A B`.
 #[inline(always)]
 pub(crate) fn gemm_sub<const M: usize, const K: usize, const N: usize>(
@@ -274,4 +302,25 @@ pub(crate) fn max_step<const D: usize>(
         lanes[i % LANES] = fmin(a, lanes[i % LANES]);
     }
     lanes.iter().fold(init, |m, &a| fmin(a, m))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_congruence_is_the_two_products_bit_for_bit_and_nalgebras_to_rounding() {
+        let f = |i: usize, j: usize, s: f64| ((i * 7 + j * 13) as f64 * s).sin();
+        let at = SMatrix::<f64, 5, 4>::from_fn(|i, j| f(i, j, 0.37));
+        let p = SMatrix::<f64, 4, 4>::from_fn(|i, j| f(i, j, 1.1) + f(j, i, 1.1));
+        let b = SMatrix::<f64, 4, 3>::from_fn(|i, j| f(i, j, 2.3));
+        let c0 = SMatrix::<f64, 5, 3>::from_fn(|i, j| f(i, j, 0.5));
+        let mut c = c0;
+        gemm_acc_congruence(&mut c, &at, &p, &b);
+        let mut two = c0;
+        gemm_acc(&mut two, &at, &gemm(&p, &b));
+        assert_eq!(c, two);
+        let reference = c0 + at * (p * b);
+        assert!((c - reference).amax() < 1e-14, "{}", (c - reference).amax());
+    }
 }
