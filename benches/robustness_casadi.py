@@ -248,7 +248,7 @@ class OcpSolver:
     ``[x0 (12), p (16), y_ref (N x 16, stage-major), x_ref_N (12), W (16), W_N (12)]``.
     """
 
-    def __init__(self, solver, n, dt, tol, max_iter, jit=False):
+    def __init__(self, solver, n, dt, tol, max_iter, jit=False, extra=None):
         self.solver_name = solver
         self.n = n
         self.dt = dt
@@ -306,6 +306,9 @@ class OcpSolver:
                                 fatrop={"tolerance": tol, "max_iter": max_iter, "print_level": 0})
         else:
             raise ValueError(f"unknown solver {solver!r}")
+        # --option SOLVER.KEY=VALUE: the back end's own options, over the ones above.
+        if extra:
+            self.options[solver] = dict(self.options.get(solver, {}), **extra)
         nlpsol_options = dict(self.options)
         if solver == "fatrop":
             nlpsol_options["equality"] = [True] * self.ng
@@ -386,20 +389,20 @@ def solver_status(solver, stats):
     return str(flag), False
 
 
-def build_solver(cache, solver, n, dt, tol, max_iter, jit=False):
+def build_solver(cache, solver, n, dt, tol, max_iter, jit=False, extra=None):
     """The OcpSolver of (solver, N, dt), built on first use."""
     key = (solver, n, dt)
     if key not in cache:
         t0 = time.perf_counter()
-        cache[key] = OcpSolver(solver, n, dt, tol, max_iter, jit)
+        cache[key] = OcpSolver(solver, n, dt, tol, max_iter, jit, extra)
         print(f"[{solver}] built the NLP for N = {n}, dt = {dt} in "
               f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
     return cache[key]
 
 
-def solve_one(cache, solver, prob, tol, max_iter, jit=False):
+def solve_one(cache, solver, prob, tol, max_iter, jit=False, extra=None):
     """Solve one problem with one back end; an exception becomes a failed record."""
-    ocp = build_solver(cache, solver, prob["N"], prob["dt"], tol, max_iter, jit)
+    ocp = build_solver(cache, solver, prob["N"], prob["dt"], tol, max_iter, jit, extra)
     try:
         return ocp.solve(prob)
     except RuntimeError as err:  # e.g. a back end that raises instead of returning a status
@@ -522,7 +525,26 @@ def main(argv=None):
                         help="compile the NLP functions (cost, constraints and their derivatives) "
                              "to C with the system compiler (cc -O1) instead of CasADi's SX "
                              "virtual machine; slower to build, faster to solve")
+    parser.add_argument("--option", action="append", default=[], metavar="SOLVER.KEY=VALUE",
+                        help="a back end's own option, e.g. ipopt.mu_init=1e-3 or "
+                             "ipopt.mu_strategy=adaptive (repeatable; numbers are read as "
+                             "numbers)")
     args = parser.parse_args(argv)
+    extra = {"ipopt": {}, "fatrop": {}}
+    for opt in args.option:
+        key, sep, value = opt.partition("=")
+        solver, dot, name = key.partition(".")
+        if not sep or not dot or solver not in extra or not name:
+            parser.error(f"--option {opt!r}: expected SOLVER.KEY=VALUE with SOLVER ipopt or "
+                         "fatrop")
+        try:
+            parsed = int(value)
+        except ValueError:
+            try:
+                parsed = float(value)
+            except ValueError:
+                parsed = value
+        extra[solver][name] = parsed
 
     meta, problems = load_problems(args.problems)
     if args.limit is not None:
@@ -534,7 +556,8 @@ def main(argv=None):
     for solver in solvers:
         t0 = time.perf_counter()
         for i, prob in enumerate(problems, 1):
-            results.append(solve_one(cache, solver, prob, args.tol, args.max_iter, args.jit))
+            results.append(solve_one(cache, solver, prob, args.tol, args.max_iter, args.jit,
+                                     extra[solver]))
             if i % 50 == 0 or i == len(problems):
                 done = [r for r in results if r["solver"] == solver]
                 ok = sum(r["success"] for r in done)
