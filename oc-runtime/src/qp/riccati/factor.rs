@@ -197,8 +197,9 @@ pub(crate) const REG_MAX_REL: f64 = 1e-4;
 /// `changed` is the last stage whose data, `rhs` diagonal, `fixed` inputs or `reg` differ from
 /// the previous successful call on `fac` ([`ALL`]: every stage and the terminal one). Stage `k`
 /// depends only on `P_{k+1}` and its own data, so the stages after `changed` keep their factors,
-/// and the result is the full factorisation's, bit for bit. The active-set rounds change the
-/// held inputs mostly at the first stages (where the inputs saturate), and refactorise only those.
+/// and the result is the full factorisation's, bit for bit. The active-set rounds pass the last
+/// stage whose held inputs changed: on the random problems of `oc bench robustness` their changes
+/// are spread over the horizon, and this spares about a sixth of their factorisation work.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn factorize<const NX: usize, const NU: usize>(
