@@ -32,7 +32,7 @@
 //! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
 //! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
 //! The full SQP instead takes the Gauss–Newton Hessian plus the largest fraction (1/2, 1/4,
-//! 1/8) of the dynamics' curvature that passes the test, or plain Gauss–Newton (positive
+//! …, 1/32) of the dynamics' curvature that passes the test, or plain Gauss–Newton (positive
 //! semidefinite by construction), and keeps the exact one for the iterations where it is
 //! convex, which near a strict local minimum is all of them. Measured on 300 random BlueROV2 problems
 //! (`oc bench robustness --count 300 --hessian exact`, cold start): Gauss–Newton fallback 99.0 %

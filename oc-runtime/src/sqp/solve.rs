@@ -60,6 +60,12 @@ fn ratio_to(r: &crate::kkt::KktResiduals, tol: &KktTolerances) -> f64 {
 const SHORT_STEP: f64 = 1e-2;
 /// ... and this many in a row trigger a restoration.
 const SHORT_STEPS: usize = 3;
+/// The fractions of the dynamics' curvature tried, largest first, when the exact Hessian is not
+/// convex ([`Solver::damped_curvature`]). Down to 1/32 instead of 1/8 (2026-12-22): `oc bench
+/// robustness --count 10000 --qp riccati --hessian auto --max-time 1000`, not converged cold /
+/// warm, seed 12: 7 / 9 → 2 / 6, seed 7: 5 / 9 → 6 / 8; `--hessian exact`, seed 12: 5 / 9 → 5 /
+/// 8. 3.045 → 3.066 G instructions on the first 100 cold problems (the extra tests).
+const CURVATURE_FRACTIONS: [f64; 5] = [0.5, 0.25, 0.125, 0.0625, 0.03125];
 
 impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>
     Solver<M, NX, NU, NP, NY, NYN>
@@ -297,7 +303,7 @@ where
         stats
     }
 
-    /// The Gauss–Newton Hessian plus the largest fraction `t ∈ {1/2, 1/4, 1/8}` of the
+    /// The Gauss–Newton Hessian plus the largest fraction `t` of [`CURVATURE_FRACTIONS`] of the
     /// dynamics' curvature that keeps the QP convex (with the inputs at their bounds shifted,
     /// [`super::regularise`]); plain Gauss–Newton if none does. Models with outputs other than
     /// `y = [x; u]` take plain Gauss–Newton (their output curvature is not cached).
@@ -306,7 +312,7 @@ where
         if !(M::IDENTITY_OUTPUT && M::IDENTITY_TERMINAL_OUTPUT) {
             return;
         }
-        for t in [0.5, 0.25, 0.125] {
+        for t in CURVATURE_FRACTIONS {
             if !self.lin.cache.add_curvature(&mut self.qp, t) {
                 return;
             }
