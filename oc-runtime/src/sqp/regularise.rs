@@ -112,7 +112,13 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         convexity: Convexity,
         max_global: f64,
     ) -> Option<f64> {
+        // The shifts change only diagonals of `Q_k` and `R_k`: after the first test the check
+        // keeps its transposes of `A_k`, `B_k`, `S_k`.
+        let mut tested = false;
         let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
+            Convexity::Reduced if std::mem::replace(&mut tested, true) => {
+                self.check.positive_definite_same_coupling(qp)
+            }
             Convexity::Reduced => self.check.positive_definite(qp),
             Convexity::Stagewise => stages_positive_definite(qp),
         };

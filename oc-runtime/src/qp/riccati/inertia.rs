@@ -38,6 +38,17 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             return false;
         }
         factor::setup(qp, &mut self.data);
+        self.factorise(qp)
+    }
+
+    /// [`ReducedHessianCheck::positive_definite`] of a `qp` whose `A_k`, `B_k` and `S_k` are
+    /// those of the last call's (only `Q_k`, `R_k` and `Q_N` changed, as in a search for a
+    /// shift): their transposes are kept.
+    pub fn positive_definite_same_coupling(&mut self, qp: &OcpQp<NX, NU>) -> bool {
+        qp.horizon() + 1 == self.fac.len() && self.factorise(qp)
+    }
+
+    fn factorise(&mut self, qp: &OcpQp<NX, NU>) -> bool {
         factor::factorize(
             qp,
             &self.data,
