@@ -64,7 +64,7 @@ const SHORT_STEPS: usize = 3;
 /// convex ([`Solver::damped_curvature`]). Down to 1/32 instead of 1/8 (2026-12-22): `oc bench
 /// robustness --count 10000 --qp riccati --hessian auto --max-time 1000`, not converged cold /
 /// warm, seed 12: 7 / 9 → 2 / 6, seed 7: 5 / 9 → 6 / 8; `--hessian exact`, seed 12: 5 / 9 → 5 /
-/// 8. 3.045 → 3.066 G instructions on the first 100 cold problems (the extra tests).
+/// 8. 3.045 → 3.065 G instructions on the first 100 cold problems (the extra tests).
 const CURVATURE_FRACTIONS: [f64; 5] = [0.5, 0.25, 0.125, 0.0625, 0.03125];
 
 impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>

@@ -44,7 +44,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
     /// [`ReducedHessianCheck::positive_definite`] of a `qp` whose `A_k`, `B_k` and `S_k` are
     /// those of the last call's (only `Q_k`, `R_k` and `Q_N` changed, as in a search for a
     /// shift): their transposes are kept.
-    pub fn positive_definite_same_coupling(&mut self, qp: &OcpQp<NX, NU>) -> bool {
+    pub(crate) fn positive_definite_same_coupling(&mut self, qp: &OcpQp<NX, NU>) -> bool {
         qp.horizon() + 1 == self.fac.len() && self.factorise(qp)
     }
 
