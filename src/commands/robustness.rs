@@ -53,6 +53,9 @@ pub struct Args {
     /// Seed of the problem generator (ChaCha8).
     #[arg(long, default_value_t = 12)]
     pub seed: u64,
+    /// Horizon N of every problem (the reference problem's 20 if not given; dt stays 0.05 s).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub horizon: Option<u64>,
     /// QP back ends.
     #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
     pub qp: Vec<QpBackend>,
@@ -112,11 +115,15 @@ struct ReferenceFile {
     problem: Problem,
 }
 
-/// The seeded problem set.
-pub fn problems(count: usize, seed: u64) -> Vec<Problem> {
+/// The seeded problem set, with the reference problem's horizon or `horizon` stages (the
+/// random draws do not depend on it).
+pub fn problems(count: usize, seed: u64, horizon: Option<usize>) -> Vec<Problem> {
     let base: ReferenceFile =
         serde_json::from_str(REFERENCE_FILE).expect("the reference problem parses");
-    let base = base.problem;
+    let mut base = base.problem;
+    if let Some(n) = horizon {
+        base.N = n;
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let pi = std::f64::consts::PI;
     (0..count)
@@ -274,12 +281,15 @@ struct CasadiResult {
 
 /// Runs `oc bench robustness`.
 pub fn run(args: &Args) -> Result<(), RobustnessError> {
-    let set = problems(args.count, args.seed);
+    let set = problems(args.count, args.seed, args.horizon.map(|n| n as usize));
     if let Some(path) = &args.write_problems {
         let file = ProblemSet {
             generator: format!(
-                "oc bench robustness --seed {} --count {}",
-                args.seed, args.count
+                "oc bench robustness --seed {} --count {}{}",
+                args.seed,
+                args.count,
+                args.horizon
+                    .map_or(String::new(), |n| format!(" --horizon {n}"))
             ),
             seed: args.seed,
             model: Model::NAME,
@@ -348,6 +358,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
         struct Report {
             seed: u64,
             count: usize,
+            horizon: usize,
             tol: f64,
             max_iter: u64,
             max_time_s: f64,
@@ -357,6 +368,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
         let report = Report {
             seed: args.seed,
             count: args.count,
+            horizon: set.first().map_or(0, |p| p.N),
             tol: args.tol,
             max_iter: args.max_iter,
             max_time_s: args.max_time,
@@ -640,6 +652,19 @@ mod tests {
 
     /// Two reference solvers that disagree on problem 1 and each miss one problem; the counts
     /// are worked out by hand.
+    #[test]
+    fn another_horizon_keeps_the_random_draws() {
+        let base = problems(3, 12, None);
+        let long = problems(3, 12, Some(60));
+        for (a, b) in base.iter().zip(&long) {
+            assert_eq!((a.N, b.N), (20, 60));
+            assert_eq!(a.x0, b.x0);
+            assert_eq!(a.params, b.params);
+            assert_eq!(a.x_ref_terminal, b.x_ref_terminal);
+            assert_eq!(a.dt_s, b.dt_s);
+        }
+    }
+
     #[test]
     fn costs_are_compared_with_each_solver_and_with_the_best() {
         let dir = std::env::temp_dir().join(format!("oc-robustness-{}", std::process::id()));

@@ -31,7 +31,9 @@
 //! such an input stays at its bound its step is 0 and the shift does not change the QP's
 //! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
 //! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
-//! The full SQP instead takes the Gauss–Newton Hessian plus the largest fraction (1/2, 1/4,
+//! The full SQP, in a run of non-convex iterations, first tries the shift at every input the
+//! last QP held at a bound, wherever the iterate is ([`Pins::Held`]: after a step the line
+//! search cut, those inputs lie short of the bound). Otherwise it takes the Gauss–Newton Hessian plus the largest fraction (1/2, 1/4,
 //! …, 1/32) of the dynamics' curvature that passes the test, or plain Gauss–Newton (positive
 //! semidefinite by construction), and keeps the exact one for the iterations where it is
 //! convex, which near a strict local minimum is all of them. Measured on 300 random BlueROV2 problems
@@ -111,6 +113,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         mult: &QpSolution<NX, NU>,
         convexity: Convexity,
         max_global: f64,
+        pins: Pins,
     ) -> Option<f64> {
         // The shifts change only diagonals of `Q_k` and `R_k`: after the first test the check
         // keeps its transposes of `A_k`, `B_k`, `S_k`.
@@ -135,6 +138,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                     st.u_ub[i],
                     mult.lam_u_lb[k][i],
                     mult.lam_u_ub[k][i],
+                    pins,
                 );
                 any_held |= *held_i;
             }
@@ -254,13 +258,32 @@ fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
     1.0 + m
 }
 
-/// Whether an input with shifted bounds `lb = lower − u`, `ub = upper − u` sits at one of its
-/// bounds and is held there: the bound's multiplier exceeds [`HELD_TOL`]. An input at its bound
+/// Whether an input with shifted bounds `lb = lower − u`, `ub = upper − u` is to be shifted by
+/// phase 1 under `pins`: held by a bound's multiplier above [`HELD_TOL`], and for
+/// [`Pins::AtBound`] also at that bound. An input at its bound
 /// whose multiplier is zero is pushed off it by the gradient, and its curvature decides the step:
 /// shifting it only damped that step (the stalls [`HELD_TOL`] describes).
-fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64) -> bool {
-    let tol = ACTIVE_TOL * (ub - lb).clamp(1.0, 1e300);
-    (lb >= -tol && lam_lb > HELD_TOL) || (ub <= tol && lam_ub > HELD_TOL)
+fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64, pins: Pins) -> bool {
+    match pins {
+        Pins::AtBound => {
+            let tol = ACTIVE_TOL * (ub - lb).clamp(1.0, 1e300);
+            (lb >= -tol && lam_lb > HELD_TOL) || (ub <= tol && lam_ub > HELD_TOL)
+        }
+        Pins::Held => lam_lb > HELD_TOL || lam_ub > HELD_TOL,
+    }
+}
+
+/// Which inputs phase 1 shifts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Pins {
+    /// Those at one of their bounds and held there by its multiplier.
+    AtBound,
+    /// Those the last QP held at a bound (a positive multiplier), wherever the iterate is: after
+    /// a step the line search cut, an input the QP sent to its bound lies short of it, and its
+    /// curvature decides the convexity test although the next QP will likely hold it again.
+    /// The full SQP tries this only in a run of non-convex iterations
+    /// (`sqp::solve::HELD_PINS_AFTER`): the shift damps such an input's way to the bound.
+    Held,
 }
 
 /// Sets the diagonal of `R_k` to `r_diag[k] + d` at every input of `pins`.
@@ -314,13 +337,40 @@ mod tests {
     }
 
     #[test]
+    fn an_input_held_by_the_last_qp_but_off_its_bound_is_shifted_only_when_asked() {
+        // The input sits 0.5 above its lower bound (a cut step), which the last QP held.
+        let mut qp = qp_at_bound();
+        qp.stages[0].u_lb[0] = -0.5;
+        let mut mult = QpSolution::<1, 1>::new(1);
+        mult.lam_u_lb[0][0] = 0.5;
+        let mut ic = InertiaCorrection::<1, 1>::new(1);
+        assert_eq!(
+            ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound),
+            None
+        );
+        assert_eq!(qp.stages[0].r[(0, 0)], -1.0, "left as it was");
+        let delta = ic
+            .apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::Held)
+            .expect("the shift at the held input makes it convex");
+        assert!((delta - 2.0).abs() < 1e-12, "{delta}");
+        // Without a multiplier it is not held under either rule.
+        let mut qp = qp_at_bound();
+        qp.stages[0].u_lb[0] = -0.5;
+        let free = QpSolution::<1, 1>::new(1);
+        assert_eq!(
+            ic.apply(&mut qp, &free, Convexity::Reduced, 0.0, Pins::Held),
+            None
+        );
+    }
+
+    #[test]
     fn an_input_held_at_its_bound_is_shifted_and_restored() {
         let mut qp = qp_at_bound();
         let mut mult = QpSolution::<1, 1>::new(1);
         mult.lam_u_lb[0][0] = 0.5;
         let mut ic = InertiaCorrection::<1, 1>::new(1);
         let delta = ic
-            .apply(&mut qp, &mult, Convexity::Reduced, 0.0)
+            .apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound)
             .expect("the shift at the held input makes it convex");
         // The smallest of δ = 1e-8 · 100^j (relative to 1 + max |diag| = 2) above 1: 2e-8 · 1e8.
         assert!((delta - 2.0).abs() < 1e-12, "{delta}");
@@ -349,7 +399,7 @@ mod tests {
             mult.lam_u_lb[0][0] = 0.5;
             let mut ic = InertiaCorrection::<1, 1>::new(1);
             let delta = ic
-                .apply(&mut qp, &mult, Convexity::Reduced, 0.0)
+                .apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound)
                 .expect("a shift at the held input makes it convex");
             assert!(
                 (delta - expected).abs() <= 1e-12 * expected,
@@ -365,7 +415,10 @@ mod tests {
         let mut qp = qp_at_bound();
         let mult = QpSolution::<1, 1>::new(1);
         let mut ic = InertiaCorrection::<1, 1>::new(1);
-        assert_eq!(ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0), None);
+        assert_eq!(
+            ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound),
+            None
+        );
         assert_eq!(
             qp,
             qp_at_bound(),
@@ -376,6 +429,9 @@ mod tests {
         qp.stages[0].u_lb[0] = -1.0;
         let mut mult = QpSolution::<1, 1>::new(1);
         mult.lam_u_lb[0][0] = 0.5;
-        assert_eq!(ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0), None);
+        assert_eq!(
+            ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound),
+            None
+        );
     }
 }

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use super::globalisation::{directional_terms, Current};
 use super::linearise::{cost_and_defects, rollout};
+use super::regularise::Pins;
 use super::settings::{Hessian, AUTO_CONTRACTION};
 use super::solver::Solver;
 use super::statistics::{SolveStats, SqpStatus};
@@ -55,6 +56,18 @@ fn ratio_to(r: &crate::kkt::KktResiduals, tol: &KktTolerances) -> f64 {
         .max(r.ineq / tol.ineq)
         .max(r.comp / tol.comp)
 }
+
+/// After this many iterations in a row whose exact Hessian was not convex with the inputs *at*
+/// their bounds shifted, the next such iteration first tries the shift at every input the last
+/// QP held at a bound, wherever the iterate is ([`Pins::Held`]: after a cut step it lies short
+/// of the bound the QP sent it to), before the fractions of the curvature. Long horizons spend
+/// most of their iterations in that non-convex phase: on the first 500 problems of `oc bench
+/// robustness --horizon 60` (cold / warm) 82.0 / 83.4 % → 88.4 / 86.6 % converged, at N = 40
+/// 96.0 / 92.6 → 97.2 / 94.0 %. From the first such iteration instead (0) the long horizons gain
+/// as much but the 10 000 of N = 20 lost more warm starts (seed 12: 6 → 11 not converged);
+/// with 2 the four runs of 10 000 at N = 20 (seeds 12 and 7, cold and warm) leave 16 instead of
+/// 22 problems unconverged, and the costs against IPOPT's are unchanged (docs/solver.md).
+const HELD_PINS_AFTER: usize = 2;
 
 /// Accepted steps shorter than this count as short ...
 const SHORT_STEP: f64 = 1e-2;
@@ -108,6 +121,8 @@ where
         let mut reuse_next = false;
         // The residual ratio of the last iterate (`REUSE_TOL`'s prediction).
         let mut last_ratio = f64::INFINITY;
+        // Iterations in a row whose exact Hessian failed the convexity test (`HELD_PINS_AFTER`).
+        let mut non_convex = 0;
         loop {
             let reuse = hessian == Hessian::Exact && reuse_next;
             reuse_next = false;
@@ -181,10 +196,16 @@ where
             last_stat = res.scaled.stat;
             last_ratio = ratio;
             if hessian == Hessian::Exact {
-                match self.convexify(0.0) {
+                let mut convex = self.convexify(0.0);
+                non_convex = if convex.is_some() { 0 } else { non_convex + 1 };
+                if convex.is_none() && non_convex > HELD_PINS_AFTER {
+                    convex = self.convexify_pinning(0.0, Pins::Held);
+                }
+                match convex {
                     Some(delta) => stats.regularisation = stats.regularisation.max(delta),
-                    // Not convex with the inputs at their bounds shifted: this iteration takes
-                    // the Gauss–Newton Hessian (positive semidefinite by construction).
+                    // Not convex with the inputs at (or held at) their bounds shifted: this
+                    // iteration takes the Gauss–Newton Hessian plus a fraction of the
+                    // curvature (positive semidefinite by construction when the fraction is 0).
                     None => {
                         stats.gauss_newton_steps += 1;
                         self.damped_curvature();

@@ -551,9 +551,19 @@ where
     /// Inertia correction of the exact-Hessian QP for the back end in use
     /// ([`super::regularise`]): the shift applied, or `None` if none made it convex.
     pub(super) fn convexify(&mut self, max_global: f64) -> Option<f64> {
+        self.convexify_pinning(max_global, super::regularise::Pins::AtBound)
+    }
+
+    /// [`Solver::convexify`] with the first shift at the inputs `pins` selects (`convexify`
+    /// shifts those at their bounds).
+    pub(super) fn convexify_pinning(
+        &mut self,
+        max_global: f64,
+        pins: super::regularise::Pins,
+    ) -> Option<f64> {
         let convexity = self.qp_solver.convexity();
         self.inertia
-            .apply(&mut self.qp, &self.mult, convexity, max_global)
+            .apply(&mut self.qp, &self.mult, convexity, max_global, pins)
     }
 
     /// The objective at the current iterate.
