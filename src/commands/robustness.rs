@@ -53,9 +53,18 @@ pub struct Args {
     /// Seed of the problem generator (ChaCha8).
     #[arg(long, default_value_t = 12)]
     pub seed: u64,
-    /// Horizon N of every problem (the reference problem's 20 if not given; dt stays 0.05 s).
+    /// Horizon N of every problem (the reference problem's 20 if not given).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub horizon: Option<u64>,
+    /// Shooting interval dt of every problem in seconds (the reference problem's 0.05 if not
+    /// given; the stage weights are per second, so the cost keeps its scale).
+    #[arg(long, value_parser = positive_finite)]
+    pub dt: Option<f64>,
+    /// RK4 substeps per interval in oc's solves (the model's own, 1 for the BlueROV2, if not
+    /// given). The problem file does not carry it: benches/robustness_casadi.py integrates
+    /// with one step per interval.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub substeps: Option<u64>,
     /// QP back ends.
     #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
     pub qp: Vec<QpBackend>,
@@ -115,14 +124,17 @@ struct ReferenceFile {
     problem: Problem,
 }
 
-/// The seeded problem set, with the reference problem's horizon or `horizon` stages (the
-/// random draws do not depend on it).
-pub fn problems(count: usize, seed: u64, horizon: Option<usize>) -> Vec<Problem> {
+/// The seeded problem set, with the reference problem's horizon and interval or `horizon`
+/// stages of `dt` seconds (the random draws depend on neither).
+pub fn problems(count: usize, seed: u64, horizon: Option<usize>, dt: Option<f64>) -> Vec<Problem> {
     let base: ReferenceFile =
         serde_json::from_str(REFERENCE_FILE).expect("the reference problem parses");
     let mut base = base.problem;
     if let Some(n) = horizon {
         base.N = n;
+    }
+    if let Some(dt) = dt {
+        base.dt_s = dt;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let pi = std::f64::consts::PI;
@@ -281,15 +293,21 @@ struct CasadiResult {
 
 /// Runs `oc bench robustness`.
 pub fn run(args: &Args) -> Result<(), RobustnessError> {
-    let set = problems(args.count, args.seed, args.horizon.map(|n| n as usize));
+    let set = problems(
+        args.count,
+        args.seed,
+        args.horizon.map(|n| n as usize),
+        args.dt,
+    );
     if let Some(path) = &args.write_problems {
         let file = ProblemSet {
             generator: format!(
-                "oc bench robustness --seed {} --count {}{}",
+                "oc bench robustness --seed {} --count {}{}{}",
                 args.seed,
                 args.count,
                 args.horizon
-                    .map_or(String::new(), |n| format!(" --horizon {n}"))
+                    .map_or(String::new(), |n| format!(" --horizon {n}")),
+                args.dt.map_or(String::new(), |dt| format!(" --dt {dt}"))
             ),
             seed: args.seed,
             model: Model::NAME,
@@ -359,6 +377,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
             seed: u64,
             count: usize,
             horizon: usize,
+            dt_s: f64,
             tol: f64,
             max_iter: u64,
             max_time_s: f64,
@@ -369,6 +388,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
             seed: args.seed,
             count: args.count,
             horizon: set.first().map_or(0, |p| p.N),
+            dt_s: set.first().map_or(0.0, |p| p.dt_s),
             tol: args.tol,
             max_iter: args.max_iter,
             max_time_s: args.max_time,
@@ -434,6 +454,9 @@ fn solve_set(
     config.sqp.max_iter = usize::try_from(args.max_iter).unwrap_or(usize::MAX);
     config.sqp.hessian = hessian;
     config.sqp.max_time = args.max_time;
+    config.substeps = args
+        .substeps
+        .map(|n| usize::try_from(n).unwrap_or(usize::MAX));
     let mut s = Solver::new(config).map_err(|e| RobustnessError::Solver(e.to_string()))?;
     let t0 = Instant::now();
     let mut out = Vec::with_capacity(set.len());
@@ -653,15 +676,15 @@ mod tests {
     /// Two reference solvers that disagree on problem 1 and each miss one problem; the counts
     /// are worked out by hand.
     #[test]
-    fn another_horizon_keeps_the_random_draws() {
-        let base = problems(3, 12, None);
-        let long = problems(3, 12, Some(60));
+    fn another_horizon_or_interval_keeps_the_random_draws() {
+        let base = problems(3, 12, None, None);
+        let long = problems(3, 12, Some(60), Some(0.1));
         for (a, b) in base.iter().zip(&long) {
             assert_eq!((a.N, b.N), (20, 60));
+            assert_eq!((a.dt_s, b.dt_s), (0.05, 0.1));
             assert_eq!(a.x0, b.x0);
             assert_eq!(a.params, b.params);
             assert_eq!(a.x_ref_terminal, b.x_ref_terminal);
-            assert_eq!(a.dt_s, b.dt_s);
         }
     }
 
