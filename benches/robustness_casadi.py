@@ -224,16 +224,20 @@ def dynamics(x, u, p):
                       u_dot, v_dot, w_dot, p_dot, q_dot, r_dot)
 
 
-def build_model(dt):
-    """The RK4 map F(x, u, p) of one interval dt (one step, zero-order hold), a CasADi Function."""
+def build_model(dt, substeps=1):
+    """The RK4 map F(x, u, p) of one interval dt (`substeps` RK4 steps of dt / substeps,
+    zero-order hold, as oc's `SolverConfig::substeps`), a CasADi Function."""
     x = ca.SX.sym("x", NX)
     u = ca.SX.sym("u", NU)
     p = ca.SX.sym("p", NP)
-    k1 = dynamics(x, u, p)
-    k2 = dynamics(x + 0.5 * dt * k1, u, p)
-    k3 = dynamics(x + 0.5 * dt * k2, u, p)
-    k4 = dynamics(x + dt * k3, u, p)
-    x_next = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    h = dt / substeps
+    x_next = x
+    for _ in range(substeps):
+        k1 = dynamics(x_next, u, p)
+        k2 = dynamics(x_next + 0.5 * h * k1, u, p)
+        k3 = dynamics(x_next + 0.5 * h * k2, u, p)
+        k4 = dynamics(x_next + h * k3, u, p)
+        x_next = x_next + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return ca.Function("rk4", [x, u, p], [x_next], ["x", "u", "p"], ["x_next"])
 
 
@@ -248,11 +252,11 @@ class OcpSolver:
     ``[x0 (12), p (16), y_ref (N x 16, stage-major), x_ref_N (12), W (16), W_N (12)]``.
     """
 
-    def __init__(self, solver, n, dt, tol, max_iter, jit=False, extra=None):
+    def __init__(self, solver, n, dt, tol, max_iter, jit=False, extra=None, substeps=1):
         self.solver_name = solver
         self.n = n
         self.dt = dt
-        self.rk4 = build_model(dt)
+        self.rk4 = build_model(dt, substeps)
         f_map = self.rk4.map(n)  # all intervals at once, for the defect check
 
         xs = [ca.SX.sym(f"X_{k}", NX) for k in range(n + 1)]
@@ -389,20 +393,21 @@ def solver_status(solver, stats):
     return str(flag), False
 
 
-def build_solver(cache, solver, n, dt, tol, max_iter, jit=False, extra=None):
-    """The OcpSolver of (solver, N, dt), built on first use."""
-    key = (solver, n, dt)
+def build_solver(cache, solver, n, dt, tol, max_iter, jit=False, extra=None, substeps=1):
+    """The OcpSolver of (solver, N, dt, substeps), built on first use."""
+    key = (solver, n, dt, substeps)
     if key not in cache:
         t0 = time.perf_counter()
-        cache[key] = OcpSolver(solver, n, dt, tol, max_iter, jit, extra)
+        cache[key] = OcpSolver(solver, n, dt, tol, max_iter, jit, extra, substeps)
         print(f"[{solver}] built the NLP for N = {n}, dt = {dt} in "
               f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
     return cache[key]
 
 
-def solve_one(cache, solver, prob, tol, max_iter, jit=False, extra=None):
+def solve_one(cache, solver, prob, tol, max_iter, jit=False, extra=None, substeps=1):
     """Solve one problem with one back end; an exception becomes a failed record."""
-    ocp = build_solver(cache, solver, prob["N"], prob["dt"], tol, max_iter, jit, extra)
+    ocp = build_solver(cache, solver, prob["N"], prob["dt"], tol, max_iter, jit, extra,
+                       substeps)
     try:
         return ocp.solve(prob)
     except RuntimeError as err:  # e.g. a back end that raises instead of returning a status
@@ -525,11 +530,16 @@ def main(argv=None):
                         help="compile the NLP functions (cost, constraints and their derivatives) "
                              "to C with the system compiler (cc -O1) instead of CasADi's SX "
                              "virtual machine; slower to build, faster to solve")
+    parser.add_argument("--substeps", type=int, default=1, metavar="K",
+                        help="RK4 steps per interval (as `oc bench robustness --substeps`; "
+                             "default 1)")
     parser.add_argument("--option", action="append", default=[], metavar="SOLVER.KEY=VALUE",
                         help="a back end's own option, e.g. ipopt.mu_init=1e-3 or "
                              "ipopt.mu_strategy=adaptive (repeatable; numbers are read as "
                              "numbers)")
     args = parser.parse_args(argv)
+    if args.substeps < 1:
+        parser.error("--substeps must be at least 1")
     extra = {"ipopt": {}, "fatrop": {}}
     for opt in args.option:
         key, sep, value = opt.partition("=")
@@ -557,7 +567,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         for i, prob in enumerate(problems, 1):
             results.append(solve_one(cache, solver, prob, args.tol, args.max_iter, args.jit,
-                                     extra[solver]))
+                                     extra[solver], args.substeps))
             if i % 50 == 0 or i == len(problems):
                 done = [r for r in results if r["solver"] == solver]
                 ok = sum(r["success"] for r in done)
@@ -582,9 +592,10 @@ def main(argv=None):
             "tol": args.tol,
             "max_iter": args.max_iter,
             "jit": args.jit,
-            "formulation": "multiple shooting, RK4 one step per interval, exact Hessian, "
-                           "cold start x_k = x0, u_k = clip(0, lower, upper)",
-            "solvers": {s: ocp.options for (s, _, _), ocp in cache.items()},
+            "formulation": f"multiple shooting, RK4 {args.substeps} step(s) per interval, "
+                           "exact Hessian, cold start x_k = x0, u_k = clip(0, lower, upper)",
+            "substeps": args.substeps,
+            "solvers": {s: ocp.options for (s, _, _, _), ocp in cache.items()},
         }
         with open(args.json, "w") as f:
             json.dump(_finite({"solver_settings": settings, "summary": summary,
