@@ -61,8 +61,8 @@ pub struct Args {
     #[arg(long, value_parser = positive_finite)]
     pub dt: Option<f64>,
     /// RK4 substeps per interval in oc's solves (the model's own, 1 for the BlueROV2, if not
-    /// given). The problem file does not carry it: benches/robustness_casadi.py integrates
-    /// with one step per interval.
+    /// given). The problem file does not carry it: give benches/robustness_casadi.py the same
+    /// `--substeps`.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub substeps: Option<u64>,
     /// QP back ends.
@@ -378,6 +378,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
             count: usize,
             horizon: usize,
             dt_s: f64,
+            substeps: Option<u64>,
             tol: f64,
             max_iter: u64,
             max_time_s: f64,
@@ -389,6 +390,7 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
             count: args.count,
             horizon: set.first().map_or(0, |p| p.N),
             dt_s: set.first().map_or(0.0, |p| p.dt_s),
+            substeps: args.substeps,
             tol: args.tol,
             max_iter: args.max_iter,
             max_time_s: args.max_time,
@@ -673,8 +675,6 @@ mod tests {
         }
     }
 
-    /// Two reference solvers that disagree on problem 1 and each miss one problem; the counts
-    /// are worked out by hand.
     #[test]
     fn another_horizon_or_interval_keeps_the_random_draws() {
         let base = problems(3, 12, None, None);
@@ -688,6 +688,8 @@ mod tests {
         }
     }
 
+    /// Two reference solvers that disagree on problem 1 and each miss one problem; the counts
+    /// are worked out by hand.
     #[test]
     fn costs_are_compared_with_each_solver_and_with_the_best() {
         let dir = std::env::temp_dir().join(format!("oc-robustness-{}", std::process::id()));

@@ -33,8 +33,9 @@
 //! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
 //! The full SQP, in a run of non-convex iterations, first tries the shift at every input the
 //! last QP held at a bound, wherever the iterate is ([`Pins::Held`]: after a step the line
-//! search cut, those inputs lie short of the bound). Otherwise it takes the Gauss–Newton Hessian plus the largest fraction (1/2, 1/4,
-//! …, 1/32) of the dynamics' curvature that passes the test, or plain Gauss–Newton (positive
+//! search cut, those inputs lie short of the bound). Otherwise it takes the Gauss–Newton
+//! Hessian plus the largest fraction (1/2, 1/4, …, 1/32) of the dynamics' curvature that
+//! passes the test, or plain Gauss–Newton (positive
 //! semidefinite by construction), and keeps the exact one for the iterations where it is
 //! convex, which near a strict local minimum is all of them. Measured on 300 random BlueROV2 problems
 //! (`oc bench robustness --count 300 --hessian exact`, cold start): Gauss–Newton fallback 99.0 %
