@@ -142,9 +142,10 @@ fn bench_warm(c: &mut Criterion) {
     let mut group = c.benchmark_group("qp");
     for n in [10, 20, 40, 80] {
         let qps = perturbed(&bluerov_qp(n, 2024), 8, 1e-3, 7);
-        let settings = RiccatiSettings {
-            warm_start: true,
-            ..RiccatiSettings::default()
+        let settings = {
+            let mut s = RiccatiSettings::default();
+            s.warm_start = true;
+            s
         };
         let mut ric = RiccatiSolver::<NX, NU>::new(n, settings);
         let mut sol = QpSolution::new(n);

@@ -20,8 +20,10 @@ fn hot_path(hessian: Hessian) {
     let mut s = Solver::new(SolverConfig::new(20, 0.05)).unwrap();
     let mut settings = *s.settings();
     settings.hessian = hessian;
-    settings.rti_hessian = hessian;
     s.set_settings(settings).unwrap();
+    let mut rti = *s.rti_settings();
+    rti.hessian = hessian;
+    s.set_rti_settings(rti).unwrap();
     let w = SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_element(10.0));
     let wn = SMatrix::<f64, NYN, NYN>::from_diagonal(&SVector::from_element(10.0));
     let mut y = SVector::<f64, NY>::zeros();

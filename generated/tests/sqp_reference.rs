@@ -30,7 +30,7 @@ fn solve_reference_to(qp: QpBackend, hessian: Hessian, tight: bool) -> (Solver, 
         config.sqp = config.sqp.with_tol(1e-10);
         config.sqp.tol.stat = 1e-9;
         config.sqp.tol.comp = 1e-8; // the interior-point QPs stop at complementarity ~1e-10
-        config.qp_tol = oc_runtime::sqp::KktTolerances::uniform(1e-11);
+        config = config.with_qp_tol(oc_runtime::sqp::KktTolerances::uniform(1e-11));
     }
     config.sqp.hessian = hessian;
     let mut solver = Solver::new(config).unwrap();

@@ -183,13 +183,13 @@ fn invalid_settings_are_rejected_and_change_nothing() {
         cases.push(c);
     }
     let mut c = good;
-    c.armijo = 1.5;
+    c.filter.armijo = 1.5;
     cases.push(c);
     for bad in cases {
         assert!(s.set_settings(bad).is_err(), "accepted {bad:?}");
         assert_eq!(*s.settings(), good);
     }
     let mut config = SolverConfig::new(10, 0.05);
-    config.qp_max_iter = 0;
+    config = config.with_qp_max_iter(0);
     assert!(Solver::new(config).is_err());
 }

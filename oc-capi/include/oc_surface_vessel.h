@@ -51,6 +51,14 @@ extern "C" {
 #define OC_STATUS_LINE_SEARCH_FAILED 6
 /** A model evaluation, residual or iterate was not finite. */
 #define OC_STATUS_NON_FINITE_ITERATE 7
+/** Nothing solved yet (the statistics of a new solver). */
+#define OC_STATUS_UNSOLVED 8
+/** The QP back end refused the subproblem before solving it (its setup failed). */
+#define OC_STATUS_QP_REJECTED 9
+/** The RTI's exact Hessian is not convex within the inertia correction's largest shift. */
+#define OC_STATUS_HESSIAN_NOT_CONVEX 10
+/** A status of a newer solver that this header does not name. */
+#define OC_STATUS_OTHER 11
 
 /** Whether a status code means the solution can be used (converged, acceptable, RTI step). */
 static inline int oc_status_is_usable(int32_t status) {

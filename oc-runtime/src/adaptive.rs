@@ -441,9 +441,10 @@ where
 
     /// The statistics of a solve that was not run because its time budget was gone.
     fn no_time() -> SolveStats {
-        let mut s = SolveStats::new();
-        s.status = SqpStatus::TimeLimit;
-        s
+        SolveStats {
+            status: SqpStatus::TimeLimit,
+            ..SolveStats::default()
+        }
     }
 
     /// The initial state without an observer's estimate: the measured components of `z`, the

@@ -6,7 +6,6 @@
 
 mod qp_common;
 
-use oc_runtime::qp::riccati::GUESS_ROUNDS;
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, OcpQp, QpInfo, QpSolution, QpSolver, QpStatus,
     RiccatiSettings, RiccatiSolver,
@@ -22,24 +21,24 @@ const INPUT_BOUNDS: Gen = Gen {
 };
 
 fn guessing() -> RiccatiSettings {
-    RiccatiSettings {
-        warm_start: true,
-        active_set_guess: true,
-        ..RiccatiSettings::default()
+    {
+        let mut s = RiccatiSettings::default();
+        s.warm_start = true;
+        s.active_set_guess = true;
+        s
     }
 }
 
 /// The reference: clarabel, to 1e-10.
 fn reference<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> QpSolution<NX, NU> {
     let n = qp.horizon();
-    let mut cla = ClarabelQpSolver::<NX, NU>::new(
-        n,
-        ClarabelQpSettings {
-            tol: oc_runtime::qp::KktTolerances::uniform(1e-10),
-            max_iter: 200,
-            verbose: false,
-        },
-    );
+    let mut cla = ClarabelQpSolver::<NX, NU>::new(n, {
+        let mut s = ClarabelQpSettings::default();
+        s.tol = oc_runtime::qp::KktTolerances::uniform(1e-10);
+        s.max_iter = 200;
+        s.verbose = false;
+        s
+    });
     let mut sol = QpSolution::new(n);
     let info = cla.solve(qp, &mut sol).expect("valid QP");
     assert_eq!(info.status, QpStatus::Solved, "clarabel: {info:?}");
@@ -110,7 +109,7 @@ fn a_wrong_active_set_is_corrected_or_falls_back_to_the_interior_point_method() 
     let info = solve_and_check(&qp, &mut all, &reference);
     assert!(info.active_set_guess, "{info:?}");
     assert!(
-        info.iterations > 1 && info.iterations <= GUESS_ROUNDS,
+        info.iterations > 1 && info.iterations <= RiccatiSettings::default().guess_rounds,
         "{info:?}"
     );
     // Gradients 100× larger and every upper bound held: the only one of 480 such guesses

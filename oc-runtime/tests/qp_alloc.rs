@@ -57,13 +57,11 @@ fn riccati_solve_does_not_allocate() {
     let qps: Vec<_> = (0..5).map(|s| random_qp::<12, 4>(n, 200 + s, g)).collect();
     let mut sols: Vec<QpSolution<12, 4>> = (0..qps.len()).map(|_| QpSolution::new(n)).collect();
     let mut solver = RiccatiSolver::<12, 4>::new(n, RiccatiSettings::default());
-    let mut warm = RiccatiSolver::<12, 4>::new(
-        n,
-        RiccatiSettings {
-            warm_start: true,
-            ..RiccatiSettings::default()
-        },
-    );
+    let mut warm = RiccatiSolver::<12, 4>::new(n, {
+        let mut s = RiccatiSettings::default();
+        s.warm_start = true;
+        s
+    });
     // The active-set guess on input bounds only (it is not tried with active state bounds).
     let input_bounds = Gen {
         state_bounds: false,
@@ -71,14 +69,12 @@ fn riccati_solve_does_not_allocate() {
     };
     let guess_qp = random_qp::<12, 4>(n, 300, input_bounds);
     let mut guess_sol = QpSolution::<12, 4>::new(n);
-    let mut guessing = RiccatiSolver::<12, 4>::new(
-        n,
-        RiccatiSettings {
-            warm_start: true,
-            active_set_guess: true,
-            ..RiccatiSettings::default()
-        },
-    );
+    let mut guessing = RiccatiSolver::<12, 4>::new(n, {
+        let mut s = RiccatiSettings::default();
+        s.warm_start = true;
+        s.active_set_guess = true;
+        s
+    });
     let first = solver.solve(&qps[0], &mut sols[0]).expect("valid");
     assert_eq!(first.status, QpStatus::Solved);
     guessing.solve(&guess_qp, &mut guess_sol).expect("valid");

@@ -3,7 +3,8 @@
 mod qp_common;
 
 use oc_runtime::qp::{
-    AnyQpSolver, KktTolerances, OcpQp, QpBackend, QpError, QpSolution, QpSolver, QpStatus,
+    AnyQpSolver, ClarabelQpSettings, OcpQp, QpBackend, QpError, QpSolution, QpSolver, QpStatus,
+    RiccatiSettings,
 };
 use qp_common::{random_qp, Gen};
 
@@ -13,10 +14,20 @@ const G: Gen = Gen {
     grad_scale: 3.0,
 };
 
+fn solver(backend: QpBackend, n: usize) -> AnyQpSolver<4, 2> {
+    // Both back ends' defaults: tolerance 1e-8, 50 and 100 iterations.
+    AnyQpSolver::new(
+        backend,
+        n,
+        RiccatiSettings::default(),
+        ClarabelQpSettings::default(),
+    )
+}
+
 fn solvers(n: usize) -> [AnyQpSolver<4, 2>; 2] {
     [
-        AnyQpSolver::new(QpBackend::Riccati, n, KktTolerances::uniform(1e-8), 50),
-        AnyQpSolver::new(QpBackend::Clarabel, n, KktTolerances::uniform(1e-8), 100),
+        solver(QpBackend::Riccati, n),
+        solver(QpBackend::Clarabel, n),
     ]
 }
 
@@ -24,7 +35,7 @@ fn solvers(n: usize) -> [AnyQpSolver<4, 2>; 2] {
 fn solved(n: usize) -> QpSolution<4, 2> {
     let qp = random_qp::<4, 2>(n, 7, G);
     let mut sol = QpSolution::new(n);
-    let mut s = AnyQpSolver::<4, 2>::new(QpBackend::Riccati, n, KktTolerances::uniform(1e-8), 50);
+    let mut s = solver(QpBackend::Riccati, n);
     let info = s.solve(&qp, &mut sol).expect("valid");
     assert_eq!(info.status, QpStatus::Solved);
     sol

@@ -10,17 +10,20 @@ use oc_runtime::qp::{
 use qp_common::{active_count, kkt_residuals, primal_diff, random_qp, Gen};
 
 fn tight() -> RiccatiSettings {
-    RiccatiSettings {
-        tol: KktTolerances::uniform(1e-10),
-        ..RiccatiSettings::default()
+    {
+        let mut s = RiccatiSettings::default();
+        s.tol = KktTolerances::uniform(1e-10);
+        s
     }
 }
 
 fn clarabel_tight() -> ClarabelQpSettings {
-    ClarabelQpSettings {
-        tol: KktTolerances::uniform(1e-10),
-        max_iter: 200,
-        verbose: false,
+    {
+        let mut s = ClarabelQpSettings::default();
+        s.tol = KktTolerances::uniform(1e-10);
+        s.max_iter = 200;
+        s.verbose = false;
+        s
     }
 }
 

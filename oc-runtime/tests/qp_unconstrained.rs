@@ -31,13 +31,11 @@ fn check<const NX: usize, const NU: usize>(n: usize, seed: u64) {
     let obj_ref = qp.objective(&reference);
     assert!((info.objective - obj_ref).abs() < 1e-9 * (1.0 + obj_ref.abs()));
 
-    let mut cla = ClarabelQpSolver::<NX, NU>::new(
-        n,
-        ClarabelQpSettings {
-            tol: oc_runtime::qp::KktTolerances::uniform(1e-10),
-            ..ClarabelQpSettings::default()
-        },
-    );
+    let mut cla = ClarabelQpSolver::<NX, NU>::new(n, {
+        let mut s = ClarabelQpSettings::default();
+        s.tol = oc_runtime::qp::KktTolerances::uniform(1e-10);
+        s
+    });
     let mut sol_c = QpSolution::new(n);
     let info_c = cla.solve(&qp, &mut sol_c).expect("valid QP");
     assert_eq!(info_c.status, QpStatus::Solved, "{info_c:?}");

@@ -18,13 +18,11 @@ fn warm_start_takes_fewer_iterations() {
     for (n, seed) in [(10, 81), (20, 82)] {
         let qp = random_qp::<12, 4>(n, seed, g);
         let mut cold = RiccatiSolver::<12, 4>::new(n, RiccatiSettings::default());
-        let mut warm = RiccatiSolver::<12, 4>::new(
-            n,
-            RiccatiSettings {
-                warm_start: true,
-                ..RiccatiSettings::default()
-            },
-        );
+        let mut warm = RiccatiSolver::<12, 4>::new(n, {
+            let mut s = RiccatiSettings::default();
+            s.warm_start = true;
+            s
+        });
         let mut sol = QpSolution::new(n);
         let first = cold.solve(&qp, &mut sol).expect("valid");
         assert_eq!(first.status, QpStatus::Solved);

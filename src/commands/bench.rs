@@ -75,11 +75,11 @@ pub struct Args {
     #[arg(long, default_value_t = 200)]
     pub clarabel_steps: usize,
     /// Start every interior-point QP cold instead of from the previous QP solution
-    /// (`SqpSettings::qp_warm_start = false`; the warm start is the default).
+    /// (`qp_warm_start = false` in `SqpSettings` and `RtiSettings`; the warm start is the default).
     #[arg(long)]
     pub qp_cold_start: bool,
     /// Do not try the previous QP's active set before the interior-point iterations
-    /// (`SqpSettings::qp_active_set_guess = false`; the guess is the default with the warm
+    /// (`qp_active_set_guess = false` in both drivers' settings; the guess is the default with the warm
     /// start).
     #[arg(long)]
     pub no_active_set_guess: bool,
@@ -227,6 +227,8 @@ fn closed_loop(
         config.sqp.max_iter = 50;
         config.sqp.qp_warm_start = qp_warm_start;
         config.sqp.qp_active_set_guess = qp_active_set_guess;
+        config.rti.qp_warm_start = qp_warm_start;
+        config.rti.qp_active_set_guess = qp_active_set_guess;
         let mut s = Solver::new(config)?;
         BENCH_PROBLEM.cost.apply(&mut s)?;
         Ok(s)

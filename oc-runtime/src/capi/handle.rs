@@ -386,7 +386,10 @@ where
                 if out.is_null() {
                     return s.bad("settings", Bad::Null);
                 }
-                out.write(OcSettings::from(s.solver.settings()));
+                out.write(OcSettings::from_settings(
+                    s.solver.settings(),
+                    s.solver.rti_settings(),
+                ));
                 OC_OK
             })
         }
@@ -403,9 +406,14 @@ where
                 let Some(new) = settings.as_ref() else {
                     return s.bad("settings", Bad::Null);
                 };
-                match new.to_settings() {
-                    Ok(new) => {
-                        let r = s.solver.set_settings(new);
+                match new.to_settings(s.solver.settings(), s.solver.rti_settings()) {
+                    Ok((sqp, rti)) => {
+                        // Both validated before either is set: a rejected call changes nothing.
+                        let r = sqp
+                            .validate()
+                            .and_then(|()| rti.validate())
+                            .and_then(|()| s.solver.set_settings(sqp))
+                            .and_then(|()| s.solver.set_rti_settings(rti));
                         s.result(r)
                     }
                     Err(m) => s.fail(OC_ERROR_INVALID, format_args!("invalid setting: {m}")),

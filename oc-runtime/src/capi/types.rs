@@ -3,7 +3,9 @@
 
 use crate::kkt::{KktResiduals, KktTolerances};
 use crate::qp::{QpBackend, QpStatus};
-use crate::sqp::{Hessian, SolveStats, SolverConfig, SqpSettings, SqpStatus};
+use crate::sqp::{
+    Globalisation, Hessian, RtiSettings, SolveStats, SolverConfig, SqpSettings, SqpStatus,
+};
 
 /// The call was carried out.
 pub const OC_OK: i32 = 0;
@@ -30,6 +32,9 @@ pub fn status_code(s: SqpStatus) -> i32 {
         SqpStatus::QpFailure(_) => 5,
         SqpStatus::LineSearchFailed => 6,
         SqpStatus::NonFiniteIterate => 7,
+        SqpStatus::Unsolved => 8,
+        SqpStatus::QpRejected(_) => 9,
+        SqpStatus::HessianNotConvex => 10,
     }
 }
 
@@ -146,44 +151,54 @@ fn flag(v: i32, what: &'static str) -> Result<bool, &'static str> {
     }
 }
 
-impl From<&SqpSettings> for OcSettings {
-    fn from(s: &SqpSettings) -> Self {
+impl OcSettings {
+    /// The C view of the full SQP's and the RTI's settings.
+    pub fn from_settings(s: &SqpSettings, rti: &RtiSettings) -> Self {
         OcSettings {
             max_iter: u32::try_from(s.max_iter).unwrap_or(u32::MAX),
             hessian: hessian_code(s.hessian),
-            rti_hessian: hessian_code(s.rti_hessian),
-            line_search: i32::from(s.line_search),
+            rti_hessian: hessian_code(rti.hessian),
+            line_search: i32::from(s.globalisation == Globalisation::FilterLineSearch),
             qp_warm_start: i32::from(s.qp_warm_start),
             qp_active_set_guess: i32::from(s.qp_active_set_guess),
             tol: s.tol.into(),
             acceptable_tol: s.acceptable_tol.into(),
-            armijo: s.armijo,
+            armijo: s.filter.armijo,
             min_step: s.min_step,
             max_time: s.max_time,
         }
     }
-}
 
-impl OcSettings {
-    /// The Rust settings, or what is wrong with an enum or flag value (the numbers are
-    /// validated by `SqpSettings::validate` afterwards).
-    pub fn to_settings(&self) -> Result<SqpSettings, &'static str> {
-        Ok(SqpSettings {
-            max_iter: self.max_iter as usize,
-            tol: self.tol.into(),
-            acceptable_tol: self.acceptable_tol.into(),
-            hessian: hessian_from(self.hessian)?,
-            rti_hessian: hessian_from(self.rti_hessian)?,
-            line_search: flag(self.line_search, "line_search must be 0 or 1")?,
-            armijo: self.armijo,
-            min_step: self.min_step,
-            max_time: self.max_time,
-            qp_warm_start: flag(self.qp_warm_start, "qp_warm_start must be 0 or 1")?,
-            qp_active_set_guess: flag(
-                self.qp_active_set_guess,
-                "qp_active_set_guess must be 0 or 1",
-            )?,
-        })
+    /// The Rust settings (the fields the C struct has set onto `sqp` and `rti`), or what is
+    /// wrong with an enum or flag value (the numbers are validated by `SqpSettings::validate`
+    /// afterwards). The QP warm-start flags apply to both drivers.
+    pub fn to_settings(
+        &self,
+        sqp: &SqpSettings,
+        rti: &RtiSettings,
+    ) -> Result<(SqpSettings, RtiSettings), &'static str> {
+        let (mut s, mut r) = (*sqp, *rti);
+        s.max_iter = self.max_iter as usize;
+        s.tol = self.tol.into();
+        s.acceptable_tol = self.acceptable_tol.into();
+        s.hessian = hessian_from(self.hessian)?;
+        r.hessian = hessian_from(self.rti_hessian)?;
+        s.globalisation = if flag(self.line_search, "line_search must be 0 or 1")? {
+            Globalisation::FilterLineSearch
+        } else {
+            Globalisation::FullSteps
+        };
+        s.filter.armijo = self.armijo;
+        s.min_step = self.min_step;
+        s.max_time = self.max_time;
+        s.qp_warm_start = flag(self.qp_warm_start, "qp_warm_start must be 0 or 1")?;
+        s.qp_active_set_guess = flag(
+            self.qp_active_set_guess,
+            "qp_active_set_guess must be 0 or 1",
+        )?;
+        r.qp_warm_start = s.qp_warm_start;
+        r.qp_active_set_guess = s.qp_active_set_guess;
+        Ok((s, r))
     }
 }
 
@@ -218,10 +233,10 @@ impl From<&SolverConfig> for OcConfig {
                 QpBackend::Riccati => 0,
                 QpBackend::Clarabel => 1,
             },
-            qp_max_iter: u32::try_from(c.qp_max_iter).unwrap_or(u32::MAX),
+            qp_max_iter: u32::try_from(c.qp_max_iter()).unwrap_or(u32::MAX),
             dt: c.dt,
-            qp_tol: c.qp_tol.into(),
-            sqp: (&c.sqp).into(),
+            qp_tol: c.qp_tol().into(),
+            sqp: OcSettings::from_settings(&c.sqp, &c.rti),
         }
     }
 }
@@ -229,19 +244,18 @@ impl From<&SolverConfig> for OcConfig {
 impl OcConfig {
     /// The Rust configuration, or what is wrong with an enum or flag value.
     pub fn to_config(&self) -> Result<SolverConfig, &'static str> {
-        Ok(SolverConfig {
-            horizon: self.horizon as usize,
-            dt: self.dt,
-            substeps: (self.substeps > 0).then_some(self.substeps as usize),
-            qp: match self.qp {
-                0 => QpBackend::Riccati,
-                1 => QpBackend::Clarabel,
-                _ => return Err("unknown QP back end code (expected 0 riccati, 1 clarabel)"),
-            },
-            qp_tol: self.qp_tol.into(),
-            qp_max_iter: self.qp_max_iter as usize,
-            sqp: self.sqp.to_settings()?,
-        })
+        let qp = match self.qp {
+            0 => QpBackend::Riccati,
+            1 => QpBackend::Clarabel,
+            _ => return Err("unknown QP back end code (expected 0 riccati, 1 clarabel)"),
+        };
+        let mut c = SolverConfig::new(self.horizon as usize, self.dt)
+            .with_qp(qp)
+            .with_qp_tol(self.qp_tol.into())
+            .with_qp_max_iter(self.qp_max_iter as usize);
+        c.substeps = (self.substeps > 0).then_some(self.substeps as usize);
+        (c.sqp, c.rti) = self.sqp.to_settings(&c.sqp, &c.rti)?;
+        Ok(c)
     }
 }
 

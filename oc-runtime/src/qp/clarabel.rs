@@ -16,10 +16,11 @@ use clarabel::solver::{
     ZeroConeT,
 };
 
-use super::{KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{KktResiduals, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// Options of [`ClarabelQpSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct ClarabelQpSettings {
     /// Tolerances: clarabel's primal and dual feasibility tests take the smallest of
     /// stationarity, dynamics and bounds, its absolute and relative gap tests complementarity.
@@ -251,10 +252,12 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
         Ok(QpInfo {
             status,
             iterations: cs.iterations,
-            res_stat: fin(cs.r_dual),
-            res_eq: cs.res_eq,
-            res_ineq: cs.res_ineq,
-            res_comp: cs.res_comp,
+            kkt: KktResiduals {
+                stat: fin(cs.r_dual),
+                eq: cs.res_eq,
+                ineq: cs.res_ineq,
+                comp: cs.res_comp,
+            },
             objective: qp.objective(sol),
             active_set_guess: false,
         })

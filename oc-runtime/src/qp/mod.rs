@@ -48,7 +48,7 @@ mod problem;
 pub mod riccati;
 
 pub use self::clarabel::{ClarabelQpSettings, ClarabelQpSolver};
-pub use crate::kkt::KktTolerances;
+pub use crate::kkt::{KktResiduals, KktTolerances};
 pub use problem::{OcpQp, QpSolution, QpStage, QpTerminal};
 pub use riccati::{ReducedHessianCheck, RiccatiSettings, RiccatiSolver};
 
@@ -56,6 +56,8 @@ use std::str::FromStr;
 
 /// How a QP solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum QpStatus {
     /// All residuals are below the tolerances.
     Solved,
@@ -72,23 +74,19 @@ pub enum QpStatus {
 
 /// Statistics of one QP solve.
 #[derive(Debug, Clone, Copy)]
+#[non_exhaustive]
 pub struct QpInfo {
     /// How the solve ended.
     pub status: QpStatus,
     /// Interior-point iterations taken.
     pub iterations: usize,
-    /// Infinity norm of the stationarity residual (gradient of the Lagrangian).
-    pub res_stat: f64,
-    /// Infinity norm of the dynamics (and initial state) residual.
-    pub res_eq: f64,
-    /// Infinity norm of the bound violation.
-    pub res_ineq: f64,
-    /// Largest complementarity product `lam_i · slack_i`.
-    pub res_comp: f64,
+    /// The QP's KKT residuals at the returned solution (∞-norms: stationarity, dynamics and
+    /// initial state, bound violation, largest complementarity product).
+    pub kkt: KktResiduals,
     /// Objective value at the returned solution.
     pub objective: f64,
-    /// Whether the solution came from the active set of the warm start (one Riccati solve,
-    /// `iterations == 1`; see [`RiccatiSettings::active_set_guess`]).
+    /// Whether the solution came from the active set of the warm start (see
+    /// [`RiccatiSettings::active_set_guess`]).
     pub active_set_guess: bool,
 }
 
@@ -191,6 +189,7 @@ pub trait QpSolver<const NX: usize, const NU: usize>: Send {
 
 /// The choice of QP back end (a configuration option).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum QpBackend {
     /// [`RiccatiSolver`]: structure-exploiting interior point, allocation free.
     #[default]
@@ -232,26 +231,16 @@ pub enum AnyQpSolver<const NX: usize, const NU: usize> {
 }
 
 impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
-    /// A solver of `backend` for horizon `n`, with the tolerances `tol` and at most `max_iter`
-    /// iterations (other settings at their defaults).
-    pub fn new(backend: QpBackend, n: usize, tol: KktTolerances, max_iter: usize) -> Self {
+    /// A solver of `backend` for horizon `n` with that back end's settings.
+    pub fn new(
+        backend: QpBackend,
+        n: usize,
+        riccati: RiccatiSettings,
+        clarabel: ClarabelQpSettings,
+    ) -> Self {
         match backend {
-            QpBackend::Riccati => Self::Riccati(RiccatiSolver::new(
-                n,
-                RiccatiSettings {
-                    tol,
-                    max_iter,
-                    ..RiccatiSettings::default()
-                },
-            )),
-            QpBackend::Clarabel => Self::Clarabel(ClarabelQpSolver::new(
-                n,
-                ClarabelQpSettings {
-                    tol,
-                    max_iter,
-                    verbose: false,
-                },
-            )),
+            QpBackend::Riccati => Self::Riccati(RiccatiSolver::new(n, riccati)),
+            QpBackend::Clarabel => Self::Clarabel(ClarabelQpSolver::new(n, clarabel)),
         }
     }
 

@@ -8,42 +8,50 @@
 //!      x_0 = x̂_0,  u_lb,k ≤ u_k ≤ u_ub,k,  x_lb,k ≤ x_k ≤ x_ub,k (k ≥ 1)
 //! ```
 //!
-//! Each SQP iteration linearises every interval (RK4 map and exact Jacobians by dual numbers,
-//! `linearise`), builds the stage-wise QP with the Gauss–Newton Hessian `dt·J'WJ` or the exact
-//! Hessian of the Lagrangian ([`Hessian`]), convexifies the exact one where the Riccati
-//! recursion finds it indefinite (`regularise`), solves the QP with the configured back end
-//! ([`crate::qp`]), and takes a step: full in RTI; in the SQP after a filter line search with a
-//! second-order correction and, where it fails, a restoration by the rollout of the controls
-//! (`globalisation`, `solve`). It stops on scaled KKT residuals (`termination`). The
-//! algorithm, its settings and statuses, and the measurements behind its choices are in
-//! `docs/solver.md`. The real-time iteration splits one iteration into [`Solver::prepare`]
-//! (linearise and build the QP at the current guess) and [`Solver::feedback`] (embed the measured
-//! state, solve the QP, step), as in acados.
+//! The parts, one concept per module:
 //!
-//! [`Solver`] owns all memory, sized at construction; solve, prepare, feedback, shift and the
-//! setters do not allocate.
+//! - `core`: what both drivers share — the OCP data (`ocp`), the iterate and its multipliers,
+//!   the QP built at the iterate (`linearise`: RK4 map and exact Jacobians by dual numbers, the
+//!   Gauss–Newton or exact Hessian) and its back end ([`crate::qp`]), the KKT residuals
+//!   (`termination`);
+//! - `full`: the full SQP driver ([`Solver::solve`], as acados' `ocp_nlp_sqp`) and its
+//!   policies: the Hessian, the convexification (`regularise`, the inertia correction), the
+//!   globalisation (filter line search with a second-order correction), the recovery (step back,
+//!   restoration by rollout);
+//! - `rti`: the real-time iteration ([`Solver::prepare`] without the measurement,
+//!   [`Solver::feedback`] with it, as acados' `ocp_nlp_sqp_rti`);
+//! - `settings`, `statistics`: what a user sets and reads.
+//!
+//! The algorithm, its settings and statuses are in `docs/solver.md`. [`Solver`] owns all memory,
+//! sized at construction; solve, prepare, feedback, shift and the setters do not allocate.
 
-pub(crate) mod globalisation;
+mod core;
+mod full;
 mod linearise;
 mod ocp;
 pub(crate) mod regularise;
 mod rti;
 mod settings;
-mod solve;
 mod solver;
 mod statistics;
 pub(crate) mod termination;
+#[cfg(test)]
+mod test_problem;
 
 pub use crate::kkt::{KktResiduals, KktTolerances};
 pub use ocp::Ocp;
-pub use settings::{Hessian, SolverConfig, SqpSettings, AUTO_CONTRACTION, QP_TOL_FRACTION};
+pub use settings::{
+    ConvexFallbackSettings, Convexification, FilterSettings, Globalisation, Hessian,
+    HessianSettings, InertiaSettings, RecoverySettings, RtiSettings, SolverConfig, SqpSettings,
+};
 pub use solver::Solver;
-pub use statistics::{SolveStats, SqpStatus};
+pub use statistics::{QpRejection, SolveStats, SqpStatus};
 
 use crate::qp::QpError;
 
 /// Rejected input. The solver's state is unchanged when a call returns one of these.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SqpError {
     /// NaN or infinity where a finite number is needed (bounds may be ±inf, never NaN).
     #[error("{what} at stage {stage} is not finite")]

@@ -26,8 +26,8 @@
 //! only on the directions the active bounds leave free. A shift of the whole Hessian large
 //! enough to hide that curvature would slow the SQP to a crawl exactly on the saturated problems.
 //! So the correction first shifts only the diagonal of `R_k` at the inputs that sit at one of
-//! their bounds at the linearisation point (within [`ACTIVE_TOL`] of the bound's width) and are
-//! held there by a positive multiplier of that bound (see [`HELD_TOL`]): while
+//! their bounds at the linearisation point (within [`InertiaSettings::active_tol`] of the bound's
+//! width) and are held there by a multiplier above [`InertiaSettings::held_multiplier`]: while
 //! such an input stays at its bound its step is 0 and the shift does not change the QP's
 //! solution; if it leaves the bound, its step is damped. Only if that does not make the QP
 //! convex is the whole Hessian shifted — by the RTI preparation, which has one QP per sample.
@@ -50,32 +50,12 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use super::settings::InertiaSettings;
 use crate::qp::{Convexity, OcpQp, QpSolution, ReducedHessianCheck};
 
-/// First shift, relative to the Hessian's size.
-const DELTA_FIRST: f64 = 1e-8;
-/// Smallest shift.
-const DELTA_MIN: f64 = 1e-12;
-/// Largest shift tried before the Hessian is given up on (relative).
-pub(crate) const DELTA_MAX: f64 = 1e6;
-/// Room for phase 1's grid of shifts: 0 and `DELTA_FIRST · 100^j` below `DELTA_MAX` (seven,
-/// or eight when the rounding of the products leaves the last just below `DELTA_MAX`).
-const PHASE1_GRID: usize = 9;
-/// Where phase 1's search starts in its grid: `1e-4` (relative). Of the 707 successful searches
-/// on the first 100 cold problems of `oc bench robustness` (2026-12-22), 17 ended at 1e-6, 408 at
-/// 1e-4, 260 at 1e-2 and 17 at 1 or more: from here it takes 2 tests for most of them, against 3–4
-/// upwards from `1e-8`. The smallest shift that works is the same either way.
-const PHASE1_START: usize = 3;
-/// An input within `ACTIVE_TOL · max(1, ub − lb)` of a bound counts as at the bound.
-pub(crate) const ACTIVE_TOL: f64 = 1e-6;
-/// ... and as held there when the bound's multiplier exceeds this (an interior-point QP leaves
-/// about `μ/s` ≈ 1e-12 on a bound that is not active). Without the multiplier's test, an input
-/// 7e-6 from its bound whose gradient pointed inwards (multiplier 0) took the shift of 390 on its
-/// negative curvature and moved 1.4e-6 per iteration: 50 iterations at stationarity 1.5e-4.
-/// Measured on 10 000 random problems (`oc bench robustness --count 10000 --qp riccati --hessian
-/// auto --max-time 1000`, edit profile), converged cold / warm: 99.82 / 99.81 % → 99.93 / 99.87 %
-/// (0 and 1e-8 gave the same on the first 2000).
-const HELD_TOL: f64 = 1e-8;
+/// Room for the grid of shifts at the held inputs: 0 and `first_shift · 100^j` below
+/// `max_shift` (eight with the defaults).
+const HELD_GRID: usize = 32;
 
 /// The inertia correction's state: its workspace and the last shift.
 #[derive(Debug, Clone)]
@@ -105,15 +85,17 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
     }
 
     /// Makes the reduced Hessian of `qp` positive definite, shifting it only if needed: first at
-    /// the inputs held at their bounds by the multipliers `mult`, then the whole Hessian by at
-    /// most `max_global` (relative to its size). Returns the absolute shift applied (0 if none),
-    /// or `None` (and the Hessian as it was) if no allowed shift made it positive definite.
+    /// the inputs held at their bounds by the multipliers `mult` (which `pins` selects), then,
+    /// with `whole`, the whole Hessian by at most `settings.max_shift` (relative to its size).
+    /// Returns the absolute shift applied (0 if none), or `None` (and the Hessian as it was) if
+    /// no allowed shift made it positive definite.
     pub fn apply(
         &mut self,
         qp: &mut OcpQp<NX, NU>,
         mult: &QpSolution<NX, NU>,
         convexity: Convexity,
-        max_global: f64,
+        settings: &InertiaSettings,
+        whole: bool,
         pins: Pins,
     ) -> Option<f64> {
         // The shifts change only diagonals of `Q_k` and `R_k`: after the first test the check
@@ -140,6 +122,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                     mult.lam_u_lb[k][i],
                     mult.lam_u_ub[k][i],
                     pins,
+                    settings,
                 );
                 any_held |= *held_i;
             }
@@ -149,17 +132,18 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             // term, so whether the reduced Hessian is positive definite is monotone in it: the
             // largest shift is tested first (if it fails, so do the smaller ones and no shift at
             // all, as at every Gauss–Newton fallback), then the smallest of the grid `0,
-            // δ_first·100^j` that works is found from `PHASE1_START` (see there). The shifts are
-            // set from the saved diagonal, which is restored exactly.
+            // δ_first·100^j` that works is found from `held_search_start`. The shifts are set
+            // from the saved diagonal, which is restored exactly.
             for (d, st) in self.r_diag.iter_mut().zip(&qp.stages) {
                 *d = st.r.diagonal();
             }
-            set_pinned(qp, DELTA_MAX * scale, &self.r_diag, &self.pins);
+            let max = settings.max_shift * scale;
+            set_pinned(qp, max, &self.r_diag, &self.pins);
             if convex(qp) {
-                let mut grid = [0.0; PHASE1_GRID];
+                let mut grid = [0.0; HELD_GRID];
                 let mut len = 1;
-                let mut delta = DELTA_FIRST * scale;
-                while delta < DELTA_MAX * scale && len < PHASE1_GRID {
+                let mut delta = settings.first_shift * scale;
+                while delta < max && len < HELD_GRID {
                     grid[len] = delta;
                     len += 1;
                     delta *= 100.0;
@@ -168,7 +152,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                     set_pinned(qp, grid[j], &self.r_diag, &self.pins);
                     convex(qp)
                 };
-                let mut j = PHASE1_START.min(len - 1);
+                let mut j = settings.held_search_start.min(len - 1);
                 let found = if works(j, qp) {
                     while j > 0 && works(j - 1, qp) {
                         j -= 1;
@@ -181,7 +165,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                     }
                     (j < len).then_some(j)
                 };
-                let delta = found.map_or(DELTA_MAX * scale, |j| grid[j]);
+                let delta = found.map_or(max, |j| grid[j]);
                 set_pinned(qp, delta, &self.r_diag, &self.pins);
                 if delta == 0.0 {
                     self.last = 0.0;
@@ -193,14 +177,14 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             self.last = 0.0;
             return Some(0.0);
         }
-        if max_global <= 0.0 {
+        if !whole {
             return None;
         }
-        // Phase 2: the whole Hessian, up to `max_global` (relative).
+        // Phase 2: the whole Hessian, up to `max_shift` (relative).
         let mut delta = if self.last > 0.0 {
-            (self.last / 3.0).max(DELTA_MIN * scale)
+            (self.last / 3.0).max(settings.min_shift * scale)
         } else {
-            DELTA_FIRST * scale
+            settings.first_shift * scale
         };
         let growth = if self.last > 0.0 { 8.0 } else { 100.0 };
         let mut applied = 0.0;
@@ -212,7 +196,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                 return Some(delta);
             }
             delta *= growth;
-            if delta > max_global.min(DELTA_MAX) * scale {
+            if delta > settings.max_shift * scale {
                 shift(qp, -applied);
                 return None;
             }
@@ -260,17 +244,19 @@ fn hessian_scale<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> f64 {
 }
 
 /// Whether an input with shifted bounds `lb = lower − u`, `ub = upper − u` is to be shifted by
-/// phase 1 under `pins`: held by a bound's multiplier above [`HELD_TOL`], and for
-/// [`Pins::AtBound`] also at that bound. An input at its bound
-/// whose multiplier is zero is pushed off it by the gradient, and its curvature decides the step:
-/// shifting it only damped that step (the stalls [`HELD_TOL`] describes).
-fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64, pins: Pins) -> bool {
+/// phase 1 under `pins`: held by a bound's multiplier above `held_multiplier`, and for
+/// [`Pins::AtBound`] also at that bound (within `active_tol` of its width). An input at its
+/// bound whose multiplier is zero is pushed off it by the gradient, and its curvature decides
+/// the step: shifting it would only damp that step (an input 7e-6 from its bound with a zero
+/// multiplier, shifted, moved 1.4e-6 per iteration for 50 iterations).
+fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64, pins: Pins, s: &InertiaSettings) -> bool {
+    let tol_lam = s.held_multiplier;
     match pins {
         Pins::AtBound => {
-            let tol = ACTIVE_TOL * (ub - lb).clamp(1.0, 1e300);
-            (lb >= -tol && lam_lb > HELD_TOL) || (ub <= tol && lam_ub > HELD_TOL)
+            let tol = s.active_tol * (ub - lb).clamp(1.0, 1e300);
+            (lb >= -tol && lam_lb > tol_lam) || (ub <= tol && lam_ub > tol_lam)
         }
-        Pins::Held => lam_lb > HELD_TOL || lam_ub > HELD_TOL,
+        Pins::Held => lam_lb > tol_lam || lam_ub > tol_lam,
     }
 }
 
@@ -283,7 +269,8 @@ pub(crate) enum Pins {
     /// a step the line search cut, an input the QP sent to its bound lies short of it, and its
     /// curvature decides the convexity test although the next QP will likely hold it again.
     /// The full SQP tries this only in a run of non-convex iterations
-    /// (`sqp::solve::HELD_PINS_AFTER`): the shift damps such an input's way to the bound.
+    /// ([`super::ConvexFallbackSettings::held_pins_after`]): the shift damps such an input's way
+    /// to the bound.
     Held,
 }
 
@@ -322,6 +309,20 @@ fn shift<const NX: usize, const NU: usize>(qp: &mut OcpQp<NX, NU>, d: f64) {
 mod tests {
     use super::*;
 
+    const S: InertiaSettings = InertiaSettings {
+        first_shift: 1e-8,
+        min_shift: 1e-12,
+        max_shift: 1e6,
+        held_search_start: 3,
+        active_tol: 1e-6,
+        held_multiplier: 1e-8,
+    };
+
+    #[test]
+    fn the_test_settings_are_the_defaults() {
+        assert_eq!(S, InertiaSettings::default());
+    }
+
     /// One stage, one state, one input at its lower bound (`u_lb = 0` in the shifted bounds)
     /// with negative curvature `R = −1`, and `Q = Q_N = 1`, `A = 1`, `B = 0`: the reduced
     /// Hessian is `R`, so only a shift of the input makes it positive definite.
@@ -346,12 +347,12 @@ mod tests {
         mult.lam_u_lb[0][0] = 0.5;
         let mut ic = InertiaCorrection::<1, 1>::new(1);
         assert_eq!(
-            ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound),
+            ic.apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::AtBound),
             None
         );
         assert_eq!(qp.stages[0].r[(0, 0)], -1.0, "left as it was");
         let delta = ic
-            .apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::Held)
+            .apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::Held)
             .expect("the shift at the held input makes it convex");
         assert!((delta - 2.0).abs() < 1e-12, "{delta}");
         // Without a multiplier it is not held under either rule.
@@ -359,7 +360,7 @@ mod tests {
         qp.stages[0].u_lb[0] = -0.5;
         let free = QpSolution::<1, 1>::new(1);
         assert_eq!(
-            ic.apply(&mut qp, &free, Convexity::Reduced, 0.0, Pins::Held),
+            ic.apply(&mut qp, &free, Convexity::Reduced, &S, false, Pins::Held),
             None
         );
     }
@@ -371,7 +372,7 @@ mod tests {
         mult.lam_u_lb[0][0] = 0.5;
         let mut ic = InertiaCorrection::<1, 1>::new(1);
         let delta = ic
-            .apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound)
+            .apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::AtBound)
             .expect("the shift at the held input makes it convex");
         // The smallest of δ = 1e-8 · 100^j (relative to 1 + max |diag| = 2) above 1: 2e-8 · 1e8.
         assert!((delta - 2.0).abs() < 1e-12, "{delta}");
@@ -400,7 +401,7 @@ mod tests {
             mult.lam_u_lb[0][0] = 0.5;
             let mut ic = InertiaCorrection::<1, 1>::new(1);
             let delta = ic
-                .apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound)
+                .apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::AtBound)
                 .expect("a shift at the held input makes it convex");
             assert!(
                 (delta - expected).abs() <= 1e-12 * expected,
@@ -417,7 +418,7 @@ mod tests {
         let mult = QpSolution::<1, 1>::new(1);
         let mut ic = InertiaCorrection::<1, 1>::new(1);
         assert_eq!(
-            ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound),
+            ic.apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::AtBound),
             None
         );
         assert_eq!(
@@ -431,7 +432,7 @@ mod tests {
         let mut mult = QpSolution::<1, 1>::new(1);
         mult.lam_u_lb[0][0] = 0.5;
         assert_eq!(
-            ic.apply(&mut qp, &mult, Convexity::Reduced, 0.0, Pins::AtBound),
+            ic.apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::AtBound),
             None
         );
     }

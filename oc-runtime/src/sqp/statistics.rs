@@ -1,7 +1,7 @@
 //! What every call reports.
 
 use crate::kkt::KktResiduals;
-use crate::qp::QpStatus;
+use crate::qp::{QpError, QpStatus};
 
 /// Outcome of a solve / feedback.
 ///
@@ -10,7 +10,10 @@ use crate::qp::QpStatus;
 /// last accepted iterate kept (never a rejected trial point).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum SqpStatus {
+    /// Nothing has been solved yet (the statistics of a new solver).
+    Unsolved,
     /// Every scaled KKT residual is finite and below [`super::SqpSettings::tol`].
     Converged,
     /// The iteration limit was reached with every scaled KKT residual below
@@ -26,11 +29,43 @@ pub enum SqpStatus {
     /// The QP back end did not solve the subproblem (including its own iteration limit); the
     /// iterate is unchanged by that iteration.
     QpFailure(QpStatus),
+    /// The QP back end refused the subproblem before solving it (for clarabel: its setup
+    /// failed); the iterate is unchanged.
+    QpRejected(QpRejection),
+    /// The exact Hessian of the RTI preparation is not convex within the inertia correction's
+    /// largest shift ([`super::InertiaSettings::max_shift`]); no step was taken.
+    HessianNotConvex,
     /// No step length gave sufficient progress; the step was not taken.
     LineSearchFailed,
     /// A model evaluation, a residual or an iterate was not finite; the last finite iterate is
     /// kept.
     NonFiniteIterate,
+}
+
+/// Why a QP back end refused a subproblem ([`SqpStatus::QpRejected`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum QpRejection {
+    /// Bounds with a lower bound above the upper one.
+    InvalidBounds,
+    /// The data or the warm start has another horizon than the back end.
+    HorizonMismatch,
+    /// The back end's own setup failed (clarabel).
+    Backend,
+}
+
+impl SqpStatus {
+    /// The status for a QP back end's error: non-finite data comes from a non-finite model
+    /// evaluation at the iterate.
+    pub(crate) fn from_qp_error(e: &QpError) -> Self {
+        match e {
+            QpError::NonFinite { .. } => SqpStatus::NonFiniteIterate,
+            QpError::InvalidBounds { .. } => SqpStatus::QpRejected(QpRejection::InvalidBounds),
+            QpError::HorizonMismatch { .. } => SqpStatus::QpRejected(QpRejection::HorizonMismatch),
+            QpError::Backend(_) => SqpStatus::QpRejected(QpRejection::Backend),
+        }
+    }
 }
 
 impl SqpStatus {
@@ -45,12 +80,15 @@ impl SqpStatus {
     /// The status as its snake-case name (`"converged"`, `"qp_failure"`, …), as in JSON.
     pub fn name(self) -> &'static str {
         match self {
+            SqpStatus::Unsolved => "unsolved",
             SqpStatus::Converged => "converged",
             SqpStatus::Acceptable => "acceptable",
             SqpStatus::RtiStep => "rti_step",
             SqpStatus::MaxIterations => "max_iterations",
             SqpStatus::TimeLimit => "time_limit",
             SqpStatus::QpFailure(_) => "qp_failure",
+            SqpStatus::QpRejected(_) => "qp_rejected",
+            SqpStatus::HessianNotConvex => "hessian_not_convex",
             SqpStatus::LineSearchFailed => "line_search_failed",
             SqpStatus::NonFiniteIterate => "non_finite_iterate",
         }
@@ -60,14 +98,27 @@ impl SqpStatus {
 impl std::fmt::Display for SqpStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            SqpStatus::QpFailure(q) => write!(f, "qp_failure ({q:?})"),
+            SqpStatus::QpFailure(q) => write!(f, "qp_failure ({})", qp_status_name(*q)),
+            SqpStatus::QpRejected(r) => write!(f, "qp_rejected ({r:?})"),
             s => f.write_str(s.name()),
         }
     }
 }
 
+/// The snake-case name of a QP status, as in JSON.
+fn qp_status_name(s: QpStatus) -> &'static str {
+    match s {
+        QpStatus::Solved => "solved",
+        QpStatus::MaxIterations => "max_iterations",
+        QpStatus::PrimalInfeasible => "primal_infeasible",
+        QpStatus::DualInfeasible => "dual_infeasible",
+        QpStatus::NumericalFailure => "numerical_failure",
+    }
+}
+
 /// Statistics of one call.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[non_exhaustive]
 pub struct SolveStats {
     /// Outcome.
     pub status: SqpStatus,
@@ -111,10 +162,11 @@ pub struct SolveStats {
     pub time_total: f64,
 }
 
-impl SolveStats {
-    pub(crate) fn new() -> Self {
+impl Default for SolveStats {
+    /// The statistics before any call: [`SqpStatus::Unsolved`], everything zero.
+    fn default() -> Self {
         SolveStats {
-            status: SqpStatus::MaxIterations,
+            status: SqpStatus::Unsolved,
             iterations: 0,
             qp_iterations: 0,
             qp_active_set_hits: 0,

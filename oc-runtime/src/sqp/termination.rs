@@ -23,6 +23,8 @@
 //! on absolute residuals. The dynamics residual and the bound violation stay absolute (state and
 //! input units). Every reduction propagates NaN: a non-finite residual never passes a test.
 
+use std::time::Instant;
+
 use nalgebra::SVector;
 
 use crate::kkt::KktResiduals;
@@ -149,6 +151,51 @@ pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
         comp: res.comp / s_c,
     };
     Residuals { raw: res, scaled }
+}
+
+/// The wall-clock budget of one solve. An iteration is started only if one more of the length
+/// of the longest so far fits (a QP solve cannot be interrupted), so a solve ends before its
+/// budget unless one iteration takes longer than all before it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Clock {
+    start: Instant,
+    max_time: f64,
+    longest: f64,
+    iteration_start: f64,
+}
+
+impl Clock {
+    /// Starts the clock of a solve with budget `max_time` (s; infinite for none).
+    pub fn start(max_time: f64) -> Self {
+        let start = Instant::now();
+        Self {
+            start,
+            max_time,
+            longest: 0.0,
+            iteration_start: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Seconds since the start.
+    pub fn elapsed(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    /// At the start of an iteration (`first`: the solve's first): whether one as long as the
+    /// longest so far still fits in the budget.
+    pub fn next_iteration_fits(&mut self, first: bool) -> bool {
+        let now = self.elapsed();
+        if !first {
+            self.longest = self.longest.max(now - self.iteration_start);
+        }
+        self.iteration_start = now;
+        !(self.max_time.is_finite() && self.elapsed() + self.longest >= self.max_time)
+    }
+
+    /// Whether the budget has run out.
+    pub fn expired(&self) -> bool {
+        self.max_time.is_finite() && self.elapsed() >= self.max_time
+    }
 }
 
 #[cfg(test)]

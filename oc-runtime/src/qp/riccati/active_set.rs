@@ -1,12 +1,13 @@
 //! The active-set guess of the Riccati back end (see the module docs of [`super`]): the input
 //! bounds active in the warm start held as equalities, one Riccati factorisation and solve,
-//! and up to [`GUESS_ROUNDS`] − 1 primal–dual active-set corrections, accepted only if the
-//! point meets every KKT condition to the absolute tolerances.
+//! and up to [`RiccatiSettings::guess_rounds`](super::RiccatiSettings::guess_rounds) − 1
+//! primal–dual active-set corrections, accepted only if the point meets every KKT condition to
+//! the absolute tolerances.
 
 use super::factor::{self, FixedInputs};
 use super::kernels;
 use super::variables::BoxVars;
-use super::{info, RiccatiSolver, ACTIVE_MULTIPLIER, GUESS_ROUNDS};
+use super::{info, RiccatiSolver};
 use crate::qp::{OcpQp, QpInfo, QpSolution, QpStatus};
 
 impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
@@ -14,7 +15,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// positive multiplier); `false` if the guess holds a state bound (not tried).
     pub(super) fn guess_active_set(&mut self, sol: &QpSolution<NX, NU>) -> bool {
         let n = self.n;
-        let active = |l: f64| l > ACTIVE_MULTIPLIER;
+        let threshold = self.settings.active_multiplier;
+        let active = |l: f64| l > threshold;
         for k in 1..=n {
             if self.bx[k].active
                 && (sol.lam_x_lb[k].iter().any(|&l| active(l))
@@ -38,7 +40,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     }
 
     /// The active set of the warm start in `sol`, held as equalities and corrected by up to
-    /// [`GUESS_ROUNDS`] − 1 primal–dual active-set updates. Returns the solution's statistics
+    /// [`RiccatiSettings::guess_rounds`](super::RiccatiSettings::guess_rounds) − 1 primal–dual active-set updates. Returns the solution's statistics
     /// if a round satisfies the KKT conditions, else `None` with `sol` untouched.
     pub(super) fn solve_on_guessed_active_set(
         &mut self,
@@ -77,7 +79,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.write_solution(sol);
                 return Some(info(QpStatus::Solved, rounds, &nr, qp.objective(sol), true));
             }
-            if rounds == GUESS_ROUNDS {
+            if rounds == self.settings.guess_rounds {
                 return None;
             }
             let changed = self.update_active_set()?;
@@ -104,7 +106,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             &self.data,
             &self.rhs,
             self.settings.reg,
-            factor::REG_MAX_REL,
+            self.settings.max_reg,
             Some(&self.fixed),
             &mut self.fac,
             changed,

@@ -183,10 +183,6 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
     }
 }
 
-/// Largest regularisation the interior-point method tries before giving up, relative to the
-/// matrix scale.
-pub(crate) const REG_MAX_REL: f64 = 1e-4;
-
 /// Backward Riccati factorisation. `reg` is added to the diagonal of every `R + B'PB`; if a
 /// Cholesky factorisation still fails, the regularisation is raised (×100 per retry, at most
 /// five retries) up to `reg_max_rel · (1 + max diag)`. With `fixed`, the inputs it marks are
@@ -397,17 +393,7 @@ mod tests {
         setup(&qp, &mut data);
         let rhs = vec![NewtonStage::zeros(); n + 1];
         let factorise = |fixed: &[FixedInputs<2>], fac: &mut [StageFactor<3, 2>], changed| {
-            factorize(
-                &qp,
-                &data,
-                &rhs,
-                1e-10,
-                REG_MAX_REL,
-                Some(fixed),
-                fac,
-                changed,
-            )
-            .expect("convex")
+            factorize(&qp, &data, &rhs, 1e-10, 1e-4, Some(fixed), fac, changed).expect("convex")
         };
         let mut fixed = vec![FixedInputs::none(); n];
         fixed[1].fix(0, 0.5);

@@ -39,14 +39,19 @@ pub use self::inertia::ReducedHessianCheck;
 use self::residuals::{DataScale, ResNorms, StageRes};
 use self::variables::{BoxData, StageVars};
 
-use super::{Convexity, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{
+    Convexity, KktResiduals, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus,
+};
 
-/// Options of [`RiccatiSolver`].
+/// Options of [`RiccatiSolver`]. The defaults of the interior-point parameters are what the
+/// random QPs of `oc-runtime/tests/` and the BlueROV2 problems were measured with
+/// (docs/solver.md, "The Riccati back end").
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct RiccatiSettings {
     /// Tolerances on the infinity norms of stationarity, the dynamics residual and the bound
     /// residual, and on the largest complementarity product `λ_i s_i` (absolute first, then
-    /// relative to the data, see `ResNorms::meet`).
+    /// relative to the data once the iterates stagnate).
     pub tol: KktTolerances,
     /// Maximum number of interior-point iterations.
     pub max_iter: usize,
@@ -54,26 +59,49 @@ pub struct RiccatiSettings {
     /// instead of a cold start. With [`RiccatiSettings::active_set_guess`] the guess is used for
     /// the active set instead, and if that does not hold the interior point starts cold.
     pub warm_start: bool,
-    /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB` (in the
-    /// interior-point iterations at least `NEWTON_PROX` = 1e-6); it is raised automatically
-    /// (up to `1e-4` relative) if a Cholesky factorisation fails.
-    pub reg: f64,
-    /// Try the active set of the guess in the solution first (see the module docs). The
-    /// guess holds an input bound whose multiplier exceeds [`ACTIVE_MULTIPLIER`]; a guess with
-    /// an active state bound is not tried.
+    /// Try the active set of the guess in the solution first (see the module docs); a guess
+    /// with an active state bound is not tried.
     pub active_set_guess: bool,
+    /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB` (in the
+    /// interior-point iterations at least [`RiccatiSettings::newton_prox`]); raised
+    /// automatically (up to [`RiccatiSettings::max_reg`]) if a Cholesky factorisation fails.
+    pub reg: f64,
+    /// Largest regularisation tried before a factorisation fails, relative to `1 + max |diag|`.
+    pub max_reg: f64,
+    /// Smallest regularisation of the interior-point Newton matrix (a proximal term, as OSQP's
+    /// `σ`): the residuals stay exact, but a Newton step along an input with near-zero curvature
+    /// stays bounded. Fitted on the BlueROV2 (Table II's input weights in newtons, 4.4e-6).
+    pub newton_prox: f64,
+    /// Fraction to the boundary `τ` of every step. In `(0, 1)`.
+    pub fraction_to_boundary: f64,
+    /// How far a warm start is pushed into the interior (slacks and multipliers at least this).
+    pub warm_push: f64,
+    /// The complementarity of a cold start relative to the size of the Hessian and gradient:
+    /// multipliers `μ_0 / s` make the barrier's curvature comparable to the QP's, so first
+    /// steps are not cut short in narrow boxes.
+    pub cold_mu: f64,
+    /// Smallest centring target `σμ`, relative to `tol.comp` (tiny slacks make the condensed
+    /// Hessian ill-conditioned).
+    pub mu_floor: f64,
+    /// A step shorter than this counts as stalled ...
+    pub stall_step: f64,
+    /// ... and this many stalled iterations in a row end the solve.
+    pub stall_iters: usize,
+    /// The relative tolerances end a solve once an iteration has not reduced the largest
+    /// absolute residual ratio below this fraction of its value two iterations before.
+    pub stagnation: f64,
+    /// Multipliers above this (relative to the gradients) while the primal residual is not met:
+    /// primal infeasible, if a Farkas certificate confirms it.
+    pub infeasible_multiplier: f64,
+    /// Primal iterates above this: unbounded (dual infeasible).
+    pub unbounded_iterate: f64,
+    /// A bound multiplier above this in the warm start puts the bound in the guessed active set.
+    pub active_multiplier: f64,
+    /// Equality-constrained solves the active-set guess may take (the guess and its primal–dual
+    /// corrections) before the interior-point method takes over; each costs one
+    /// factorisation. Fitted on the BlueROV2 (the full SQP's QPs from far starts).
+    pub guess_rounds: usize,
 }
-
-/// A bound multiplier above this in the warm start puts the bound in the guessed active set.
-pub const ACTIVE_MULTIPLIER: f64 = 1e-6;
-/// Equality-constrained solves the active-set guess may take (the guess and its primal–dual
-/// active-set corrections) before the interior-point method takes over. Each is one
-/// factorisation, against about 20 for an interior-point solve from a cold start. On the first
-/// 100 cold problems of `oc bench robustness` (`auto`, callgrind) the full SQP took 4.37 G
-/// instructions with 3 rounds, 3.74 G with 8, 3.68 G with 12, 3.68 G with 16 and 3.70 G with
-/// 24 (QP iterations per SQP iteration 8.5 → 5.3 on 2000 problems); the closed loop of `oc
-/// bench`, whose QPs keep their active set, is unchanged (2.7118 M instructions per step).
-pub const GUESS_ROUNDS: usize = 12;
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
@@ -81,43 +109,60 @@ impl Default for RiccatiSettings {
             tol: KktTolerances::uniform(1e-8),
             max_iter: 50,
             warm_start: false,
-            reg: 1e-12,
             active_set_guess: false,
+            reg: 1e-12,
+            max_reg: 1e-4,
+            newton_prox: 1e-6,
+            fraction_to_boundary: 0.995,
+            warm_push: 1e-2,
+            cold_mu: 1e2,
+            mu_floor: 0.1,
+            stall_step: 1e-8,
+            stall_iters: 3,
+            stagnation: 0.5,
+            infeasible_multiplier: 1e10,
+            unbounded_iterate: 1e12,
+            active_multiplier: 1e-6,
+            guess_rounds: 12,
         }
     }
 }
 
-/// Smallest regularisation of the interior-point method's Newton matrix (a proximal term, as
-/// OSQP's default `σ = 1e-6`). The residuals stay exact, so the solution does not change; what
-/// it prevents is a Newton step of ~100 along an input whose curvature is near zero (Table II's
-/// `R` in newtons is 4.4e-6 with `B'PB` as small), which on the lemniscate swung one input from
-/// bound to bound every iteration until the iteration limit (1 RTI QP of `mpc_eaob` in 1200;
-/// none with it, and the random box QPs and the SQP benchmarks unchanged).
-const NEWTON_PROX: f64 = 1e-6;
-/// Fraction to the boundary.
-const TAU: f64 = 0.995;
-/// How far a warm start is pushed into the interior (slacks and multipliers at least this).
-const WARM_PUSH: f64 = 1e-2;
-/// The complementarity `lam·s` of a cold start, relative to the size of the Hessian and
-/// gradient: multipliers `lam = mu0 / s` make the barrier's curvature `lam/s` comparable to the
-/// QP's own, so the first Newton steps stay inside narrow boxes instead of being cut to
-/// `α ~ width / step` (on the random badly scaled box QPs of `tests/qp_box_feasible.rs`,
-/// 10·scale needs a median of about 30 iterations, 1e2·scale 25, unit multipliers over 60;
-/// on well-scaled ones, 1e2·scale about 10).
-const COLD_MU: f64 = 1e2;
-/// Smallest centring target `σμ`, relative to `tol.comp`.
-const MU_FLOOR: f64 = 0.1;
-/// Step length below which an iteration counts as stalled.
-const STALL_STEP: f64 = 1e-8;
-/// Relative tolerances end a solve once an iteration has not reduced the largest absolute
-/// residual ratio below this fraction of its value two iterations before.
-const STAGNATION: f64 = 0.5;
-/// Stalled iterations in a row before giving up.
-const STALL_ITERS: usize = 3;
-/// Multipliers above this while the primal residual is not converged: primal infeasible.
-const LAM_INFEASIBLE: f64 = 1e10;
-/// Primal iterates above this: unbounded (dual infeasible).
-const Z_UNBOUNDED: f64 = 1e12;
+impl RiccatiSettings {
+    /// Rejects settings that cannot work; the message names the setting.
+    pub fn validate(&self) -> Result<(), &'static str> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if !self.tol.is_valid() {
+            return Err("the Riccati tolerances must be finite and positive");
+        }
+        if self.max_iter == 0 {
+            return Err("the Riccati iteration limit must be at least 1");
+        }
+        if !(non_negative(self.reg) && positive(self.max_reg) && non_negative(self.newton_prox)) {
+            return Err("reg, max_reg and newton_prox must be finite and non-negative");
+        }
+        if !(self.fraction_to_boundary > 0.0 && self.fraction_to_boundary < 1.0) {
+            return Err("fraction_to_boundary must lie in (0, 1)");
+        }
+        if !(positive(self.warm_push) && positive(self.cold_mu) && non_negative(self.mu_floor)) {
+            return Err("warm_push and cold_mu must be positive, mu_floor non-negative");
+        }
+        if !(non_negative(self.stall_step) && self.stall_iters >= 1) {
+            return Err("stall_step must be non-negative and stall_iters at least 1");
+        }
+        if !(self.stagnation > 0.0 && self.stagnation <= 1.0) {
+            return Err("stagnation must lie in (0, 1]");
+        }
+        if !(positive(self.infeasible_multiplier) && positive(self.unbounded_iterate)) {
+            return Err("infeasible_multiplier and unbounded_iterate must be positive");
+        }
+        if !(non_negative(self.active_multiplier) && self.guess_rounds >= 1) {
+            return Err("active_multiplier must be non-negative and guess_rounds at least 1");
+        }
+        Ok(())
+    }
+}
 
 /// The Riccati interior-point QP solver for horizon `N`, `NX` states and `NU` inputs.
 pub struct RiccatiSolver<const NX: usize, const NU: usize> {
@@ -280,7 +325,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     }
 
     /// The initial iterate: a cold start (the primal point zero moved into the boxes
-    /// ([`BoxData::centre`]), zero dual, slacks at least 1 and multipliers `COLD_MU`-scaled) or
+    /// ([`BoxData::centre`]), zero dual, slacks at least 1 and multipliers scaled by [`RiccatiSettings::cold_mu`]) or
     /// the guess in `sol`, pushed into the interior.
     fn initialise(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>, warm: bool) {
         let n = self.n;
@@ -288,7 +333,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             0.0
         } else {
             let scale = self.data_scale(qp);
-            COLD_MU * scale.hess.max(scale.grad).max(1.0)
+            self.settings.cold_mu * scale.hess.max(scale.grad).max(1.0)
         };
         let zx = nalgebra::SVector::<f64, NX>::zeros();
         let zu = nalgebra::SVector::<f64, NU>::zeros();
@@ -320,11 +365,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                     &self.bx[k],
                     &sol.lam_x_lb[k],
                     &sol.lam_x_ub[k],
-                    WARM_PUSH,
-                    WARM_PUSH,
+                    self.settings.warm_push,
+                    self.settings.warm_push,
                     0.0,
                 );
-                v.bu.init(&v.u, &self.bu[k], &ulb, &uub, WARM_PUSH, WARM_PUSH, 0.0);
+                let push = self.settings.warm_push;
+                v.bu.init(&v.u, &self.bu[k], &ulb, &uub, push, push, 0.0);
             } else {
                 v.bx.init(&v.x, &self.bx[k], &zx, &zx, 1.0, 1.0, mu0);
                 v.bu.init(&v.u, &self.bu[k], &zu, &zu, 1.0, 1.0, mu0);
@@ -493,14 +539,15 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let mut iterations = 0;
         let mut stalled = 0;
         let mut last_reg = 0.0_f64;
-        // The absolute residual ratios of the last two iterations (for `STAGNATION`).
+        // The absolute residual ratios of the last two iterations (for [`RiccatiSettings::stagnation`]).
         let mut ratios = [f64::INFINITY; 2];
         let (status, nr) = loop {
             let nr = self.residuals(qp, m);
             let ratio = nr.absolute_ratio(&self.settings.tol);
             // Absolute tolerances while they are reachable; the relative ones (`ResNorms::meet`)
             // once the iterates stop improving, or at the iteration limit.
-            let stagnant = ratio > STAGNATION * ratios[0] || iterations >= self.settings.max_iter;
+            let stagnant = ratio > self.settings.stagnation * ratios[0]
+                || iterations >= self.settings.max_iter;
             if ratio <= 1.0 || (stagnant && self.converged(qp, &nr)) {
                 break (QpStatus::Solved, nr);
             }
@@ -509,15 +556,16 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 break (QpStatus::NumericalFailure, nr);
             }
             if self.has_state_bounds()
-                && nr.lam_max > LAM_INFEASIBLE * self.data_scale(qp).grad.max(1.0)
+                && nr.lam_max
+                    > self.settings.infeasible_multiplier * self.data_scale(qp).grad.max(1.0)
                 && !self.primal_converged(qp, &nr)
             {
                 break (self.infeasible_or_failed(qp), nr);
             }
-            if nr.z_max > Z_UNBOUNDED {
+            if nr.z_max > self.settings.unbounded_iterate {
                 break (QpStatus::DualInfeasible, nr);
             }
-            if stalled >= STALL_ITERS {
+            if stalled >= self.settings.stall_iters {
                 let status = if self.primal_converged(qp, &nr) {
                     QpStatus::NumericalFailure
                 } else {
@@ -536,8 +584,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 qp,
                 &self.data,
                 &self.rhs,
-                self.settings.reg.max(NEWTON_PROX),
-                factor::REG_MAX_REL,
+                self.settings.reg.max(self.settings.newton_prox),
+                self.settings.max_reg,
                 None,
                 &mut self.fac,
                 factor::ALL,
@@ -566,14 +614,19 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 // Corrector.
                 // Do not drive complementarity far below its tolerance: tiny slacks make the
                 // condensed Hessian ill-conditioned and stall stationarity.
-                let sigma_mu = (sigma * nr.mu).max(MU_FLOOR * self.settings.tol.comp);
+                let sigma_mu = (sigma * nr.mu).max(self.settings.mu_floor * self.settings.tol.comp);
                 self.assemble(sigma_mu, true);
-                TAU * self.newton_step(qp, sigma_mu, true, 1.0 / TAU)
+                let tau = self.settings.fraction_to_boundary;
+                tau * self.newton_step(qp, sigma_mu, true, 1.0 / tau)
             };
             if !self.step_is_finite() || !alpha.is_finite() {
                 break (QpStatus::NumericalFailure, nr);
             }
-            stalled = if alpha < STALL_STEP { stalled + 1 } else { 0 };
+            stalled = if alpha < self.settings.stall_step {
+                stalled + 1
+            } else {
+                0
+            };
             for (k, (v, d)) in self.it.iter_mut().zip(&self.step).enumerate() {
                 if k > 0 {
                     v.x.axpy(alpha, &d.x, 1.0);
@@ -603,10 +656,12 @@ fn info(
     QpInfo {
         status,
         iterations,
-        res_stat: nr.stat,
-        res_eq: nr.eq,
-        res_ineq: nr.ineq,
-        res_comp: nr.comp_max,
+        kkt: KktResiduals {
+            stat: nr.stat,
+            eq: nr.eq,
+            ineq: nr.ineq,
+            comp: nr.comp_max,
+        },
         objective,
         active_set_guess,
     }

@@ -1,0 +1,286 @@
+//! What the full SQP and the RTI share: the OCP data, the iterate and its multipliers, the QP
+//! built at the iterate with its back end, and the linearisation memory. The drivers
+//! (`full/`, `rti.rs`) own only their own state and call these operations.
+
+use std::marker::PhantomData;
+use std::time::Instant;
+
+use nalgebra::SVector;
+
+use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
+use super::ocp::Ocp;
+use super::settings::{Hessian, SolverConfig};
+use super::statistics::{SolveStats, SqpStatus};
+use super::termination::{kkt_residuals, Residuals};
+use crate::integrator::rk4_step;
+use crate::model::LeastSquares;
+use crate::qp::{AnyQpSolver, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver};
+
+/// The shared state of one solver (sizes fixed by the model and the horizon).
+pub(crate) struct Core<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+> where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    /// References, weights, bounds and parameters.
+    pub ocp: Ocp<NX, NU, NP, NY, NYN>,
+    /// Shooting interval (s).
+    pub dt: f64,
+    /// RK4 substeps per interval.
+    pub substeps: usize,
+    /// The measured initial state `x̂_0`.
+    pub x0: SVector<f64, NX>,
+    /// The iterate: states `x_0..x_N` and controls `u_0..u_{N-1}`.
+    pub xs: Vec<SVector<f64, NX>>,
+    pub us: Vec<SVector<f64, NU>>,
+    /// The NLP multipliers (π, λ) at the iterate.
+    pub mult: QpSolution<NX, NU>,
+    /// The QP built at the iterate.
+    pub qp: OcpQp<NX, NU>,
+    /// The QP's solution: the step and the multipliers it proposes (also the QP's warm start).
+    pub qp_sol: QpSolution<NX, NU>,
+    /// The QP back end.
+    pub backend: AnyQpSolver<NX, NU>,
+    /// The configured QP tolerances, before a driver tightens them.
+    pub qp_tol: KktTolerances,
+    /// The intervals' last linearisations (reused where the iterate recurs exactly) and the
+    /// second-order tape.
+    pub lin: LinearisationMemory<NX, NU, NP>,
+    _model: PhantomData<M>,
+}
+
+fn finite<const D: usize>(v: &SVector<f64, D>) -> bool {
+    crate::finite::all_finite(v.as_slice())
+}
+
+impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NYN: usize>
+    Core<M, NX, NU, NP, NY, NYN>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
+    /// The memory of a validated configuration: the model's control bounds and default
+    /// parameters, zero references, identity weights, a cold start at `x̂_0 = 0`.
+    pub fn new(config: &SolverConfig) -> Self {
+        let n = config.horizon;
+        let substeps = config.substeps.unwrap_or(M::SUBSTEPS);
+        let u_lb = SVector::from_column_slice(&M::CONTROL_LOWER);
+        let u_ub = SVector::from_column_slice(&M::CONTROL_UPPER);
+        let p = SVector::from_column_slice(&M::PARAM_DEFAULTS);
+        let mut core = Core {
+            ocp: Ocp::new(n, u_lb, u_ub, p),
+            dt: config.dt,
+            substeps,
+            x0: SVector::zeros(),
+            xs: vec![SVector::zeros(); n + 1],
+            us: vec![SVector::zeros(); n],
+            mult: QpSolution::new(n),
+            qp: OcpQp::new(n),
+            qp_sol: QpSolution::new(n),
+            backend: AnyQpSolver::new(config.qp, n, config.riccati, config.clarabel),
+            qp_tol: config.qp_tol(),
+            lin: LinearisationMemory::new::<M>(n, config.dt, substeps),
+            _model: PhantomData,
+        };
+        core.cold_start();
+        core
+    }
+
+    /// Horizon N.
+    pub fn horizon(&self) -> usize {
+        self.us.len()
+    }
+
+    /// Forgets the solution: states at `x̂_0`, controls at the point of the bounds nearest zero,
+    /// multipliers zero.
+    pub fn cold_start(&mut self) {
+        let x0 = self.x0;
+        self.xs.iter_mut().for_each(|x| *x = x0);
+        for (k, u) in self.us.iter_mut().enumerate() {
+            *u = SVector::<f64, NU>::zeros()
+                .sup(&self.ocp.u_lb[k])
+                .inf(&self.ocp.u_ub[k]);
+        }
+        zero_solution(&mut self.mult);
+        zero_solution(&mut self.qp_sol);
+    }
+
+    /// Moves the solution one stage forward (warm start of the next sample): stage k takes
+    /// stage k+1's values; the last control is repeated and the last state simulated with it.
+    pub fn shift(&mut self) {
+        let n = self.horizon();
+        self.xs.rotate_left(1);
+        self.us.rotate_left(1);
+        self.us[n - 1] = if n >= 2 { self.us[n - 2] } else { self.us[0] };
+        self.xs[n] = rk4_step::<M, NX, NU, NP>(
+            &self.xs[n - 1],
+            &self.us[n - 1],
+            &self.ocp.p[n - 1],
+            self.dt,
+            self.substeps,
+        );
+        if !finite(&self.xs[n]) {
+            self.xs[n] = self.xs[n - 1];
+        }
+        self.lin.cache.shift();
+        // Multipliers and the QP's warm start (with its active-set guess) move with the
+        // stages; the last stage keeps its values.
+        for s in [&mut self.mult, &mut self.qp_sol] {
+            shift_left(&mut s.x);
+            shift_left(&mut s.u);
+            shift_left(&mut s.pi);
+            shift_left(&mut s.lam_u_lb);
+            shift_left(&mut s.lam_u_ub);
+            shift_left(&mut s.lam_x_lb);
+            shift_left(&mut s.lam_x_ub);
+            s.lam_x_lb[0] = SVector::zeros();
+            s.lam_x_ub[0] = SVector::zeros();
+        }
+    }
+
+    /// Builds the QP at the iterate with `hessian` (and the initial-state embedding); returns
+    /// the cost there.
+    pub fn build(&mut self, hessian: Hessian) -> f64 {
+        let cost = build_qp::<M, NX, NU, NP, NY, NYN>(
+            &self.ocp,
+            &self.xs,
+            &self.us,
+            &self.mult.pi,
+            hessian,
+            self.dt,
+            self.substeps,
+            &mut self.lin,
+            &mut self.qp,
+        );
+        self.qp.x0 = self.x0 - self.xs[0];
+        cost
+    }
+
+    /// [`Core::build`], timed into `stats.time_linearise`.
+    pub fn build_timed(&mut self, hessian: Hessian, stats: &mut SolveStats) -> f64 {
+        let t = Instant::now();
+        let cost = self.build(hessian);
+        stats.time_linearise += t.elapsed().as_secs_f64();
+        cost
+    }
+
+    /// KKT residuals at the iterate (the QP must be built there).
+    pub fn residuals(&self) -> Residuals {
+        kkt_residuals(&self.qp, &self.mult)
+    }
+
+    /// The QP back end's tolerances and warm start for the next solves.
+    pub fn set_qp_policy(&mut self, tol: KktTolerances, warm_start: bool, active_set_guess: bool) {
+        self.backend.set_tolerances(tol);
+        self.backend.set_warm_start(warm_start, active_set_guess);
+    }
+
+    /// Solves the built QP into [`Core::qp_sol`]; on failure the iterate is untouched.
+    pub fn solve_qp(&mut self, stats: &mut SolveStats) -> Result<(), SqpStatus> {
+        let t = Instant::now();
+        let result = self.backend.solve(&self.qp, &mut self.qp_sol);
+        qp_outcome(result, &self.qp_sol, t, stats)
+    }
+
+    /// Solves the built QP into `out` (warm started from it), for a second QP of the same
+    /// iteration (the second-order correction).
+    pub fn solve_qp_into(
+        &mut self,
+        out: &mut QpSolution<NX, NU>,
+        stats: &mut SolveStats,
+    ) -> Result<(), SqpStatus> {
+        let t = Instant::now();
+        let result = self.backend.solve(&self.qp, out);
+        qp_outcome(result, out, t, stats)
+    }
+
+    /// Solves the QP whose back-end preparation ([`QpSolver::prepare`]) is current, in which
+    /// only `qp.x0` changed since (the RTI feedback).
+    pub fn solve_prepared_qp(&mut self, stats: &mut SolveStats) -> Result<(), SqpStatus> {
+        let t = Instant::now();
+        let result = self.backend.solve_prepared(&self.qp, &mut self.qp_sol);
+        qp_outcome(result, &self.qp_sol, t, stats)
+    }
+
+    /// `z += α d`, multipliers `m += α (m_qp − m)`, with `d` the step in [`Core::qp_sol`].
+    pub fn take_step(&mut self, alpha: f64) {
+        for (x, dx) in self.xs.iter_mut().zip(&self.qp_sol.x) {
+            *x += dx * alpha;
+        }
+        for (u, du) in self.us.iter_mut().zip(&self.qp_sol.u) {
+            *u += du * alpha;
+        }
+        let (m, q) = (&mut self.mult, &self.qp_sol);
+        blend(&mut m.pi, &q.pi, alpha);
+        blend(&mut m.lam_u_lb, &q.lam_u_lb, alpha);
+        blend(&mut m.lam_u_ub, &q.lam_u_ub, alpha);
+        blend(&mut m.lam_x_lb, &q.lam_x_lb, alpha);
+        blend(&mut m.lam_x_ub, &q.lam_x_ub, alpha);
+    }
+
+    /// The objective at the iterate.
+    pub fn cost(&self) -> f64 {
+        cost_and_defects::<M, NX, NU, NP, NY, NYN>(
+            &self.ocp,
+            &self.x0,
+            &self.xs,
+            &self.us,
+            self.dt,
+            self.substeps,
+            None,
+        )
+        .0
+    }
+}
+
+/// A QP solve's outcome as the drivers see it, its time and iterations counted.
+fn qp_outcome<const NX: usize, const NU: usize>(
+    result: Result<QpInfo, QpError>,
+    out: &QpSolution<NX, NU>,
+    started: Instant,
+    stats: &mut SolveStats,
+) -> Result<(), SqpStatus> {
+    stats.time_qp += started.elapsed().as_secs_f64();
+    match result {
+        Ok(info) => {
+            stats.qp_iterations += info.iterations;
+            stats.qp_active_set_hits += usize::from(info.active_set_guess);
+            if info.status != crate::qp::QpStatus::Solved {
+                return Err(SqpStatus::QpFailure(info.status));
+            }
+            if !out.is_finite() {
+                return Err(SqpStatus::NonFiniteIterate);
+            }
+            Ok(())
+        }
+        // The QP data is built from the iterate: non-finite data is a non-finite iterate.
+        Err(e) => Err(SqpStatus::from_qp_error(&e)),
+    }
+}
+
+/// `v[i] = v[i+1]`, the last entry kept.
+fn shift_left<T: Copy>(v: &mut [T]) {
+    if v.len() > 1 {
+        v.copy_within(1.., 0);
+    }
+}
+
+fn blend<const D: usize>(m: &mut [SVector<f64, D>], q: &[SVector<f64, D>], alpha: f64) {
+    for (a, b) in m.iter_mut().zip(q) {
+        *a += (b - *a) * alpha;
+    }
+}
+
+fn zero_solution<const NX: usize, const NU: usize>(s: &mut QpSolution<NX, NU>) {
+    s.x.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.u.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.pi.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.lam_u_lb.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.lam_u_ub.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.lam_x_lb.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.lam_x_ub.iter_mut().for_each(|v| *v = SVector::zeros());
+}
