@@ -1,13 +1,11 @@
 //! Random feasible QPs with active input and state bounds: both back ends agree on the primal
 //! solution and the objective, and both satisfy the KKT conditions.
 
-mod qp_common;
-
+use crate::common::qp::{active_count, kkt_residuals, primal_diff, random_qp, Gen};
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, KktTolerances, OcpQp, QpSolution, QpSolver, QpStatus,
     RiccatiSettings, RiccatiSolver,
 };
-use qp_common::{active_count, kkt_residuals, primal_diff, random_qp, Gen};
 
 fn tight() -> RiccatiSettings {
     {

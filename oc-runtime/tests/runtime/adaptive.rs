@@ -2,8 +2,8 @@
 //! the prior and a constant external force): the adaptive MPC writes the clamped identified
 //! parameters into every stage and removes the steady-state offset that standard MPC keeps.
 
+use crate::common::groups::identification_groups;
 use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
-use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::adaptive::{AdaptiveMpc, Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
@@ -70,7 +70,7 @@ fn final_error(mut control: impl FnMut(&SVector<f64, NX>) -> SVector<f64, NU>) -
 }
 
 fn adaptive(injection: Injection) -> AdaptiveMpc<Model, NX, NU, NP, NY, NYN, 4, 16, NX, 4> {
-    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups();
     let mut cfg = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(DT, &groups).unwrap();
     cfg.r = SMatrix::identity() * 1e-8;
     cfg.q_state = [1e-4; NX];

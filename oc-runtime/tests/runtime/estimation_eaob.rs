@@ -2,8 +2,8 @@
 //! constant external wrench (RK4 at 1 ms), observer = rigid body + w. The truth for w is computed
 //! from the plant: the w that makes the observer's acceleration equal the plant's.
 
+use crate::common::groups::identification_groups;
 use generated::bluerov2::{Model, NP, NU, NX};
-use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::estimation::{observer_config_for_groups, Eaob, EaobConfig, EstimationError};
 use oc_runtime::integrator::{rhs_linearise, rk4_step};
@@ -39,7 +39,7 @@ fn true_lumped(x: &SVector<f64, NX>, u: &SVector<f64, NU>, p_obs0: &SVector<f64,
 }
 
 fn config(noise: bool) -> EaobConfig<NX, NP, 4, NX> {
-    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups();
     let mut c = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(DT, &groups).unwrap();
     let sd = sensor_sd();
     c.r = SMatrix::from_diagonal(&SVector::from(sd.map(

@@ -6,9 +6,7 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-#[path = "common/stays_put.rs"]
-mod stays_put;
-use stays_put::converges_and_stays_put;
+use crate::common::stays_put::converges_and_stays_put;
 
 /// A far reference the vehicle cannot reach within the horizon (large residuals, saturated
 /// inputs): exact Hessian to KKT 1e-10, then a restart at the solution takes at most one

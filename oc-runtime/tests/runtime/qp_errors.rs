@@ -1,12 +1,10 @@
 //! Bad input gives a clear error and leaves the solution untouched.
 
-mod qp_common;
-
+use crate::common::qp::{random_qp, Gen};
 use oc_runtime::qp::{
     AnyQpSolver, ClarabelQpSettings, OcpQp, QpBackend, QpError, QpSolution, QpSolver, QpStatus,
     RiccatiSettings,
 };
-use qp_common::{random_qp, Gen};
 
 const G: Gen = Gen {
     input_bounds: true,

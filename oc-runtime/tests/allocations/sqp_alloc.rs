@@ -4,9 +4,7 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig};
 
-#[path = "common/counting.rs"]
-mod counting;
-use counting::allocations;
+use crate::counting::allocations;
 
 #[test]
 fn the_hot_path_does_not_allocate_with_any_hessian() {

@@ -1,12 +1,10 @@
 //! Without bounds, both back ends reproduce a dense KKT solve of the QP.
 
-mod qp_common;
-
+use crate::common::qp::{dense_kkt_solve, pi_diff, primal_diff, random_qp, Gen};
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, QpSolution, QpSolver, QpStatus, RiccatiSettings,
     RiccatiSolver,
 };
-use qp_common::{dense_kkt_solve, pi_diff, primal_diff, random_qp, Gen};
 
 const UNCONSTRAINED: Gen = Gen {
     input_bounds: false,

@@ -10,9 +10,7 @@ use oc_runtime::model::{Dynamics, LeastSquares};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-#[path = "common/control_scale.rs"]
-mod control_scale;
-use control_scale::control_scale;
+use crate::common::control_scale::control_scale;
 
 /// Central difference of `g` along every component of `z`: column j ≈ (g(z + h e_j) − g(z − h e_j)) / 2h.
 fn central_difference<const N: usize, const M: usize>(

@@ -7,9 +7,7 @@ use oc_runtime::integrator::{
 };
 use oc_runtime::model::Dynamics;
 
-#[path = "common/counting.rs"]
-mod counting;
-use counting::allocations;
+use crate::counting::allocations;
 
 #[test]
 fn rk4_and_jacobians_do_not_allocate() {

@@ -1,8 +1,8 @@
 //! End-to-end: EAOB + surge identifier on a simulated sinusoidal surge excitation of the
 //! BlueROV2 model recover the four surge parameters (truth: the plant's slots).
 
+use crate::common::groups::identification_groups;
 use generated::bluerov2::{Model, NP, NU, NX};
-use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::estimation::{
     observer_config_for_groups, AccelerationSource, Eaob, Identifier, Rls, RlsSettings, VffSettings,
@@ -21,7 +21,7 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
 
 fn identify(noise: bool, settings: RlsSettings, source: AccelerationSource) -> [f64; 4] {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups();
     let mut cfg = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(DT, &groups).unwrap();
     let sd = [
         0.02, 0.02, 0.02, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.005, 0.005, 0.005,

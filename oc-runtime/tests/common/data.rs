@@ -1,6 +1,4 @@
-//! The files of `tests/data/` (reference solutions and example problems). Include with `#[path = "common/data.rs"] mod data;`.
-
-#![allow(dead_code)] // each test file uses a part
+//! The files of `tests/data/` (reference solutions and example problems).
 
 /// The JSON file `tests/data/NAME` of the repository.
 pub fn data_file(name: &str) -> serde_json::Value {

@@ -12,13 +12,9 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-#[path = "common/data.rs"]
-mod data;
-use data::{data_file, floats};
+use crate::common::data::{data_file, floats};
 
-#[path = "common/stays_put.rs"]
-mod stays_put;
-use stays_put::{converges_and_stays_put, max_diff};
+use crate::common::stays_put::{converges_and_stays_put, max_diff};
 
 /// The default parameter slots with the named ones replaced.
 fn params(overrides: &[(&str, f64)]) -> SVector<f64, NP> {

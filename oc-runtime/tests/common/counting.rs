@@ -1,5 +1,6 @@
 //! A global allocator that counts allocations, for the tests that prove a hot path allocates
-//! nothing. Include with `#[path = "common/counting.rs"] mod counting;`; it installs itself.
+//! nothing: declared by the `allocations` test binary alone (`#[path = "../common/counting.rs"] mod
+//! counting;`), since it installs itself as that binary's global allocator.
 //!
 //! The count is per thread: the test harness allocates on its own threads (output capture,
 //! reporting) while a test runs, which a global count would pick up at random.
@@ -23,6 +24,10 @@ unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         count();
         unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }

@@ -1,5 +1,4 @@
-//! The scale of random controls for a model the tests were not written around. Include with
-//! `#[path = "common/control_scale.rs"] mod control_scale;`.
+//! The scale of random controls for a model the tests were not written around.
 
 use oc_runtime::model::Dynamics;
 

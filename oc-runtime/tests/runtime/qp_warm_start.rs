@@ -1,9 +1,7 @@
 //! A warm start from the previous solution needs fewer iterations on a perturbed problem.
 
-mod qp_common;
-
+use crate::common::qp::{kkt_residuals, primal_diff, rand_mat, random_qp, Gen};
 use oc_runtime::qp::{QpSolution, QpSolver, QpStatus, RiccatiSettings, RiccatiSolver};
-use qp_common::{kkt_residuals, primal_diff, rand_mat, random_qp, Gen};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

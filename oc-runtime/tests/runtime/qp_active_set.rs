@@ -4,13 +4,11 @@
 //! primal–dual active-set corrections or, if they do not repair it, the interior-point method
 //! take over and still reach the same solution.
 
-mod qp_common;
-
+use crate::common::qp::{active_count, kkt_residuals, primal_diff, rand_mat, random_qp, Gen};
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, OcpQp, QpInfo, QpSolution, QpSolver, QpStatus,
     RiccatiSettings, RiccatiSolver,
 };
-use qp_common::{active_count, kkt_residuals, primal_diff, rand_mat, random_qp, Gen};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -1,6 +1,5 @@
-//! Shared by the `qp_*` integration tests: seeded random QPs, a dense KKT reference solve, and a
-//! KKT residual check written independently of the solvers.
-#![allow(dead_code)]
+//! Shared by the `qp_*` tests: seeded random QPs, a dense KKT reference solve, and a KKT residual
+//! check written independently of the solvers.
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use oc_runtime::qp::{OcpQp, QpSolution};

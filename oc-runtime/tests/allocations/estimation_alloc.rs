@@ -1,7 +1,7 @@
 //! The EAOB step, the RLS update and the identifier update make no heap allocation.
 
+use crate::common::groups::identification_groups;
 use generated::bluerov2::{Model, NP, NU, NX};
-use generated::bluerov2_vehicle::identification_groups;
 use nalgebra::SVector;
 use oc_runtime::estimation::{
     observer_config_for_groups, Eaob, Identifier, Rls, RlsSettings, VffSettings,
@@ -9,13 +9,11 @@ use oc_runtime::estimation::{
 use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
 
-#[path = "common/counting.rs"]
-mod counting;
-use counting::allocations;
+use crate::counting::allocations;
 
 #[test]
 fn eaob_step_rls_and_identifier_updates_do_not_allocate() {
-    let groups = identification_groups::<Model, NX, NU, NP>().unwrap();
+    let groups = identification_groups();
     let cfg = observer_config_for_groups::<Model, NX, NU, NP, 4, 4>(0.05, &groups).unwrap();
     let mut obs = Eaob::<Model, NX, NU, NP, 4, 16, NX>::new(cfg).unwrap();
     let mut ids: [Identifier<4>; 4] = groups.map(|g| {

@@ -7,9 +7,7 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::qp::QpBackend;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-#[path = "common/data.rs"]
-mod data;
-use data::{data_file, floats};
+use crate::common::data::{data_file, floats};
 
 fn reference() -> serde_json::Value {
     data_file("bluerov2_open_loop_N20.json")

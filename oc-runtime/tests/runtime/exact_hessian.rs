@@ -14,9 +14,7 @@ use oc_runtime::model::LeastSquares;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-#[path = "common/control_scale.rs"]
-mod control_scale;
-use control_scale::control_scale;
+use crate::common::control_scale::control_scale;
 
 /// `(x, u)` moved by `+h` and by `−h` along the `j`-th entry of `z = (x, u)`.
 #[allow(clippy::type_complexity)]

@@ -1,7 +1,5 @@
 //! Infeasible QPs end with a status that is not `Solved`, without a panic or a NaN.
 
-mod qp_common;
-
 use nalgebra::{Matrix2, Vector2};
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, OcpQp, QpSolution, QpSolver, QpStatus, RiccatiSettings,
