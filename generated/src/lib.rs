@@ -5,6 +5,10 @@
 //! type implementing `oc::model::{Dynamics, LeastSquares}`, from which the runtime builds
 //! RK4, the exact Jacobians and the solvers.
 //!
+//! This crate is the model registry and nothing else: what a vehicle needs beyond its models
+//! (the BlueROV2's thrusters, plant, controllers, …) is a crate of its own that depends on this
+//! one (`oc-bluerov2`), so that a program that only wants a solver pulls no simulator.
+//!
 //! ```
 //! use generated::bluerov2::{Control, Model, Params, State, NX};
 //! let x = State::from_array([0.0; NX]);
@@ -16,8 +20,5 @@
 #![deny(missing_docs)]
 
 // Every model of `models/`, `MODEL_NAMES`, `with_model!`, `for_each_model!` and
-// `call_for_each_model!`,
-// written by `build.rs`: a model is added by adding its file.
+// `call_for_each_model!`, written by `build.rs`: a model is added by adding its file.
 include!(concat!(env!("OUT_DIR"), "/models.rs"));
-
-pub mod bluerov2_vehicle;

@@ -17,7 +17,7 @@ fn every_model_file_is_expanded() {
 /// `with_model!` reaches every listed model by its name, and only those.
 #[test]
 fn with_model_dispatches_by_name() {
-    use oc_runtime::model::Dynamics;
+    use oc::model::Dynamics;
     for name in generated::MODEL_NAMES {
         let names = generated::with_model!(name, m => m::Model::STATE_NAMES.len(), other => panic!("{other} not dispatched"));
         assert!(names > 0, "{name}");

@@ -12,7 +12,7 @@
 //! - [`adaptive`]: Algorithm 1 — observer + identifiers + injection into the solver's slots;
 //! - [`capi`]: the C ABI of a generated solver ([`c_api!`] per model) and its header;
 //! - [`sim`]: what a closed-loop simulation of any vehicle shares (its error type, the NED / FRD
-//!   kinematics); the BlueROV2's simulator is `generated::bluerov2_vehicle`.
+//!   kinematics); the BlueROV2's simulator is the crate `oc-bluerov2`.
 //!
 //! Conventions (frames, signs, units) are in `docs/conventions.md` of the repository.
 #![deny(missing_docs)]

@@ -16,7 +16,7 @@ use crate::experiments::controllers::{Acceleration, AmpcStart, Estimator, Kind, 
 use crate::experiments::cost::{table_ii_cost, InputUnits, TABLE_II_HORIZON};
 use crate::experiments::faults::{self, Faults};
 use crate::experiments::{lemniscate, logs, training, Scenario};
-use generated::bluerov2_vehicle::{Dropout, ForceStep, OutlierBurst, ThrusterFailure};
+use oc_bluerov2::{Dropout, ForceStep, OutlierBurst, ThrusterFailure};
 
 /// Options shared by the experiments.
 #[derive(clap::Args, Debug, Clone)]
@@ -162,7 +162,7 @@ impl FaultArgs {
         if !(self.payload_drag.is_finite() && self.payload_drag >= 0.0) {
             return Err("--payload-drag must be >= 0 (a fraction of the plant's damping)".into());
         }
-        if self.failed_thruster >= generated::bluerov2_vehicle::N_THRUSTERS {
+        if self.failed_thruster >= oc_bluerov2::N_THRUSTERS {
             return Err("--failed-thruster must be 0-5".into());
         }
         // A fault of a start time and a length, if its start was given.
@@ -414,7 +414,7 @@ const EXTRA_BYTES_PER_PERIOD: usize = 4 * (16 + 4) * 8;
 fn check_duration_fits(duration: f64, dt: f64, runs: usize) -> Result<(), String> {
     let periods = (duration / dt).ceil();
     let per_period =
-        (generated::bluerov2_vehicle::SimLog::BYTES_PER_PERIOD + EXTRA_BYTES_PER_PERIOD) as f64;
+        (oc_bluerov2::SimLog::BYTES_PER_PERIOD + EXTRA_BYTES_PER_PERIOD) as f64;
     let bytes = 2.0 * periods * per_period * runs.max(1) as f64;
     let available = available_memory().unwrap_or(isize::MAX as f64);
     if bytes > available {

@@ -1,5 +1,5 @@
 //! The MPC variants of the experiments behind the simulator's [`Controller`] interface, built on
-//! `generated::bluerov2`:
+//! `oc_bluerov2::bluerov2`:
 //!
 //! | name | prediction model | slots |
 //! |---|---|---|
@@ -25,9 +25,9 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use generated::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
-use generated::bluerov2_vehicle::identification_groups;
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
+use oc_bluerov2::identification_groups;
+use oc_bluerov2::{
     ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
 };
 use nalgebra::{SMatrix, SVector};
@@ -353,10 +353,10 @@ pub const REACHABLE_SPEED: f64 = 0.5;
 pub fn slot_limits() -> SlotLimits<NP> {
     let bound = Model::CONTROL_UPPER;
     let rigid = [
-        generated::bluerov2::M,
-        generated::bluerov2::M,
-        generated::bluerov2::M,
-        generated::bluerov2::IZ,
+        oc_bluerov2::bluerov2::M,
+        oc_bluerov2::bluerov2::M,
+        oc_bluerov2::bluerov2::M,
+        oc_bluerov2::bluerov2::IZ,
     ];
     let (lo, hi) = INERTIA_RANGE;
     let mut lower = [0.0; NP];
@@ -501,7 +501,7 @@ pub struct MpcController {
     /// The force disturbance the oracle is told about.
     oracle: Option<Disturbance>,
     /// The payload the oracle is told about.
-    oracle_payload: Option<generated::bluerov2_vehicle::Payload>,
+    oracle_payload: Option<oc_bluerov2::Payload>,
     started: bool,
     delivered: DeliveredWrench,
     status_counts: [usize; STATUS_NAMES.len()],
@@ -582,7 +582,7 @@ impl MpcController {
         };
         // Reserved for the run's periods up to an hour; longer runs grow the log as they go.
         let periods = ((duration / settings.dt).ceil() as usize + 1)
-            .min(generated::bluerov2_vehicle::SimLog::INITIAL_CAPACITY);
+            .min(oc_bluerov2::SimLog::INITIAL_CAPACITY);
         let estimates = if matches!(engine, Engine::Adaptive(_)) {
             EstimateLog {
                 params: Vec::with_capacity(periods),
@@ -604,7 +604,7 @@ impl MpcController {
             oracle_payload: None,
             started: false,
             delivered: DeliveredWrench::new(
-                generated::bluerov2_vehicle::ThrusterConfig::bluerov2().time_constant,
+                oc_bluerov2::ThrusterConfig::bluerov2().time_constant,
                 settings.dt,
             ),
             status_counts: [0; STATUS_NAMES.len()],
@@ -628,7 +628,7 @@ impl MpcController {
     }
 
     /// The oracle is also told about `payload` (the plant's truth includes it from its time).
-    pub fn with_payload(mut self, payload: Option<generated::bluerov2_vehicle::Payload>) -> Self {
+    pub fn with_payload(mut self, payload: Option<oc_bluerov2::Payload>) -> Self {
         self.oracle_payload = payload;
         self
     }

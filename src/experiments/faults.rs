@@ -10,8 +10,8 @@
 
 use std::collections::BTreeMap;
 
-use generated::bluerov2_plant as plant;
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::bluerov2_plant as plant;
+use oc_bluerov2::{
     Dropout, ForceStep, OutlierBurst, Payload, SensorFaults, SimError, ThrusterFailure,
 };
 use serde::Serialize;

@@ -3,8 +3,8 @@
 //! Figs. 3–4 for training (each identified slot of each estimator against the plant's truth, the
 //! paper's "benchmark" lines, and λ over time). Drawn by [`super::plots`].
 
-use generated::bluerov2::{Model, NP};
-use generated::bluerov2_vehicle::SimLog;
+use oc_bluerov2::bluerov2::{Model, NP};
+use oc_bluerov2::SimLog;
 use oc_runtime::model::Dynamics;
 
 use super::controllers::{Estimator, Kind};

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use generated::bluerov2_vehicle::{Lemniscate, Metrics, SimError, Trajectory};
+use oc_bluerov2::{Lemniscate, Metrics, SimError, Trajectory};
 use serde::Serialize;
 
 use super::controllers::Kind;

@@ -13,7 +13,7 @@ use std::fs;
 use std::io;
 use std::path::Path;
 
-use generated::bluerov2::Model;
+use oc_bluerov2::bluerov2::Model;
 use oc_runtime::model::Dynamics;
 
 use super::controllers::EstimateLog;

@@ -3,8 +3,8 @@
 //! ([`lemniscate`]) and the identification run ([`training`]), their logs ([`logs`]) and
 //! figures ([`figures`], drawn by [`plots`]).
 //!
-//! The plant is `generated::bluerov2_plant` (uuv_simulator's BlueROV2, six thrusters with lag and
-//! limits, RK4 at 1 kHz); the controllers use `generated::bluerov2` with the Wu 2018 prior, so
+//! The plant is `oc_bluerov2::bluerov2_plant` (uuv_simulator's BlueROV2, six thrusters with lag and
+//! limits, RK4 at 1 kHz); the controllers use `oc_bluerov2::bluerov2` with the Wu 2018 prior, so
 //! standard MPC has a real model mismatch.
 
 pub mod controllers;
@@ -26,8 +26,8 @@ mod tests;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use generated::bluerov2_plant;
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::bluerov2_plant;
+use oc_bluerov2::{
     run, ClosedLoopConfig, Controller, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce, Pid,
     PidConfig, Plant, PlantConfig, SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
 };
@@ -199,7 +199,7 @@ pub const PID_TUNED_BANDWIDTH: f64 = 2.0;
 /// Wu 2018 prior's added mass and linear damping): all three closed-loop poles at
 /// −[`PID_TUNED_BANDWIDTH`] ([`PidConfig::pole_placement`]).
 pub fn tuned_pid_config(dt: f64) -> PidConfig {
-    use generated::bluerov2::{Model, IZ, M};
+    use oc_bluerov2::bluerov2::{Model, IZ, M};
     use oc_runtime::model::Dynamics;
     let p = &Model::PARAM_DEFAULTS;
     let inertia = [M - p[0], M - p[4], M - p[8], IZ - p[12]];

@@ -1,8 +1,8 @@
 //! Checks of the experiments' glue against independent references: the truth mapping against
 //! the plant's own equations, the delivered-wrench model against the simulated thrusters.
 
-use generated::bluerov2_vehicle::{ThrusterConfig, Thrusters};
-use generated::{bluerov2, bluerov2_plant as plant};
+use oc_bluerov2::{ThrusterConfig, Thrusters};
+use oc_bluerov2::{bluerov2, bluerov2_plant as plant};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sim::{ned_to_body, rotation};
 
@@ -70,7 +70,7 @@ fn the_delivered_wrench_is_the_mean_of_what_the_thrusters_produce() {
     let cfg = ThrusterConfig::bluerov2();
     let mut thrusters = Thrusters::new(cfg).unwrap();
     let mut model = DeliveredWrench::new(cfg.time_constant, 0.05);
-    let alloc = generated::bluerov2_vehicle::Allocator::bluerov2();
+    let alloc = oc_bluerov2::Allocator::bluerov2();
     let commands = [
         [20.0, -10.0, 5.0, 2.0],
         [20.0, -10.0, 5.0, 2.0],

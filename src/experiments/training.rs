@@ -13,8 +13,8 @@
 
 use std::collections::BTreeMap;
 
-use generated::bluerov2::{Model, NP, NU, NX};
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::bluerov2::{Model, NP, NU, NX};
+use oc_bluerov2::{
     ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
 };
 use nalgebra::SVector;
@@ -66,7 +66,7 @@ impl TrainingController {
         let cfg = scenario.plant_config();
         // Reserved up to an hour of periods; longer runs grow the logs as they go.
         let periods = ((duration / scenario.mpc.dt).ceil() as usize + 1)
-            .min(generated::bluerov2_vehicle::SimLog::INITIAL_CAPACITY);
+            .min(oc_bluerov2::SimLog::INITIAL_CAPACITY);
         let source = scenario.mpc.acceleration.source(scenario.mpc.dt);
         Ok(Self {
             mpc: MpcController::new(Kind::Mpc, scenario.mpc, &cfg.disturbance, duration)?,

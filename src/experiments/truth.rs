@@ -19,7 +19,7 @@
 //! Both models have the centre of gravity on the body's z axis and diagonal mass matrices, so at
 //! level attitude with no roll or pitch rate the mapping is exact in every actuated DOF.
 
-use generated::{bluerov2, bluerov2_plant as plant};
+use oc_bluerov2::{bluerov2, bluerov2_plant as plant};
 use nalgebra::SVector;
 use oc_runtime::sim::{ned_to_body, rotation};
 
@@ -84,7 +84,7 @@ pub fn slots(x: &[f64; 12], force_ned: &[f64; 3]) -> SVector<f64, NP> {
 pub fn slots_with_payload(
     x: &[f64; 12],
     force_ned: &[f64; 3],
-    payload: Option<&generated::bluerov2_vehicle::Payload>,
+    payload: Option<&oc_bluerov2::Payload>,
 ) -> SVector<f64, NP> {
     let mut p = hydrodynamics();
     if let Some(pl) = payload {

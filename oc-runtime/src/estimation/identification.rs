@@ -41,7 +41,7 @@
 //!
 //! A vehicle's groups are built by [`IdentificationGroup::from_names`] from its model's state and
 //! slot names (an unknown name is an error; the BlueROV2's are in
-//! `generated::bluerov2_vehicle::identification`), and [`observer_config_for_groups`] derives
+//! `oc_bluerov2::identification`), and [`observer_config_for_groups`] derives
 //! the observer's slot roles from groups (reference slots are disturbance states, the others are
 //! zeroed).
 

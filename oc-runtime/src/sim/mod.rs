@@ -4,8 +4,8 @@
 //! The simulator of the BlueROV2 — its plant wrapper, six thrusters and their allocation,
 //! disturbances, sensors, faults, the controllers' interface, the PID, the paper's references
 //! and the closed loop — is sized for that vehicle (12 states, 9 environment slots, 4 commanded
-//! DOF, 6 thrusters) and lives next to its models, in `generated::bluerov2_vehicle`
-//! (`docs/architecture.md`, "Where the vehicle lives").
+//! DOF, 6 thrusters) and lives in the vehicle's own crate, `oc-bluerov2` (`bluerov2/` of the
+//! repository; `docs/architecture.md`, "Where the vehicle lives").
 
 /// Errors of a closed-loop simulation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

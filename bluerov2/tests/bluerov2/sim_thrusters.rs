@@ -1,9 +1,9 @@
-//! Thrusters, allocation, disturbances, sensors and references of `generated::bluerov2_vehicle`,
+//! Thrusters, allocation, disturbances, sensors and references of `oc_bluerov2`,
 //! against values computed by hand (with the table's four digits, 0.7071).
 #![allow(clippy::approx_constant, clippy::needless_range_loop)]
 
-use generated::bluerov2_vehicle::thrusters::BLUEROV2_ALLOCATION;
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::thrusters::BLUEROV2_ALLOCATION;
+use oc_bluerov2::{
     AllocationMode, Allocator, Disturbance, DisturbanceConfig, GaussMarkovCurrent, Lemniscate,
     PeriodicForce, SensorConfig, Sensors, ThrusterConfig, Thrusters, TrainingTrajectory,
     Trajectory,

@@ -16,7 +16,7 @@ pub const GROUP_NAMES: [(&str, [&str; 4]); 4] = [
 ];
 
 /// The four BlueROV2 groups looked up by name in `M`'s state and slot names: any model with
-/// the names of [`GROUP_NAMES`] (`generated::bluerov2::Model`, or a user's variant of it); a
+/// the names of [`GROUP_NAMES`] (`crate::bluerov2::Model`, or a user's variant of it); a
 /// model without one of them is an [`EstimationError::UnknownName`].
 pub fn identification_groups<M, const NX: usize, const NU: usize, const NP: usize>(
 ) -> Result<[IdentificationGroup<4>; 4], EstimationError>
@@ -56,7 +56,7 @@ mod tests {
             assert_eq!(names, slots);
             assert_eq!((g.reference, g.inertia), (3, Some(0)));
         }
-        use crate::cart_pole::{Model as CartPole, NP as CP, NU as CU, NX as CX};
+        use generated::cart_pole::{Model as CartPole, NP as CP, NU as CU, NX as CX};
         let err = identification_groups::<CartPole, CX, CU, CP>().unwrap_err();
         assert!(
             matches!(err, EstimationError::UnknownName { ref name, .. } if name == "u"),

@@ -2,7 +2,7 @@
 //! by the thrusters and disturbed by the environment.
 //!
 //! The plant model is any `M: Dynamics<12, 6, 9>` with this contract (that of
-//! `generated::bluerov2_plant`): states `[x, y, z, phi, theta, psi, u, v, w, p, q, r]` (NED /
+//! `crate::bluerov2_plant`): states `[x, y, z, phi, theta, psi, u, v, w, p, q, r]` (NED /
 //! FRD), controls the body wrench `[X, Y, Z, K, M, N]`, parameter slots the external body wrench
 //! (6) followed by the body-frame current velocity (3).
 //!

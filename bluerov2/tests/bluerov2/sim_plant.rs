@@ -6,8 +6,8 @@
 //! `Z_B ρ V g`, the pitch time constant of `J θ̈ + |M_q| θ̇ + Z_B B θ = M`, and the steady pitch
 //! `asin(M_thr / (Z_B B))` under the pitch moment the thrusters' surge force carries.
 
-use generated::bluerov2_plant::{self as plant_model, Model};
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::bluerov2_plant::{self as plant_model, Model};
+use oc_bluerov2::{
     DisturbanceConfig, GaussMarkovCurrent, Plant, PlantConfig, PLANT_NU, PLANT_NX,
 };
 
@@ -248,7 +248,7 @@ fn constant_surge_forces_through_the_thrusters_pitch_the_plant_as_the_restoring_
     // M_thr (the allocation matrix's M row), balanced by the restoring moment Z_B B sin θ; the
     // tilted net buoyancy adds (B − W) sin θ to the surge force. (The Munk moment
     // u w (Z_wdot − X_udot) is below 1e-4 N m: w stays below 1e-5 m/s.) 10 N pitches by about 1°.
-    let alloc = generated::bluerov2_vehicle::Allocator::bluerov2();
+    let alloc = oc_bluerov2::Allocator::bluerov2();
     for surge in [10.0, 20.0, 40.0] {
         let a = alloc.allocate4(&[surge, 0.0, BUOYANCY, 0.0]).unwrap();
         assert!(!a.saturated);
@@ -276,12 +276,12 @@ fn constant_surge_forces_through_the_thrusters_pitch_the_plant_as_the_restoring_
     assert!((theta_10 - 0.957).abs() < 0.01, "{theta_10}");
 }
 
-/// A payload (`generated::bluerov2_vehicle::Payload`): +50 % quadratic damping moves the steady
+/// A payload (`oc_bluerov2::Payload`): +50 % quadratic damping moves the steady
 /// surge speed to the root of `−X_u u − 1.5 X_u|u| u² = F`, and +2 kg of inertia slows the first
 /// acceleration from rest by `(m − X_u̇) / (m − X_u̇ + 2)`.
 #[test]
 fn a_payload_adds_its_drag_and_its_inertia() {
-    use generated::bluerov2_vehicle::Payload;
+    use oc_bluerov2::Payload;
     let payload = |mass: f64, drag: f64| Payload {
         start: 0.0,
         inertia: [mass, mass, mass, 0.0, 0.0, 0.0],

@@ -1,7 +1,7 @@
 //! The PID baseline in the closed loop with the simulated BlueROV2, and the loop's metrics.
 
-use generated::bluerov2_plant::{self as plant_model, Model};
-use generated::bluerov2_vehicle::{
+use oc_bluerov2::bluerov2_plant::{self as plant_model, Model};
+use oc_bluerov2::{
     run, ClosedLoopConfig, Controller, Lemniscate, Metrics, Pid, PidConfig, Plant, PlantConfig,
     ReferencePoint, SimLog, Trajectory, PLANT_NX,
 };

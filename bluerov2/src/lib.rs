@@ -1,7 +1,10 @@
-//! What oc knows about the BlueROV2 beyond its two models (`bluerov2`, the controller's model,
-//! and `bluerov2_plant`, the simulated vehicle): the pieces that hold the vehicle's names and
-//! sizes, kept out of the vehicle-independent `oc-runtime` (`docs/architecture.md`, "Where the
-//! vehicle lives").
+//! # oc-bluerov2
+//!
+//! The BlueROV2 beyond its two models: the pieces that hold the vehicle's names and sizes, kept
+//! out of the vehicle-independent `oc-runtime` and out of the model registry `generated`, so
+//! that a program that only wants a solver pulls none of them (nor `rand` and `serde`). The two
+//! models are re-exported: [`bluerov2`] (the controller's model, `models/bluerov2.rs`) and
+//! [`bluerov2_plant`] (the simulated vehicle, `models/bluerov2_plant.rs`).
 //!
 //! - [`identification`]: the four identification groups of the paper (surge, sway, heave, yaw)
 //!   by the slot names of `models/bluerov2.rs`;
@@ -12,8 +15,8 @@
 //!   current, given to the plant in the body frame;
 //! - [`sensors`]: noisy (or ideal) measurements of pose and velocity at their own rates;
 //! - [`faults`]: sensor outliers and dropouts, a failed thruster, a force step, a payload;
-//! - [`plant`]: the simulated vehicle (`M: Dynamics<12, 6, 9>`, `crate::bluerov2_plant`)
-//!   integrated by RK4 at a fine internal step, with thrusters and disturbances;
+//! - [`plant`]: the simulated vehicle (`M: Dynamics<12, 6, 9>`, [`bluerov2_plant`]) integrated
+//!   by RK4 at a fine internal step, with thrusters and disturbances;
 //! - [`controller`]: the [`Controller`] trait every controller of the loop implements (the
 //!   wrench of the four commanded DOF `[X, Y, Z, N]`); [`pid`]: the paper's PID baseline;
 //! - [`mod@reference`]: the lemniscate and the 40 s training trajectory;
@@ -22,6 +25,12 @@
 //! State vector and frames everywhere: `[x, y, z, phi, theta, psi, u, v, w, p, q, r]`, NED / FRD
 //! (`docs/conventions.md`). Everything is seeded and deterministic. The error type and the
 //! frames' kinematics are vehicle independent: [`oc_runtime::sim`].
+#![deny(missing_docs)]
+
+/// The controller's model of the BlueROV2 (`models/bluerov2.rs`, expanded in `generated`).
+pub use generated::bluerov2;
+/// The simulated BlueROV2 (`models/bluerov2_plant.rs`, expanded in `generated`).
+pub use generated::bluerov2_plant;
 
 pub mod closed_loop;
 pub mod controller;
