@@ -2,7 +2,7 @@
 //!
 //! The BlueROV2 beyond its two models: the pieces that hold the vehicle's names and sizes, kept
 //! out of the vehicle-independent `oc-runtime` and out of the model registry `generated`, so
-//! that a program that only wants a solver pulls none of them (nor `rand` and `serde`). The two
+//! that a program that only wants a solver pulls none of them (nor `rand`). The two
 //! models are re-exported: [`bluerov2`] (the controller's model, `models/bluerov2.rs`) and
 //! [`bluerov2_plant`] (the simulated vehicle, `models/bluerov2_plant.rs`).
 //!

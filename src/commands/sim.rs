@@ -413,8 +413,7 @@ const EXTRA_BYTES_PER_PERIOD: usize = 4 * (16 + 4) * 8;
 /// counted, for the vectors' growth), so a run that fits costs only what it simulated.
 fn check_duration_fits(duration: f64, dt: f64, runs: usize) -> Result<(), String> {
     let periods = (duration / dt).ceil();
-    let per_period =
-        (oc_bluerov2::SimLog::BYTES_PER_PERIOD + EXTRA_BYTES_PER_PERIOD) as f64;
+    let per_period = (oc_bluerov2::SimLog::BYTES_PER_PERIOD + EXTRA_BYTES_PER_PERIOD) as f64;
     let bytes = 2.0 * periods * per_period * runs.max(1) as f64;
     let available = available_memory().unwrap_or(isize::MAX as f64);
     if bytes > available {

@@ -25,12 +25,12 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use nalgebra::{SMatrix, SVector};
 use oc_bluerov2::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
 use oc_bluerov2::identification_groups;
 use oc_bluerov2::{
     ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
 };
-use nalgebra::{SMatrix, SVector};
 use oc_runtime::adaptive::{AdaptiveMpc, Degradation, Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
     observer_config_for_groups, AccelerationSource, Eaob, EaobConfig, Identifier, Rls, RlsSettings,

@@ -23,8 +23,8 @@
 //! newton`) makes every MPC lazy: a metre of position error costs as much as 17 N of thrust, and
 //! even the oracle trails the figure by 0.9 m (docs/experiments.md).
 
-use oc_bluerov2::bluerov2::{Solver, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
+use oc_bluerov2::bluerov2::{Solver, NU, NX, NY, NYN};
 use oc_runtime::sqp::SqpError;
 use serde::Serialize;
 

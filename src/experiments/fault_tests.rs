@@ -3,9 +3,7 @@
 //! allocating), a failed estimator degrades the adaptive MPC, and a failed thruster the
 //! allocator knows of costs less than one it does not.
 
-use oc_bluerov2::{
-    AllocationMode, Allocator, Controller, Plant, ThrusterConfig, Trajectory,
-};
+use oc_bluerov2::{AllocationMode, Allocator, Controller, Plant, ThrusterConfig, Trajectory};
 use oc_runtime::adaptive::Degradation;
 
 use super::controllers::{AmpcStart, Kind, MpcController, MpcSettings, SolverOutage};

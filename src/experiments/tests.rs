@@ -1,8 +1,8 @@
 //! Checks of the experiments' glue against independent references: the truth mapping against
 //! the plant's own equations, the delivered-wrench model against the simulated thrusters.
 
-use oc_bluerov2::{ThrusterConfig, Thrusters};
 use oc_bluerov2::{bluerov2, bluerov2_plant as plant};
+use oc_bluerov2::{ThrusterConfig, Thrusters};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sim::{ned_to_body, rotation};
 

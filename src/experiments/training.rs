@@ -13,11 +13,11 @@
 
 use std::collections::BTreeMap;
 
+use nalgebra::SVector;
 use oc_bluerov2::bluerov2::{Model, NP, NU, NX};
 use oc_bluerov2::{
     ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
 };
-use nalgebra::SVector;
 use oc_runtime::estimation::Identifier;
 use oc_runtime::model::Dynamics;
 use serde::Serialize;

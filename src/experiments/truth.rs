@@ -19,8 +19,8 @@
 //! Both models have the centre of gravity on the body's z axis and diagonal mass matrices, so at
 //! level attitude with no roll or pitch rate the mapping is exact in every actuated DOF.
 
-use oc_bluerov2::{bluerov2, bluerov2_plant as plant};
 use nalgebra::SVector;
+use oc_bluerov2::{bluerov2, bluerov2_plant as plant};
 use oc_runtime::sim::{ned_to_body, rotation};
 
 /// Number of the controller model's slots.

@@ -7,8 +7,8 @@ problem is transcribed as ``oc solve`` reads it (docs/problem-format.md: one RK4
 interval, zero-order hold, multiple shooting, cost ``sum dt/2 |y - y_ref|_W^2 + 1/2 |x_N -
 x_ref|_{W_N}^2`` with ``y = [x; u]``) and solved by IPOPT (exact Hessian, ``tol`` 1e-12,
 ``bound_relax_factor`` 0 so the bounds hold exactly). The solution (cost, U, X) is written into
-the problem file's ``reference`` member; ``generated/tests/sqp_robust.rs`` compares oc's SQP with
-it. Not run by the tests (CasADi is not a dependency): ``pip install casadi``, then
+the problem file's ``reference`` member; ``oc-runtime/tests/runtime/sqp_robust.rs`` compares oc's
+SQP with it. Not run by the tests (CasADi is not a dependency): ``pip install casadi``, then
 ``python3 tests/data/surface_vessel_reference.py``.
 """
 

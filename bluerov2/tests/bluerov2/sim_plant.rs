@@ -7,9 +7,7 @@
 //! `asin(M_thr / (Z_B B))` under the pitch moment the thrusters' surge force carries.
 
 use oc_bluerov2::bluerov2_plant::{self as plant_model, Model};
-use oc_bluerov2::{
-    DisturbanceConfig, GaussMarkovCurrent, Plant, PlantConfig, PLANT_NU, PLANT_NX,
-};
+use oc_bluerov2::{DisturbanceConfig, GaussMarkovCurrent, Plant, PlantConfig, PLANT_NU, PLANT_NX};
 
 /// Heave force that cancels the net buoyancy at level attitude (`B − W`, N).
 const BUOYANCY: f64 = plant_model::B - plant_model::W;

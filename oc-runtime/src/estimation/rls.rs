@@ -52,7 +52,7 @@
 //! All of these are settings: [`VffSettings::default`] is the paper's (`γ = 0.8`,
 //! `Δλ = 0.01` both ways, `λ ∈ [0.5, 1]`); [`VffSettings::noise_robust`] is `γ = 3`,
 //! `Δλ_up = 0.01`, `Δλ_down = 0.1`, `λ ∈ [0.5, 0.999]`. The tests in
-//! `oc-runtime/tests/estimation_rls.rs` measure both.
+//! `oc-runtime/tests/runtime/estimation_rls.rs` measure both.
 //!
 //! # Robustness (the sample gate, [`RlsGate`])
 //!
