@@ -20,7 +20,11 @@
 //! - [`controller`]: the [`Controller`] trait every controller of the loop implements (the
 //!   wrench of the four commanded DOF `[X, Y, Z, N]`); [`pid`]: the paper's PID baseline;
 //! - [`mod@reference`]: the lemniscate and the 40 s training trajectory;
-//! - [`closed_loop`]: runs a controller against the plant and logs and scores the run.
+//! - [`closed_loop`]: runs a controller against the plant and logs and scores the run;
+//! - [`mpc`]: the standard and the adaptive MPC of the BlueROV2 as a [`Controller`], with the
+//!   fallback of a failed solve ([`fallback`]: the shifted plan, then zero thrust), the cold
+//!   restart after it and the prediction without a measurement — what a Rust program driving
+//!   the vehicle needs around the generated solver.
 //!
 //! State vector and frames everywhere: `[x, y, z, phi, theta, psi, u, v, w, p, q, r]`, NED / FRD
 //! (`docs/conventions.md`). Everything is seeded and deterministic. The error type and the
@@ -35,8 +39,10 @@ pub use generated::bluerov2_plant;
 pub mod closed_loop;
 pub mod controller;
 pub mod disturbance;
+pub mod fallback;
 pub mod faults;
 pub mod identification;
+pub mod mpc;
 pub mod pid;
 pub mod plant;
 pub mod reference;
@@ -46,11 +52,13 @@ pub mod thrusters;
 pub use closed_loop::{run, ClosedLoopConfig, Metrics, SimLog, SimRun};
 pub use controller::{ControlOutput, Controller};
 pub use disturbance::{Disturbance, DisturbanceConfig, GaussMarkovCurrent, PeriodicForce};
+pub use fallback::{FallbackStats, SAFE_WRENCH};
 pub use faults::{
     Dropout, FaultySensors, ForceStep, OutlierBurst, Payload, SensorFault, SensorFaults,
     ThrusterFailure,
 };
 pub use identification::{identification_groups, GROUP_NAMES};
+pub use mpc::{MpcController, MpcPeriod, PeriodOptions};
 pub use oc_runtime::sim::SimError;
 pub use pid::{Pid, PidConfig};
 pub use plant::{Plant, PlantConfig, PLANT_NP, PLANT_NU, PLANT_NX};

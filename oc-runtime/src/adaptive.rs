@@ -46,7 +46,7 @@ use nalgebra::SVector;
 
 use crate::estimation::{Eaob, EstimationError, Identifier};
 use crate::integrator::rk4_step;
-use crate::model::LeastSquares;
+use crate::model::{Dynamics, LeastSquares};
 use crate::sqp::{SolveStats, Solver, SqpError, SqpStatus};
 
 /// What the adaptive controller writes into the solver's parameter slots.
@@ -73,6 +73,28 @@ pub enum SolveMode {
 /// Periods without a measurement after which the observer starts again from the next one
 /// (half a second at 20 Hz; [`AdaptiveMpc::step`]).
 pub const REACQUIRE_AFTER: usize = 10;
+
+/// The prediction model's state one period `dt` after the initial state `x` of the last period,
+/// with its slots `p` and the control `u` applied in it (RK4 with the model's substeps), or `x`
+/// itself if that is not finite: where a controller without a measurement starts from (module
+/// docs, "No measurement"). [`AdaptiveMpc`] predicts so, and so does any MPC of a vehicle
+/// without an observer.
+pub fn predict<M, const NX: usize, const NU: usize, const NP: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+) -> SVector<f64, NX>
+where
+    M: Dynamics<NX, NU, NP>,
+{
+    let next = rk4_step::<M, NX, NU, NP>(x, u, p, dt, M::SUBSTEPS.max(1));
+    if next.iter().all(|v| v.is_finite()) {
+        next
+    } else {
+        *x
+    }
+}
 
 /// Which estimators an [`AdaptiveMpc`] still uses (module docs, "Degraded operation"); ordered
 /// from the full controller to standard MPC.
@@ -451,16 +473,8 @@ where
     /// others (all of them without a measurement) predicted by the prediction model from the
     /// last period's initial state, with its slots and the applied control.
     fn measured_state(&self, z: Option<&SVector<f64, NZ>>) -> SVector<f64, NX> {
-        let mut x = rk4_step::<M, NX, NU, NP>(
-            &self.x_last,
-            &self.u_prev,
-            &self.p_last,
-            self.solver.dt(),
-            M::SUBSTEPS.max(1),
-        );
-        if !x.iter().all(|v| v.is_finite()) {
-            x = self.x_last;
-        }
+        let mut x =
+            predict::<M, NX, NU, NP>(&self.x_last, &self.u_prev, &self.p_last, self.solver.dt());
         if let Some(z) = z {
             for (i, &s) in self.observer.config().measured.iter().enumerate() {
                 x[s] = z[i];
@@ -474,6 +488,11 @@ where
             self.degradation = to;
             self.failure = Some(e);
         }
+    }
+
+    /// How the solver is run each period.
+    pub fn mode(&self) -> SolveMode {
+        self.mode
     }
 
     /// Which estimators are still in use (module docs, "Degraded operation").

@@ -15,42 +15,37 @@
 //! plan); after that either one real-time iteration per period (default: feedback, shift, set the
 //! next period's references and slots, prepare) or a full SQP warm started by the shift.
 //!
-//! A failed solve does not end the run: the controller applies the shifted previous plan, then
-//! the safe input ([`super::fallback`]), and counts it; the next period starts its solver from a
-//! cold start at the current state. Without a measurement (a dropout) an
-//! MPC starts from its own prediction. A failed estimator degrades the adaptive
-//! MPC and MPC + EAOB to what is left (`oc_runtime::adaptive`, "Degraded operation"), recorded
-//! with its time ([`DegradationEvent`]).
+//! The controller itself is the vehicle's, [`oc_bluerov2::mpc`]: a failed solve does not end the
+//! run (the shifted previous plan, then the safe input, counted; the next period starts its
+//! solver from a cold start at the current state); without a measurement (a dropout) an MPC
+//! starts from its own prediction; a failed estimator degrades the adaptive MPC and MPC + EAOB
+//! to what is left, recorded with its time. What this module adds: the variants' settings, the
+//! observer's and the estimators' tuning, the oracle's truth in the slots, the forced solver
+//! outage, and the records of a run.
 
 use std::collections::BTreeMap;
-use std::time::Instant;
 
 use nalgebra::{SMatrix, SVector};
-use oc_bluerov2::bluerov2::{Model, Solver, NP, NU, NX, NY, NYN};
+use oc_bluerov2::bluerov2::{Model, Solver, NP, NU, NX};
 use oc_bluerov2::identification_groups;
+use oc_bluerov2::mpc::{Ampc, DegradationEvent, Observer, PeriodOptions};
 use oc_bluerov2::{
-    ControlOutput, Controller, Disturbance, DisturbanceConfig, SimError, Trajectory,
+    ControlOutput, Controller, Disturbance, DisturbanceConfig, FallbackStats, SimError, Trajectory,
 };
-use oc_runtime::adaptive::{AdaptiveMpc, Degradation, Injection, SlotLimits, SolveMode};
+#[cfg(test)]
+use oc_runtime::adaptive::Degradation;
+use oc_runtime::adaptive::{Injection, SlotLimits, SolveMode};
 use oc_runtime::estimation::{
-    observer_config_for_groups, AccelerationSource, Eaob, EaobConfig, Identifier, Rls, RlsSettings,
+    observer_config_for_groups, AccelerationSource, EaobConfig, Identifier, Rls, RlsSettings,
     VffSettings,
 };
-use oc_runtime::integrator::rk4_step;
 use oc_runtime::model::Dynamics;
 use oc_runtime::qp::QpBackend;
-use oc_runtime::sqp::{SolveStats, SolverConfig, SqpStatus};
+use oc_runtime::sqp::SolverConfig;
 use serde::Serialize;
 
 use super::cost::{table_ii_cost, InputUnits, MpcCost, TABLE_II_DT, TABLE_II_HORIZON};
-use super::fallback::{Fallback, FallbackStats};
 use super::truth;
-
-/// The adaptive controller's type: observer on `[x; w]` (4 disturbance states, all 12 states
-/// measured), four groups of four slots.
-pub type Ampc = AdaptiveMpc<Model, NX, NU, NP, NY, NYN, 4, 16, NX, 4>;
-/// The observer of the adaptive controller and of the training run.
-pub type Observer = Eaob<Model, NX, NU, NP, 4, 16, NX>;
 
 /// The controllers of the experiments, by the names used in options and JSON.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
@@ -188,16 +183,6 @@ pub fn solver(settings: &MpcSettings) -> Result<Solver, SimError> {
 
 fn config_error(e: impl std::fmt::Display) -> SimError {
     SimError::Config(e.to_string())
-}
-
-/// A failure of controller `name` at time `t` of a run (a solver's or an estimator's error):
-/// [`SimError::Controller`], never a configuration error.
-fn runtime_error(name: &str, t: f64, e: impl std::fmt::Display) -> SimError {
-    SimError::Controller {
-        name: name.to_string(),
-        t,
-        message: e.to_string(),
-    }
 }
 
 /// What the observer's process model keeps of the hydrodynamics.
@@ -382,48 +367,6 @@ pub fn prior() -> SVector<f64, NP> {
     SVector::from_column_slice(&Model::PARAM_DEFAULTS)
 }
 
-/// What the thrusters deliver, as the estimators see it: the thrusters follow their commands
-/// with a first-order lag `T` (the T200's 0.2 s, a data-sheet value every user knows), which
-/// acts on the wrench as on each thrust because `τ = B t` is linear. Over one period with the
-/// command `c` held, the delivered wrench is `c + (τ₀ − c) e^{−s/T}`; its mean,
-/// `c + (τ₀ − c) (T/dt)(1 − e^{−dt/T})`, is the input the observer and the regressions use —
-/// the command itself would put the lag into the disturbance, correlated with the acceleration.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DeliveredWrench {
-    decay: f64,
-    mean_factor: f64,
-    tau: [f64; 4],
-}
-
-impl DeliveredWrench {
-    /// For lag `time_constant` (s; 0: none) and period `dt` (s), thrusters at rest.
-    pub fn new(time_constant: f64, dt: f64) -> Self {
-        let (decay, mean_factor) = if time_constant > 0.0 {
-            let d = (-dt / time_constant).exp();
-            (d, time_constant / dt * (1.0 - d))
-        } else {
-            (0.0, 0.0)
-        };
-        Self {
-            decay,
-            mean_factor,
-            tau: [0.0; 4],
-        }
-    }
-
-    /// The mean wrench over the period that starts now with command `cmd`; advances the lag.
-    pub fn apply(&mut self, cmd: &[f64; 4]) -> [f64; 4] {
-        let mean = core::array::from_fn(|i| cmd[i] + (self.tau[i] - cmd[i]) * self.mean_factor);
-        self.tau = core::array::from_fn(|i| cmd[i] + (self.tau[i] - cmd[i]) * self.decay);
-        mean
-    }
-}
-
-enum Engine {
-    Plain(Box<Solver>),
-    Adaptive(Box<Ampc>),
-}
-
 /// What an adaptive controller wrote into the slots, per period.
 #[derive(Debug, Clone, Default)]
 pub struct EstimateLog {
@@ -435,18 +378,6 @@ pub struct EstimateLog {
     pub observer: Option<oc_runtime::estimation::EaobStats>,
     /// Samples each group's RLS accepted and rejected (its sample gate), at the end.
     pub rls: Option<[oc_runtime::estimation::RlsStats; 4]>,
-}
-
-/// An estimator's failure that degraded a controller (`oc_runtime::adaptive::Degradation`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct DegradationEvent {
-    /// What the controller runs without from then on (`identification`: MPC + EAOB;
-    /// `observer`: standard MPC).
-    pub lost: &'static str,
-    /// When (s).
-    pub t: f64,
-    /// The estimator's error.
-    pub error: String,
 }
 
 /// What the report reads from a controller after its run.
@@ -493,32 +424,21 @@ impl SolverOutage {
     }
 }
 
-/// An MPC variant in the closed loop.
+/// An MPC variant of the experiments in the closed loop: the BlueROV2's MPC
+/// ([`oc_bluerov2::MpcController`]) with what the experiments add to it (module docs).
 pub struct MpcController {
     kind: Kind,
     settings: MpcSettings,
-    engine: Engine,
+    mpc: oc_bluerov2::MpcController,
     /// The force disturbance the oracle is told about.
     oracle: Option<Disturbance>,
     /// The payload the oracle is told about.
     oracle_payload: Option<oc_bluerov2::Payload>,
-    started: bool,
-    delivered: DeliveredWrench,
     status_counts: [usize; STATUS_NAMES.len()],
     estimates: EstimateLog,
-    y_ref: SVector<f64, NY>,
-    fallback: Fallback<NU>,
     outage: Option<SolverOutage>,
-    degradation: Degradation,
-    degradations: Vec<DegradationEvent>,
     /// Periods run.
     periods: usize,
-    /// The last period's solve failed: start this one from scratch (module docs).
-    restart: bool,
-    /// The initial state of the last period and the wrench delivered in it (the standard
-    /// MPC's prediction without a measurement starts from them).
-    x_last: SVector<f64, NX>,
-    u_applied: SVector<f64, NU>,
 }
 
 impl MpcController {
@@ -543,9 +463,11 @@ impl MpcController {
         trained: Option<[Identifier<4>; 4]>,
     ) -> Result<Self, SimError> {
         let solver = solver(&settings)?;
-        let engine = match kind {
+        let mpc = match kind {
             k if k.is_pid() => return Err(SimError::Config("a PID is not an MPC".into())),
-            Kind::Mpc | Kind::Oracle => Engine::Plain(Box::new(solver)),
+            Kind::Mpc | Kind::Oracle => {
+                oc_bluerov2::MpcController::standard(kind.name(), solver, settings.mode)
+            }
             _ => {
                 let injection = if kind == Kind::Ampc {
                     Injection::Identified
@@ -577,13 +499,13 @@ impl MpcController {
                     settings.mode,
                 )
                 .map_err(config_error)?;
-                Engine::Adaptive(Box::new(a))
+                oc_bluerov2::MpcController::adaptive(kind.name(), a)
             }
         };
         // Reserved for the run's periods up to an hour; longer runs grow the log as they go.
         let periods = ((duration / settings.dt).ceil() as usize + 1)
             .min(oc_bluerov2::SimLog::INITIAL_CAPACITY);
-        let estimates = if matches!(engine, Engine::Adaptive(_)) {
+        let estimates = if mpc.adaptive_mpc().is_some() {
             EstimateLog {
                 params: Vec::with_capacity(periods),
                 lambda: Vec::with_capacity(periods),
@@ -596,28 +518,16 @@ impl MpcController {
         Ok(Self {
             kind,
             settings,
-            engine,
+            mpc,
             oracle: match kind {
                 Kind::Oracle => Some(Disturbance::new(*disturbance)?),
                 _ => None,
             },
             oracle_payload: None,
-            started: false,
-            delivered: DeliveredWrench::new(
-                oc_bluerov2::ThrusterConfig::bluerov2().time_constant,
-                settings.dt,
-            ),
             status_counts: [0; STATUS_NAMES.len()],
             estimates,
-            y_ref: SVector::zeros(),
-            fallback: Fallback::new(settings.horizon),
             outage: None,
-            degradation: Degradation::None,
-            degradations: Vec::with_capacity(2),
             periods: 0,
-            restart: false,
-            x_last: SVector::zeros(),
-            u_applied: SVector::zeros(),
         })
     }
 
@@ -637,7 +547,7 @@ impl MpcController {
     /// (`Degradation::Observer`) or an identifier (`Degradation::Identification`) fails.
     #[cfg(test)]
     pub fn fail_estimator_once(&mut self, which: Degradation) {
-        if let Engine::Adaptive(a) = &mut self.engine {
+        if let Some(a) = self.mpc.adaptive_mpc_mut() {
             a.fail_estimator_once(which);
         }
     }
@@ -645,11 +555,9 @@ impl MpcController {
     /// The solver's controls for the coming periods (its plan, shifted to the next period).
     #[cfg(test)]
     pub fn planned(&self) -> Vec<[f64; 4]> {
-        let s = match &self.engine {
-            Engine::Plain(s) => s.as_ref(),
-            Engine::Adaptive(a) => a.solver(),
-        };
-        s.controls()
+        self.mpc
+            .solver()
+            .controls()
             .iter()
             .map(|u| [u[0], u[1], u[2], u[3]])
             .collect()
@@ -658,35 +566,13 @@ impl MpcController {
     /// The fallbacks so far.
     #[cfg(test)]
     pub fn fallbacks(&self) -> &FallbackStats {
-        self.fallback.stats()
+        self.mpc.fallbacks()
     }
 
     /// The degradations so far.
     #[cfg(test)]
     pub fn degradations(&self) -> &[DegradationEvent] {
-        &self.degradations
-    }
-
-    fn set_references(
-        name: &'static str,
-        solver: &mut Solver,
-        y_ref: &mut SVector<f64, NY>,
-        t: f64,
-        reference: &dyn Trajectory,
-    ) -> Result<(), SimError> {
-        let n = solver.horizon();
-        let dt = solver.dt();
-        for k in 0..=n {
-            let x = reference.sample(t + k as f64 * dt).state();
-            y_ref.fixed_rows_mut::<12>(0).copy_from_slice(&x);
-            let r = if k < n {
-                solver.set_reference(k, y_ref)
-            } else {
-                solver.set_terminal_reference(&y_ref.fixed_rows::<12>(0).into_owned())
-            };
-            r.map_err(|e| runtime_error(name, t, e))?;
-        }
-        Ok(())
+        self.mpc.degradations()
     }
 
     fn count(&mut self, name: &str) {
@@ -695,8 +581,9 @@ impl MpcController {
         }
     }
 
-    /// One period: the solve (or the fallback) from the measurement `z`, or with none (a
-    /// dropout) from the held sample `x_held`.
+    /// One period: the vehicle's MPC from the measurement `z`, or with none (a dropout) from
+    /// its prediction (`x_held`: the held sample), with the oracle's truth in the slots and the
+    /// solver outage; its status and estimates recorded.
     fn period(
         &mut self,
         t: f64,
@@ -704,183 +591,24 @@ impl MpcController {
         x_held: &[f64; 12],
         reference: &dyn Trajectory,
     ) -> Result<ControlOutput, SimError> {
-        let start = Instant::now();
-        let skip = self.outage.is_some_and(|o| o.contains(t));
-        let solved = self.solve(t, z, x_held, reference, skip);
-        self.started = true;
-        self.periods += 1;
-        self.restart = !matches!(solved, Ok((_, Some(_))));
-        // A period whose solver call failed logged no estimate: the last one holds (one row per
-        // period, as the closed loop's log).
-        if matches!(self.engine, Engine::Adaptive(_)) && self.estimates.params.len() < self.periods
-        {
-            let p = self
-                .estimates
-                .params
-                .last()
-                .copied()
-                .unwrap_or(Model::PARAM_DEFAULTS);
-            let l = self.estimates.lambda.last().copied().unwrap_or([1.0; 4]);
-            self.estimates.params.push(p);
-            self.estimates.lambda.push(l);
-        }
-        let (status, u) = match solved {
-            Ok((stats, u)) => (stats.status.name(), u),
-            Err(_) => ("error", None),
-        };
-        self.count(status);
-        let wrench = match u {
-            Some(u) => u,
-            None => self.fallback.fall_back(),
-        };
-        Ok(ControlOutput {
-            wrench,
-            solve_ms: Some(start.elapsed().as_secs_f64() * 1e3),
-            solver_failed: u.is_none(),
-        })
-    }
-
-    /// The solve of one period: its statistics and, if it is usable (a usable status and a
-    /// finite control), its first control; the plan of a usable solve is kept for the fallback.
-    /// `skip`: the solve gets no time.
-    fn solve(
-        &mut self,
-        t: f64,
-        z: Option<&[f64; 12]>,
-        x_held: &[f64; 12],
-        reference: &dyn Trajectory,
-        skip: bool,
-    ) -> Result<(SolveStats, Option<[f64; 4]>), SimError> {
-        let dt = self.settings.dt;
-        // After a failed solve the solver's guess may be what made it fail (a plan from an
-        // absurd sample, with velocities whose damping overflows): the next solve starts from a
-        // cold start at the current state — in RTI one iteration from there, as cheap as any
-        // other period (a full SQP each time would take seconds per period when the solves
-        // keep failing, e.g. under a force the thrusters cannot hold).
-        let restart = self.restart && !skip && self.started;
-        let first = !self.started;
-        let rti = self.settings.mode == SolveMode::Rti;
-        let mut y_ref = self.y_ref;
-        let name = self.kind.name();
-        // Failures from here on happen while running: reported with the time and the
-        // controller, not as configuration.
-        let fail = |e: &dyn std::fmt::Display| runtime_error(name, t, e);
+        // The oracle's slots: the plant's truth at the current attitude, at the time asked for.
         let payload = self.oracle_payload;
-        let (stats, usable) = match &mut self.engine {
-            Engine::Plain(s) => {
-                // Without a measurement the MPC starts from its own prediction (its model with
-                // the slots of the last period, from the last initial state with the delivered
-                // wrench), not from the held, outdated sample.
-                let x = match z {
-                    Some(z) => SVector::<f64, NX>::from_column_slice(z),
-                    None if self.started => {
-                        let p = *s.ocp().params(0);
-                        let x = rk4_step::<Model, NX, NU, NP>(
-                            &self.x_last,
-                            &self.u_applied,
-                            &p,
-                            dt,
-                            Model::SUBSTEPS.max(1),
-                        );
-                        if x.iter().all(|v| v.is_finite()) {
-                            x
-                        } else {
-                            self.x_last
-                        }
-                    }
-                    None => SVector::<f64, NX>::from_column_slice(x_held),
-                };
-                self.x_last = x;
-                // The oracle's slots: the truth now before a solve from scratch; in RTI, the truth
-                // of the next period (at the current attitude) goes into the preparation below.
-                let truth_at = |d: &Disturbance, t: f64| {
-                    let on = payload.filter(|p| p.active(t));
-                    truth::slots_with_payload(x_held, &d.force_ned(t), on.as_ref())
-                };
-                if first || !rti {
-                    if let Some(d) = &self.oracle {
-                        s.set_params_all(&truth_at(d, t)).map_err(|e| fail(&e))?;
-                    }
-                    Self::set_references(name, s, &mut y_ref, t, reference)?;
-                }
-                if restart {
-                    s.set_x0(&x).map_err(|e| fail(&e))?;
-                    s.cold_start();
-                }
-                let stats = if skip {
-                    let mut st = *s.stats();
-                    st.status = SqpStatus::TimeLimit;
-                    st
-                } else if first || !rti {
-                    s.set_x0(&x).map_err(|e| fail(&e))?;
-                    s.solve()
-                } else {
-                    s.feedback(&x).map_err(|e| fail(&e))?
-                };
-                let usable = usable(&stats, s.first_control());
-                if usable.is_some() {
-                    self.fallback.accept(&s.controls()[1..]);
-                }
-                s.shift();
-                if rti {
-                    if let Some(d) = &self.oracle {
-                        s.set_params_all(&truth_at(d, t + dt))
-                            .map_err(|e| fail(&e))?;
-                    }
-                    Self::set_references(name, s, &mut y_ref, t + dt, reference)?;
-                    s.prepare();
-                }
-                (stats, usable)
+        let truth = self.oracle.as_ref().map(|d| {
+            move |t: f64| {
+                let on = payload.filter(|p| p.active(t));
+                truth::slots_with_payload(x_held, &d.force_ned(t), on.as_ref())
             }
-            Engine::Adaptive(a) => {
-                let x = SVector::<f64, NX>::from_column_slice(x_held);
-                if first || !rti {
-                    Self::set_references(name, a.solver_mut(), &mut y_ref, t, reference)?;
-                }
-                if restart {
-                    // From the estimate of the last period (the measurement may be absurd).
-                    let seed = if a.degradation() < Degradation::Observer {
-                        a.observer().state()
-                    } else {
-                        x
-                    };
-                    let s = a.solver_mut();
-                    s.set_x0(&seed).map_err(|e| fail(&e))?;
-                    s.cold_start();
-                } else if first {
-                    // A converged plan to start from, as for the other MPCs.
-                    a.initialise(&x).map_err(|e| fail(&e))?;
-                    a.solver_mut().solve();
-                }
-                if skip {
-                    a.skip_next_solve();
-                }
-                let zv = z.map(|z| SVector::<f64, NX>::from_column_slice(z));
-                let step = match a.step(zv.as_ref()) {
-                    // A non-finite sample is rejected unchanged: the period goes on as a
-                    // dropout (prediction only).
-                    Err(oc_runtime::adaptive::AdaptiveError::Estimation(_)) => a.step(None),
-                    r => r,
-                }
-                .map_err(|e| fail(&e))?;
-                if step.degradation > self.degradation {
-                    self.degradation = step.degradation;
-                    self.degradations.push(DegradationEvent {
-                        lost: step.degradation.name(),
-                        t,
-                        error: a.failure().map(|e| e.to_string()).unwrap_or_default(),
-                    });
-                }
-                let usable = usable(&step.stats, &step.u);
-                if usable.is_some() {
-                    // The step has shifted the solver: its stages are the coming periods'.
-                    let n = a.solver().horizon();
-                    self.fallback.accept(&a.solver().controls()[..n - 1]);
-                }
-                if rti {
-                    Self::set_references(name, a.solver_mut(), &mut y_ref, t + dt, reference)?;
-                    a.prepare();
-                }
+        });
+        let options = PeriodOptions {
+            skip_solve: self.outage.is_some_and(|o| o.contains(t)),
+            known_slots: truth
+                .as_ref()
+                .map(|f| f as &dyn Fn(f64) -> SVector<f64, NP>),
+        };
+        let period = self.mpc.period(t, z, x_held, reference, options);
+        self.periods += 1;
+        if let Some(a) = self.mpc.adaptive_mpc() {
+            if let Some(step) = &period.adaptive {
                 self.estimates.params.push(step.params.into());
                 self.estimates
                     .lambda
@@ -888,17 +616,28 @@ impl MpcController {
                 self.estimates.observer = Some(*a.observer().stats());
                 self.estimates.rls =
                     Some(core::array::from_fn(|g| *a.identifiers()[g].rls().stats()));
-                (step.stats, usable)
             }
+            // A period whose solver call failed logged no estimate: the last one holds (one
+            // row per period, as the closed loop's log).
+            if self.estimates.params.len() < self.periods {
+                let p = self
+                    .estimates
+                    .params
+                    .last()
+                    .copied()
+                    .unwrap_or(Model::PARAM_DEFAULTS);
+                let l = self.estimates.lambda.last().copied().unwrap_or([1.0; 4]);
+                self.estimates.params.push(p);
+                self.estimates.lambda.push(l);
+            }
+        }
+        let status = match &period.solve {
+            Ok(stats) => stats.status.name(),
+            Err(_) => "error",
         };
-        self.y_ref = y_ref;
-        Ok((stats, usable))
+        self.count(status);
+        Ok(period.output)
     }
-}
-
-/// The first control of a solve if the solve can be used: a usable status and finite numbers.
-fn usable(stats: &SolveStats, u: &SVector<f64, NU>) -> Option<[f64; 4]> {
-    (stats.status.is_usable() && u.iter().all(|v| v.is_finite())).then(|| [u[0], u[1], u[2], u[3]])
 }
 
 impl super::ControllerBox for MpcController {
@@ -913,8 +652,8 @@ impl super::ControllerBox for MpcController {
                 .map(|(n, c)| (n.to_string(), c))
                 .collect(),
             estimates: std::mem::take(&mut self.estimates),
-            fallbacks: Some(*self.fallback.stats()),
-            degradations: std::mem::take(&mut self.degradations),
+            fallbacks: Some(*self.mpc.fallbacks()),
+            degradations: self.mpc.take_degradations(),
         }
     }
 
@@ -937,8 +676,8 @@ impl Controller for MpcController {
         self.period(t, Some(x_meas), x_meas, reference)
     }
 
-    /// No new measurement: the observer only predicts; the MPCs without one start from the
-    /// held sample.
+    /// No new measurement: the observer only predicts; the MPCs without one start from their
+    /// own prediction.
     fn control_without_measurement(
         &mut self,
         t: f64,
@@ -949,11 +688,6 @@ impl Controller for MpcController {
     }
 
     fn applied(&mut self, wrench: &[f64; 4]) {
-        let mean = SVector::from_column_slice(&self.delivered.apply(wrench));
-        self.u_applied = mean;
-        if let Engine::Adaptive(a) = &mut self.engine {
-            // The allocator's wrench is finite (it checked the command).
-            let _ = a.set_applied(&mean);
-        }
+        self.mpc.applied(wrench);
     }
 }

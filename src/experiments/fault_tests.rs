@@ -3,11 +3,12 @@
 //! allocating), a failed estimator degrades the adaptive MPC, and a failed thruster the
 //! allocator knows of costs less than one it does not.
 
-use oc_bluerov2::{AllocationMode, Allocator, Controller, Plant, ThrusterConfig, Trajectory};
+use oc_bluerov2::{
+    AllocationMode, Allocator, Controller, Plant, ThrusterConfig, Trajectory, SAFE_WRENCH,
+};
 use oc_runtime::adaptive::Degradation;
 
 use super::controllers::{AmpcStart, Kind, MpcController, MpcSettings, SolverOutage};
-use super::fallback::SAFE_WRENCH;
 use super::faults::{self, Faults};
 use super::{lemniscate, PlantModel, Scenario};
 use crate::commands::bench::thread_allocations;

@@ -12,12 +12,12 @@ use std::collections::BTreeMap;
 
 use oc_bluerov2::bluerov2_plant as plant;
 use oc_bluerov2::{
-    Dropout, ForceStep, OutlierBurst, Payload, SensorFaults, SimError, ThrusterFailure,
+    Dropout, FallbackStats, ForceStep, OutlierBurst, Payload, SensorFaults, SimError,
+    ThrusterFailure,
 };
 use serde::Serialize;
 
 use super::controllers::{Kind, MpcController, SolverOutage};
-use super::fallback::FallbackStats;
 use super::{lemniscate, run_controller, training, ControllerRun, Scenario};
 
 /// The faults of a run; every one optional (times in s, as the runtime's types have them).
@@ -284,7 +284,7 @@ pub struct FaultScore {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub observer_rejections: Option<usize>,
     /// Estimator failures that degraded the controller (`mpc_eaob`, `ampc`).
-    pub degradations: Vec<super::controllers::DegradationEvent>,
+    pub degradations: Vec<oc_bluerov2::mpc::DegradationEvent>,
     /// Saturated periods.
     pub saturated_periods: usize,
 }

@@ -37,10 +37,10 @@ pub struct ControllerSummary {
     /// Failed solves and what was applied instead (MPC variants; `docs/experiments.md`,
     /// "Faults").
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fallbacks: Option<super::fallback::FallbackStats>,
+    pub fallbacks: Option<oc_bluerov2::FallbackStats>,
     /// Estimator failures that degraded the controller (`mpc_eaob`, `ampc`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub degradations: Vec<super::controllers::DegradationEvent>,
+    pub degradations: Vec<oc_bluerov2::mpc::DegradationEvent>,
 }
 
 /// The horizon, interval and cost an MPC's solver was built with, read from the controller.

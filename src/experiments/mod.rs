@@ -9,7 +9,6 @@
 
 pub mod controllers;
 pub mod cost;
-pub mod fallback;
 pub mod faults;
 pub mod figures;
 pub mod lemniscate;
@@ -32,8 +31,9 @@ use oc_bluerov2::{
     PidConfig, Plant, PlantConfig, SensorConfig, SimError, SimRun, ThrusterConfig, Trajectory,
 };
 
-use controllers::{DegradationEvent, EstimateLog, Kind, MpcController, MpcSettings, Records};
-use fallback::FallbackStats;
+use controllers::{EstimateLog, Kind, MpcController, MpcSettings, Records};
+use oc_bluerov2::mpc::DegradationEvent;
+use oc_bluerov2::FallbackStats;
 
 /// The plant model.
 pub type PlantModel = bluerov2_plant::Model;

@@ -6,8 +6,8 @@ use oc_bluerov2::{ThrusterConfig, Thrusters};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sim::{ned_to_body, rotation};
 
-use super::controllers::DeliveredWrench;
 use super::truth;
+use oc_bluerov2::mpc::DeliveredWrench;
 
 const F_NED: [f64; 3] = [10.0, -7.0, 6.0];
 

@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::SVector;
 use oc_bluerov2::bluerov2::{Model, NP, NU, NX};
+use oc_bluerov2::mpc::{DeliveredWrench, Observer};
 use oc_bluerov2::{
     ControlOutput, Controller, Disturbance, SimError, TrainingTrajectory, Trajectory,
 };
@@ -22,9 +23,7 @@ use oc_runtime::estimation::Identifier;
 use oc_runtime::model::Dynamics;
 use serde::Serialize;
 
-use super::controllers::{
-    observer, DeliveredWrench, Estimator, Kind, MpcController, Observer, ObserverModel,
-};
+use super::controllers::{observer, Estimator, Kind, MpcController, ObserverModel};
 use super::{run_controller, truth, ControllerBox, ControllerRun, Scenario};
 
 /// Seconds at the end of each DOF's window over which the spread is taken.

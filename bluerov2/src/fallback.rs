@@ -7,17 +7,18 @@
 //!
 //! 1. **the shifted previous plan**: the controls the last usable solve planned for the periods
 //!    after its own, one stage per period, for as long as they last (`N − 1` periods: 2.95 s with
-//!    Table II's horizon). The plan was optimal for the state predicted then; open loop for a few
-//!    periods it is the best guess there is, and it keeps the vehicle on its way through a short
-//!    outage instead of kicking it;
+//!    the paper's `N = 60` at 0.05 s). The plan was optimal for the state predicted then; open
+//!    loop for a few periods it is the best guess there is, and it keeps the vehicle on its way
+//!    through a short outage instead of kicking it;
 //! 2. then **the safe input [`SAFE_WRENCH`]: zero thrust**. The BlueROV2 is 1 N buoyant with a
 //!    43 N m/rad roll and pitch restoring stiffness, so with the thrusters off it stays upright
 //!    and drifts slowly to the surface, where it can be recovered: the standard fail-safe of an
 //!    ROV. A "hover" wrench would need the net buoyancy and the disturbance the controller
 //!    has just lost its grip on; a wrong one drives the vehicle away or down, zero does not.
 //!
-//! Each usable solve replaces the plan and ends the fallback. The counts go into the run's
-//! summary (`fallbacks`). Nothing here allocates after construction.
+//! Each usable solve replaces the plan and ends the fallback. [`crate::mpc::MpcController`]
+//! runs this policy; its counts are [`FallbackStats`]. Nothing here allocates after
+//! construction.
 
 use nalgebra::SVector;
 use serde::Serialize;
@@ -38,7 +39,6 @@ pub struct FallbackStats {
 
 impl FallbackStats {
     /// Every fallback period.
-    #[cfg(test)]
     pub fn total(&self) -> usize {
         self.shifted_plan + self.safe_input
     }
