@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The edit loop of a model in a crate of a user's own (issue 11, part 5): how long a rebuild takes
+# The edit loop of a model in a crate of a user's own: how long a rebuild takes
 # after a one-coefficient edit, and how fast the solver it builds runs, for each build profile.
 #
 #   benches/edit_loop.sh [EDITS] [PROFILE...]     (defaults: 4 edits; profiles release and edit)

@@ -5,7 +5,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::SVector;
-use oc_runtime::adjoint::Tape;
+use oc_runtime::integrator::Tape;
 use oc_runtime::integrator::{
     rk4_hessian, rk4_linearise, rk4_linearise_chunked, rk4_linearise_scalar, rk4_param_jacobian,
     rk4_step, Curvature, Linearisation,

@@ -1,6 +1,6 @@
 //! The BlueROV2 solver per control step: one RTI (prepare + feedback), feedback alone, and a full
 //! SQP from a warm start, for N = 20 and 60, on the setpoint problem of the reference file.
-//! `cargo bench --bench sqp`; the closed-loop figures of issue 4 come from `oc bench`.
+//! `cargo bench --bench sqp`; the closed-loop figures of docs/performance.md come from `oc bench`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use generated::bluerov2::{Solver, NX, NY, NYN};

@@ -5,7 +5,7 @@
 //! outputs' curvature, `∇²(w'y)`, against differences of `(∂y/∂z)'w`.
 
 use nalgebra::SVector;
-use oc_runtime::adjoint::Tape;
+use oc_runtime::integrator::Tape;
 use oc_runtime::integrator::{
     output_hessian, output_linearise, rk4_hessian, rk4_linearise, Curvature, Linearisation,
     OutputLinearisation,

@@ -3,10 +3,11 @@
 //!
 //! Forward-mode second derivatives (num-dual's `Dual2Vec`) carry a full `n×n` Hessian through
 //! every operation; for the BlueROV2's RK4 map (`n = 16`) that took 231 µs per interval against
-//! 2 µs for the Jacobians (measured 2026-12-17, release build). Reverse mode needs only the
+//! 2 µs for the Jacobians (release build). Reverse mode needs only the
 //! gradient's cost per direction: each operation the model performs on an [`Adj`] is recorded on
 //! a [`Tape`] with its local partial derivatives, evaluated in vector duals
-//! `Tan = (value, ∂value/∂z)` of [`WIDTH`] directions. The reverse sweep
+//! `Tan = (value, ∂value/∂z)` of `W` directions (4, 8 or 16, the narrowest that holds the
+//! model's `NX + NU`, or 16 and several recordings beyond). The reverse sweep
 //!
 //! ```text
 //! ā_out = λ,   ā_parent += ā_node · ∂node/∂parent     (in Tan arithmetic)
@@ -42,38 +43,41 @@ use nalgebra::SVector;
 use num_dual::{Derivative, DualNum, DualSVec64, DualStruct, Mappable};
 use num_traits::{FromPrimitive, Inv, Num, One, Signed, Zero};
 
-/// Directions of the forward tangents: columns of the Hessian per recording.
-pub const WIDTH: usize = 16;
-
-/// A value with its derivatives in [`WIDTH`] directions.
-pub type Tan = DualSVec64<WIDTH>;
+/// A value with its derivatives in `W` directions (the Hessian columns of one recording).
+pub type Tan<const W: usize> = DualSVec64<W>;
 
 /// No node: a constant (its adjoint is not needed).
 const NONE: u32 = u32::MAX;
 
 /// One recorded operation: up to two operands and the partial derivatives with respect to them.
 #[derive(Debug, Clone, Copy)]
-struct Node {
+struct Node<const W: usize> {
     a: u32,
     b: u32,
-    da: Tan,
-    db: Tan,
+    da: Tan<W>,
+    db: Tan<W>,
 }
 
 thread_local! {
-    /// The tape being recorded on this thread (null outside [`Tape::record`]).
-    static ACTIVE: Cell<*mut Vec<Node>> = const { Cell::new(std::ptr::null_mut()) };
+    /// The nodes of the tape being recorded on this thread (null outside [`WideTape::record`]),
+    /// with the width `W` of their tangents.
+    static ACTIVE: Cell<(*mut (), usize)> = const { Cell::new((std::ptr::null_mut(), 0)) };
 }
 
 /// Records `node` on the active tape and returns its index.
 #[inline(always)]
-fn push(node: Node) -> u32 {
+fn push<const W: usize>(node: Node<W>) -> u32 {
     ACTIVE.with(|t| {
-        let tape = t.get();
+        let (tape, width) = t.get();
         assert!(!tape.is_null(), "an Adj operation outside Tape::record");
-        // SAFETY: the pointer is set by `Tape::record` from a `&mut` borrow of the tape that
-        // lives for the whole recording, on this thread, and is reset before it ends.
-        let nodes = unsafe { &mut *tape };
+        assert_eq!(
+            width, W,
+            "an Adj of another width than the recording tape's"
+        );
+        // SAFETY: the pointer is set by `WideTape::<W>::record` (the width checked above) from a
+        // `&mut` borrow of the tape's nodes that lives for the whole recording, on this thread,
+        // and is reset before it ends.
+        let nodes = unsafe { &mut *(tape as *mut Vec<Node<W>>) };
         let i = nodes.len() as u32;
         nodes.push(node);
         i
@@ -82,13 +86,14 @@ fn push(node: Node) -> u32 {
 
 /// The memory of a recording and of its reverse sweep.
 #[derive(Debug, Clone, Default)]
-pub struct Tape {
-    nodes: Vec<Node>,
-    adj: Vec<Tan>,
+pub struct WideTape<const W: usize> {
+    nodes: Vec<Node<W>>,
+    adj: Vec<Tan<W>>,
 }
 
-impl Tape {
+impl<const W: usize> WideTape<W> {
     /// A tape with room for `ops` operations.
+    #[cfg(test)]
     pub fn with_capacity(ops: usize) -> Self {
         Self {
             nodes: Vec::with_capacity(ops),
@@ -108,34 +113,29 @@ impl Tape {
         self.nodes.len()
     }
 
-    /// Whether nothing is recorded.
-    pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
-    }
-
     /// Clears the tape and runs `f` with this tape recording every [`Adj`] operation.
     pub fn record<R>(&mut self, f: impl FnOnce() -> R) -> R {
-        struct Restore(*mut Vec<Node>);
+        struct Restore((*mut (), usize));
         impl Drop for Restore {
             fn drop(&mut self) {
                 ACTIVE.with(|t| t.set(self.0));
             }
         }
         self.nodes.clear();
-        let prev = ACTIVE.with(|t| t.replace(&mut self.nodes as *mut _));
+        let prev = ACTIVE.with(|t| t.replace((&mut self.nodes as *mut Vec<Node<W>> as *mut (), W)));
         let _restore = Restore(prev);
         f()
     }
 
     /// The reverse sweep seeded with `ā = weight` at each `(output, weight)`: afterwards
     /// [`Tape::adjoint`] gives `∂(Σ weight·output)/∂node` and its tangent.
-    pub fn reverse<'a>(&mut self, seeds: impl IntoIterator<Item = (&'a Adj, f64)>) {
+    pub fn reverse<'a>(&mut self, seeds: impl IntoIterator<Item = (&'a Adj<W>, f64)>) {
         let n = self.nodes.len();
         self.adj.clear();
-        self.adj.resize(n, Tan::from(0.0));
+        self.adj.resize(n, Tan::<W>::from(0.0));
         for (out, w) in seeds {
             if out.i != NONE {
-                self.adj[out.i as usize] += Tan::from(w);
+                self.adj[out.i as usize] += Tan::<W>::from(w);
             }
         }
         let (nodes, adj) = (&self.nodes, &mut self.adj);
@@ -156,51 +156,129 @@ impl Tape {
 
     /// The adjoint of `x` after [`Tape::reverse`]: its value is the gradient entry
     /// `∂(λᵀF)/∂x`, its derivative part the Hessian row `∂²(λᵀF)/∂x∂z` (zero for a constant).
-    pub fn adjoint(&self, x: &Adj) -> Tan {
+    pub fn adjoint(&self, x: &Adj<W>) -> Tan<W> {
         if x.i == NONE {
-            Tan::from(0.0)
+            Tan::<W>::from(0.0)
         } else {
             self.adj[x.i as usize]
         }
     }
 }
 
-/// A scalar whose operations are recorded on the active [`Tape`]: a forward vector dual and
-/// the index of the node that computed it.
-#[derive(Clone, Copy)]
-pub struct Adj {
-    v: Tan,
-    i: u32,
-}
-
-impl fmt::Debug for Adj {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "Adj({}, node {})", self.v.re, self.i)
+/// The dual width of a model with `nz = NX + NU` inputs: the narrowest of 4, 8 and 16 that
+/// holds every direction in one recording, 16 (several recordings) beyond. Wider duals than
+/// the directions waste work; narrower ones repeat the model's real-part work per recording.
+pub(crate) const fn width_for(nz: usize) -> usize {
+    if nz <= 4 {
+        4
+    } else if nz <= 8 {
+        8
+    } else {
+        16
     }
 }
 
-impl fmt::Display for Adj {
+/// The memory of second-order recordings ([`crate::integrator::rk4_hessian`] and the output
+/// Hessians) at the width the model's `NX + NU` asks for: one tape per width, of which only the
+/// one in use allocates.
+#[derive(Debug, Clone, Default)]
+pub struct Tape {
+    w4: WideTape<4>,
+    w8: WideTape<8>,
+    w16: WideTape<16>,
+    /// The width of the last recording.
+    active: usize,
+    /// Operations to make room for at the first recording of a width.
+    hint: usize,
+}
+
+impl Tape {
+    /// A tape with room for `ops` operations at the width it records with.
+    pub fn with_capacity(ops: usize) -> Self {
+        Self {
+            hint: ops,
+            ..Self::default()
+        }
+    }
+
+    /// Room for `more` operations beyond the last recording's, at its width.
+    pub fn reserve(&mut self, more: usize) {
+        match self.active {
+            4 => self.w4.reserve(more),
+            8 => self.w8.reserve(more),
+            16 => self.w16.reserve(more),
+            _ => self.hint = self.hint.max(more),
+        }
+    }
+
+    /// Operations of the last recording.
+    pub fn len(&self) -> usize {
+        match self.active {
+            4 => self.w4.len(),
+            8 => self.w8.len(),
+            16 => self.w16.len(),
+            _ => 0,
+        }
+    }
+
+    /// Whether nothing is recorded.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The tape of width `W` (4, 8 or 16), which becomes the active one.
+    pub(crate) fn at<const W: usize>(&mut self) -> &mut WideTape<W> {
+        self.active = W;
+        let hint = self.hint;
+        let t: &mut dyn std::any::Any = match W {
+            4 => &mut self.w4,
+            8 => &mut self.w8,
+            _ => &mut self.w16,
+        };
+        let t: &mut WideTape<W> = t.downcast_mut().expect("the tape's widths are 4, 8 and 16");
+        if t.nodes.capacity() < hint {
+            t.reserve(hint);
+        }
+        t
+    }
+}
+
+/// A scalar whose operations are recorded on the active tape: a forward vector dual and
+/// the index of the node that computed it.
+#[derive(Clone, Copy)]
+pub struct Adj<const W: usize> {
+    v: Tan<W>,
+    i: u32,
+}
+
+impl<const W: usize> fmt::Debug for Adj<W> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Adj<W>({}, node {})", self.v.re, self.i)
+    }
+}
+
+impl<const W: usize> fmt::Display for Adj<W> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.v.re)
     }
 }
 
-impl Adj {
+impl<const W: usize> Adj<W> {
     /// An independent variable with value `value` and forward tangent `e_dir` (no tangent if
-    /// `dir >= WIDTH`: a variable whose Hessian columns another recording computes).
+    /// `dir >= W`: a variable whose Hessian columns another recording computes).
     pub fn input(value: f64, dir: usize) -> Self {
-        let v = if dir < WIDTH {
-            let mut e = SVector::<f64, WIDTH>::zeros();
+        let v = if dir < W {
+            let mut e = SVector::<f64, W>::zeros();
             e[dir] = 1.0;
-            Tan::new(value, Derivative::some(e))
+            Tan::<W>::new(value, Derivative::some(e))
         } else {
-            Tan::from(value)
+            Tan::<W>::from(value)
         };
         let i = push(Node {
             a: NONE,
             b: NONE,
-            da: Tan::from(0.0),
-            db: Tan::from(0.0),
+            da: Tan::<W>::from(0.0),
+            db: Tan::<W>::from(0.0),
         });
         Adj { v, i }
     }
@@ -209,19 +287,19 @@ impl Adj {
     #[inline(always)]
     pub fn constant(value: f64) -> Self {
         Adj {
-            v: Tan::from(value),
+            v: Tan::<W>::from(value),
             i: NONE,
         }
     }
 
     /// The forward value and tangent.
-    pub fn tangent(&self) -> &Tan {
+    pub fn tangent(&self) -> &Tan<W> {
         &self.v
     }
 
     /// `g(a)` with `g'(a) = d`.
     #[inline(always)]
-    fn unary(a: &Adj, v: Tan, d: Tan) -> Adj {
+    fn unary(a: &Adj<W>, v: Tan<W>, d: Tan<W>) -> Adj<W> {
         if a.i == NONE {
             return Adj { v, i: NONE };
         }
@@ -229,14 +307,14 @@ impl Adj {
             a: a.i,
             b: NONE,
             da: d,
-            db: Tan::from(0.0),
+            db: Tan::<W>::from(0.0),
         });
         Adj { v, i }
     }
 
     /// `g(a, b)` with partials `da`, `db`.
     #[inline(always)]
-    fn binary(a: &Adj, b: &Adj, v: Tan, da: Tan, db: Tan) -> Adj {
+    fn binary(a: &Adj<W>, b: &Adj<W>, v: Tan<W>, da: Tan<W>, db: Tan<W>) -> Adj<W> {
         match (a.i == NONE, b.i == NONE) {
             (true, true) => Adj { v, i: NONE },
             (false, true) => Adj::unary(a, v, da),
@@ -254,7 +332,7 @@ impl Adj {
     }
 
     #[inline(always)]
-    fn add_(&self, o: &Adj) -> Adj {
+    fn add_(&self, o: &Adj<W>) -> Adj<W> {
         match (self.i == NONE, o.i == NONE) {
             // Adding a constant: the adjoint flows through unchanged, so share the node.
             (false, true) => Adj {
@@ -265,84 +343,102 @@ impl Adj {
                 v: self.v + o.v,
                 i: o.i,
             },
-            _ => Adj::binary(self, o, self.v + o.v, Tan::from(1.0), Tan::from(1.0)),
+            _ => Adj::binary(
+                self,
+                o,
+                self.v + o.v,
+                Tan::<W>::from(1.0),
+                Tan::<W>::from(1.0),
+            ),
         }
     }
 
     #[inline(always)]
-    fn sub_(&self, o: &Adj) -> Adj {
+    fn sub_(&self, o: &Adj<W>) -> Adj<W> {
         if o.i == NONE {
             return Adj {
                 v: self.v - o.v,
                 i: self.i,
             };
         }
-        Adj::binary(self, o, self.v - o.v, Tan::from(1.0), Tan::from(-1.0))
+        Adj::binary(
+            self,
+            o,
+            self.v - o.v,
+            Tan::<W>::from(1.0),
+            Tan::<W>::from(-1.0),
+        )
     }
 
     #[inline(always)]
-    fn mul_(&self, o: &Adj) -> Adj {
+    fn mul_(&self, o: &Adj<W>) -> Adj<W> {
         Adj::binary(self, o, self.v * o.v, o.v, self.v)
     }
 
     #[inline(always)]
-    fn div_(&self, o: &Adj) -> Adj {
+    fn div_(&self, o: &Adj<W>) -> Adj<W> {
         let inv = o.v.recip();
         let v = self.v * inv;
         Adj::binary(self, o, v, inv, -(v * inv))
     }
 
     #[inline(always)]
-    fn rem_(&self, o: &Adj) -> Adj {
+    fn rem_(&self, o: &Adj<W>) -> Adj<W> {
         // a − b·trunc(a/b): piecewise a − k b.
         let k = (self.v.re / o.v.re).trunc();
-        Adj::binary(self, o, self.v - o.v * k, Tan::from(1.0), Tan::from(-k))
+        Adj::binary(
+            self,
+            o,
+            self.v - o.v * k,
+            Tan::<W>::from(1.0),
+            Tan::<W>::from(-k),
+        )
     }
 
     #[inline(always)]
-    fn scale_(&self, c: f64) -> Adj {
-        Adj::unary(self, self.v * c, Tan::from(c))
+    fn scale_(&self, c: f64) -> Adj<W> {
+        Adj::unary(self, self.v * c, Tan::<W>::from(c))
     }
 }
 
-// ----- arithmetic with Adj, &Adj and f64 ---------------------------------------------------
+// ----- arithmetic with Adj<W>, &Adj<W> and f64 ---------------------------------------------------
 
 macro_rules! binop {
     ($tr:ident, $m:ident, $f:ident, $atr:ident, $am:ident) => {
-        impl $tr<Adj> for Adj {
-            type Output = Adj;
+        impl<const W: usize> $tr<Adj<W>> for Adj<W> {
+            type Output = Adj<W>;
             #[inline(always)]
-            fn $m(self, o: Adj) -> Adj {
+            fn $m(self, o: Adj<W>) -> Adj<W> {
                 self.$f(&o)
             }
         }
-        impl<'r> $tr<&'r Adj> for Adj {
-            type Output = Adj;
+        impl<'r, const W: usize> $tr<&'r Adj<W>> for Adj<W> {
+            type Output = Adj<W>;
             #[inline(always)]
-            fn $m(self, o: &'r Adj) -> Adj {
+            fn $m(self, o: &'r Adj<W>) -> Adj<W> {
                 self.$f(o)
             }
         }
-        impl<'r> $tr<&'r Adj> for &'r Adj {
-            type Output = Adj;
+        impl<'r, const W: usize> $tr<&'r Adj<W>> for &'r Adj<W> {
+            type Output = Adj<W>;
             #[inline(always)]
-            fn $m(self, o: &'r Adj) -> Adj {
+            fn $m(self, o: &'r Adj<W>) -> Adj<W> {
                 self.$f(o)
             }
         }
-        impl $atr<Adj> for Adj {
+        impl<const W: usize> $atr<Adj<W>> for Adj<W> {
             #[inline(always)]
-            fn $am(&mut self, o: Adj) {
+            fn $am(&mut self, o: Adj<W>) {
                 *self = self.$f(&o);
             }
         }
-        impl<'r> $atr<&'r Adj> for Adj {
+        impl<'r, const W: usize> $atr<&'r Adj<W>> for Adj<W> {
             #[inline(always)]
-            fn $am(&mut self, o: &'r Adj) {
+            fn $am(&mut self, o: &'r Adj<W>) {
                 *self = self.$f(o);
             }
         }
-        impl $atr<f64> for Adj {
+        impl<const W: usize> $atr<f64> for Adj<W> {
             #[inline(always)]
             fn $am(&mut self, o: f64) {
                 *self = $tr::$m(*self, o);
@@ -357,10 +453,10 @@ binop!(Mul, mul, mul_, MulAssign, mul_assign);
 binop!(Div, div, div_, DivAssign, div_assign);
 binop!(Rem, rem, rem_, RemAssign, rem_assign);
 
-impl Add<f64> for Adj {
-    type Output = Adj;
+impl<const W: usize> Add<f64> for Adj<W> {
+    type Output = Adj<W>;
     #[inline(always)]
-    fn add(self, o: f64) -> Adj {
+    fn add(self, o: f64) -> Adj<W> {
         Adj {
             v: self.v + o,
             i: self.i,
@@ -368,10 +464,10 @@ impl Add<f64> for Adj {
     }
 }
 
-impl Sub<f64> for Adj {
-    type Output = Adj;
+impl<const W: usize> Sub<f64> for Adj<W> {
+    type Output = Adj<W>;
     #[inline(always)]
-    fn sub(self, o: f64) -> Adj {
+    fn sub(self, o: f64) -> Adj<W> {
         Adj {
             v: self.v - o,
             i: self.i,
@@ -379,74 +475,74 @@ impl Sub<f64> for Adj {
     }
 }
 
-impl Mul<f64> for Adj {
-    type Output = Adj;
+impl<const W: usize> Mul<f64> for Adj<W> {
+    type Output = Adj<W>;
     #[inline(always)]
-    fn mul(self, o: f64) -> Adj {
+    fn mul(self, o: f64) -> Adj<W> {
         self.scale_(o)
     }
 }
 
-impl Div<f64> for Adj {
-    type Output = Adj;
+impl<const W: usize> Div<f64> for Adj<W> {
+    type Output = Adj<W>;
     #[inline(always)]
-    fn div(self, o: f64) -> Adj {
+    fn div(self, o: f64) -> Adj<W> {
         self.scale_(1.0 / o)
     }
 }
 
-impl Rem<f64> for Adj {
-    type Output = Adj;
+impl<const W: usize> Rem<f64> for Adj<W> {
+    type Output = Adj<W>;
     #[inline(always)]
-    fn rem(self, o: f64) -> Adj {
+    fn rem(self, o: f64) -> Adj<W> {
         self.rem_(&Adj::constant(o))
     }
 }
 
-impl Neg for Adj {
-    type Output = Adj;
+impl<const W: usize> Neg for Adj<W> {
+    type Output = Adj<W>;
     #[inline(always)]
-    fn neg(self) -> Adj {
+    fn neg(self) -> Adj<W> {
         self.scale_(-1.0)
     }
 }
 
-impl PartialEq for Adj {
+impl<const W: usize> PartialEq for Adj<W> {
     #[inline(always)]
-    fn eq(&self, o: &Adj) -> bool {
+    fn eq(&self, o: &Adj<W>) -> bool {
         self.v.re == o.v.re
     }
 }
 
-impl PartialOrd for Adj {
+impl<const W: usize> PartialOrd for Adj<W> {
     #[inline(always)]
-    fn partial_cmp(&self, o: &Adj) -> Option<std::cmp::Ordering> {
+    fn partial_cmp(&self, o: &Adj<W>) -> Option<std::cmp::Ordering> {
         self.v.re.partial_cmp(&o.v.re)
     }
 }
 
-impl PartialEq<f64> for Adj {
+impl<const W: usize> PartialEq<f64> for Adj<W> {
     #[inline(always)]
     fn eq(&self, o: &f64) -> bool {
         self.v.re == *o
     }
 }
 
-impl PartialOrd<f64> for Adj {
+impl<const W: usize> PartialOrd<f64> for Adj<W> {
     #[inline(always)]
     fn partial_cmp(&self, o: &f64) -> Option<std::cmp::Ordering> {
         self.v.re.partial_cmp(o)
     }
 }
 
-impl From<f64> for Adj {
+impl<const W: usize> From<f64> for Adj<W> {
     #[inline(always)]
     fn from(v: f64) -> Self {
         Adj::constant(v)
     }
 }
 
-impl Zero for Adj {
+impl<const W: usize> Zero for Adj<W> {
     #[inline(always)]
     fn zero() -> Self {
         Adj::constant(0.0)
@@ -457,21 +553,21 @@ impl Zero for Adj {
     }
 }
 
-impl One for Adj {
+impl<const W: usize> One for Adj<W> {
     #[inline(always)]
     fn one() -> Self {
         Adj::constant(1.0)
     }
 }
 
-impl Num for Adj {
+impl<const W: usize> Num for Adj<W> {
     type FromStrRadixErr = <f64 as Num>::FromStrRadixErr;
     fn from_str_radix(s: &str, radix: u32) -> Result<Self, Self::FromStrRadixErr> {
         f64::from_str_radix(s, radix).map(Adj::constant)
     }
 }
 
-impl Signed for Adj {
+impl<const W: usize> Signed for Adj<W> {
     #[inline(always)]
     fn abs(&self) -> Self {
         // By the sign bit, as num-dual's duals: x·|x| stays smooth at 0.
@@ -480,7 +576,7 @@ impl Signed for Adj {
         } else {
             1.0
         };
-        Adj::unary(self, self.v * s, Tan::from(s))
+        Adj::unary(self, self.v * s, Tan::<W>::from(s))
     }
     fn abs_sub(&self, o: &Self) -> Self {
         if self.v.re > o.v.re {
@@ -500,38 +596,38 @@ impl Signed for Adj {
     }
 }
 
-impl Inv for Adj {
-    type Output = Adj;
-    fn inv(self) -> Adj {
+impl<const W: usize> Inv for Adj<W> {
+    type Output = Adj<W>;
+    fn inv(self) -> Adj<W> {
         self.recip()
     }
 }
 
-impl Sum for Adj {
-    fn sum<I: Iterator<Item = Adj>>(iter: I) -> Adj {
+impl<const W: usize> Sum for Adj<W> {
+    fn sum<I: Iterator<Item = Adj<W>>>(iter: I) -> Adj<W> {
         iter.fold(Adj::constant(0.0), |a, b| a + b)
     }
 }
 
-impl<'a> Sum<&'a Adj> for Adj {
-    fn sum<I: Iterator<Item = &'a Adj>>(iter: I) -> Adj {
+impl<'a, const W: usize> Sum<&'a Adj<W>> for Adj<W> {
+    fn sum<I: Iterator<Item = &'a Adj<W>>>(iter: I) -> Adj<W> {
         iter.fold(Adj::constant(0.0), |a, b| a + b)
     }
 }
 
-impl Product for Adj {
-    fn product<I: Iterator<Item = Adj>>(iter: I) -> Adj {
+impl<const W: usize> Product for Adj<W> {
+    fn product<I: Iterator<Item = Adj<W>>>(iter: I) -> Adj<W> {
         iter.fold(Adj::constant(1.0), |a, b| a * b)
     }
 }
 
-impl<'a> Product<&'a Adj> for Adj {
-    fn product<I: Iterator<Item = &'a Adj>>(iter: I) -> Adj {
+impl<'a, const W: usize> Product<&'a Adj<W>> for Adj<W> {
+    fn product<I: Iterator<Item = &'a Adj<W>>>(iter: I) -> Adj<W> {
         iter.fold(Adj::constant(1.0), |a, b| a * b)
     }
 }
 
-impl FromPrimitive for Adj {
+impl<const W: usize> FromPrimitive for Adj<W> {
     fn from_i64(n: i64) -> Option<Self> {
         Some(Adj::constant(n as f64))
     }
@@ -544,7 +640,7 @@ impl FromPrimitive for Adj {
     }
 }
 
-impl DualStruct for Adj {
+impl<const W: usize> DualStruct for Adj<W> {
     type Real = f64;
     type Inner = f64;
     #[inline(always)]
@@ -557,9 +653,9 @@ impl DualStruct for Adj {
     }
 }
 
-impl Mappable<Adj> for Adj {
+impl<const W: usize> Mappable<Adj<W>> for Adj<W> {
     type Output<O> = O;
-    fn map_dual<M: FnOnce(Adj) -> O, O>(self, f: M) -> O {
+    fn map_dual<M: FnOnce(Adj<W>) -> O, O>(self, f: M) -> O {
         f(self)
     }
 }
@@ -571,13 +667,13 @@ macro_rules! unary {
         #[inline(always)]
         fn $name(&self) -> Self {
             let $a = self.v;
-            let $v: Tan = $value;
+            let $v: Tan<W> = $value;
             Adj::unary(self, $v, $deriv)
         }
     };
 }
 
-impl DualNum for Adj {
+impl<const W: usize> DualNum for Adj<W> {
     type Primitive = f64;
     const NDERIV: usize = 2;
     type InnerDual = f64;
@@ -694,6 +790,11 @@ impl DualNum for Adj {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The tests record at the BlueROV2's width.
+    type Tape = WideTape<16>;
+    type Tan = super::Tan<16>;
+    type Adj = super::Adj<16>;
 
     /// A function using every kind of operation the models use, generic over the scalar.
     fn f<S: crate::Scalar>(x: S, y: S) -> S {

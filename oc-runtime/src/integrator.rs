@@ -11,14 +11,13 @@
 //! with `u` and `p` held constant (zero-order hold). The Jacobians of the map `F(x, u, p)` are
 //! computed exactly, by differentiating the RK4 evaluation itself with forward-mode dual numbers.
 //!
-//! Seeding, measured (`cargo bench --bench model`, BlueROV2, RK4 + A + B, medians, 2026-12-13):
+//! Seeding, measured (`cargo bench --bench model`, BlueROV2, RK4 + A + B, medians):
 //! 16 scalar [`Dual64`] sweeps 11.3 µs; vector duals `DualSVec64<W>` in chunks of W directions:
 //! W = 4 8.5 µs, W = 8 4.8 µs, W = 16 (one sweep) 3.25 µs. The model's real-part work (its
 //! trigonometry) is done once per sweep and num-dual branches on every operand of every
-//! operation, so fewer, wider sweeps win: [`rk4_linearise`] seeds all `NX + NU` directions of the
-//! BlueROV2 in one sweep of [`SEED_WIDTH`] = 16 (no heap: the derivative parts are fixed-size).
-//! In the closed loop of `oc bench` (N = 20) the RTI preparation went from 0.135 to 0.084 ms
-//! when the width went from 8 to 16. `∂F/∂p` and the continuous Jacobians use scalar sweeps.
+//! operation, so fewer, wider sweeps win: [`rk4_linearise`] seeds all `NX + NU` directions in one
+//! sweep of the narrowest width of 4, 8 and 16 that holds them (16 for the BlueROV2; no heap: the
+//! derivative parts are fixed-size). `∂F/∂p` and the continuous Jacobians use scalar sweeps.
 
 // Matrix code indexes as the formulas it implements (and as the compiler unrolls it).
 #![allow(clippy::needless_range_loop)]
@@ -26,7 +25,8 @@
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
 
-use crate::adjoint::{Adj, Tape, WIDTH};
+pub use crate::adjoint::Tape;
+use crate::adjoint::{width_for, Adj, WideTape};
 use crate::model::{lift, Dynamics, LeastSquares, Scalar};
 
 /// One RK4 map over `dt` with `substeps` equal substeps, in any scalar.
@@ -121,11 +121,9 @@ where
     ))
 }
 
-/// Directions per vector-dual sweep in [`rk4_linearise`] (module docs give the measurement).
-pub const SEED_WIDTH: usize = 16;
-
 /// The RK4 map and its exact Jacobians `A = ∂F/∂x`, `B = ∂F/∂u`, written into `out`: vector-dual
-/// sweeps of [`SEED_WIDTH`] directions. Allocation free.
+/// sweeps of the narrowest of 4, 8 and 16 directions that holds the model's `NX + NU` (16, in
+/// several sweeps, beyond). Allocation free.
 pub fn rk4_linearise<M, const NX: usize, const NU: usize, const NP: usize>(
     x: &SVector<f64, NX>,
     u: &SVector<f64, NU>,
@@ -136,7 +134,11 @@ pub fn rk4_linearise<M, const NX: usize, const NU: usize, const NP: usize>(
 ) where
     M: Dynamics<NX, NU, NP>,
 {
-    rk4_linearise_chunked::<M, NX, NU, NP, SEED_WIDTH>(x, u, p, dt, substeps, out);
+    match width_for(NX + NU) {
+        4 => rk4_linearise_chunked::<M, NX, NU, NP, 4>(x, u, p, dt, substeps, out),
+        8 => rk4_linearise_chunked::<M, NX, NU, NP, 8>(x, u, p, dt, substeps, out),
+        _ => rk4_linearise_chunked::<M, NX, NU, NP, 16>(x, u, p, dt, substeps, out),
+    }
 }
 
 /// [`rk4_linearise`] with one scalar [`Dual64`] sweep per direction (`NX + NU` sweeps); kept as
@@ -404,35 +406,35 @@ impl<const NX: usize, const NU: usize> Default for Curvature<NX, NU> {
 }
 
 /// Records `f` on `tape` with the inputs `z = (x, u)` seeded for the Hessian columns
-/// `start..start + WIDTH`, runs the reverse sweep from `λᵀ f(z)`, and writes the Jacobian
+/// `start..start + W`, runs the reverse sweep from `λᵀ f(z)`, and writes the Jacobian
 /// columns of `f` into `jac(i, j, value)` and the Hessian entries into `hess(j, col, value)`.
 /// Returns `f(z)`.
 #[allow(clippy::too_many_arguments)]
-fn second_order_sweep<const NX: usize, const NU: usize, const NO: usize>(
+fn second_order_sweep<const NX: usize, const NU: usize, const NO: usize, const W: usize>(
     x: &SVector<f64, NX>,
     u: &SVector<f64, NU>,
     lambda: &SVector<f64, NO>,
     start: usize,
-    tape: &mut Tape,
-    f: impl FnOnce(&[Adj; NX], &[Adj; NU]) -> [Adj; NO],
+    tape: &mut WideTape<W>,
+    f: impl FnOnce(&[Adj<W>; NX], &[Adj<W>; NU]) -> [Adj<W>; NO],
     mut jac: impl FnMut(usize, usize, f64),
     mut hess: impl FnMut(usize, usize, f64),
 ) -> SVector<f64, NO> {
     let dir = |i: usize| {
-        if i >= start && i < start + WIDTH {
+        if i >= start && i < start + W {
             i - start
         } else {
-            WIDTH
+            W
         }
     };
     let (xs, us, out) = tape.record(|| {
-        let xs: [Adj; NX] = core::array::from_fn(|i| Adj::input(x[i], dir(i)));
-        let us: [Adj; NU] = core::array::from_fn(|j| Adj::input(u[j], dir(NX + j)));
+        let xs: [Adj<W>; NX] = core::array::from_fn(|i| Adj::input(x[i], dir(i)));
+        let us: [Adj<W>; NU] = core::array::from_fn(|j| Adj::input(u[j], dir(NX + j)));
         let out = f(&xs, &us);
         (xs, us, out)
     });
     let nz = NX + NU;
-    let cols = WIDTH.min(nz - start);
+    let cols = W.min(nz - start);
     let mut value = SVector::<f64, NO>::zeros();
     for (i, o) in out.iter().enumerate() {
         let t = o.tangent();
@@ -459,8 +461,8 @@ fn second_order_sweep<const NX: usize, const NU: usize, const NO: usize>(
 
 /// The RK4 map, its exact Jacobians `A`, `B` and the exact curvature `∇²_{(x,u)}(λᵀF)` of the
 /// multiplier-weighted map (the dynamics' part of the Lagrangian's Hessian), by
-/// forward-over-reverse differentiation of the RK4 evaluation itself ([`crate::adjoint`]): one
-/// recording per [`WIDTH`] Hessian columns. Allocation free once `tape` has held one
+/// forward-over-reverse differentiation of the RK4 evaluation itself (a tape of the evaluation in vector duals): one
+/// recording per `W` Hessian columns (the dual width of the model's `NX + NU`). Allocation free once `tape` has held one
 /// evaluation of this model.
 #[allow(clippy::too_many_arguments)]
 pub fn rk4_hessian<M, const NX: usize, const NU: usize, const NP: usize>(
@@ -476,17 +478,40 @@ pub fn rk4_hessian<M, const NX: usize, const NU: usize, const NP: usize>(
 ) where
     M: Dynamics<NX, NU, NP>,
 {
+    match width_for(NX + NU) {
+        4 => rk4_hessian_w::<M, NX, NU, NP, 4>(x, u, p, dt, substeps, lambda, tape.at(), lin, curv),
+        8 => rk4_hessian_w::<M, NX, NU, NP, 8>(x, u, p, dt, substeps, lambda, tape.at(), lin, curv),
+        _ => {
+            rk4_hessian_w::<M, NX, NU, NP, 16>(x, u, p, dt, substeps, lambda, tape.at(), lin, curv)
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn rk4_hessian_w<M, const NX: usize, const NU: usize, const NP: usize, const W: usize>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    dt: f64,
+    substeps: usize,
+    lambda: &SVector<f64, NX>,
+    tape: &mut WideTape<W>,
+    lin: &mut Linearisation<NX, NU>,
+    curv: &mut Curvature<NX, NU>,
+) where
+    M: Dynamics<NX, NU, NP>,
+{
     let mut start = 0;
     while start < NX + NU {
-        lin.x_next = second_order_sweep::<NX, NU, NX>(
+        lin.x_next = second_order_sweep::<NX, NU, NX, W>(
             x,
             u,
             lambda,
             start,
             tape,
             |xs, us| {
-                let ps: [Adj; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
-                rk4::<M, Adj, NX, NU, NP>(xs, us, &ps, dt, substeps)
+                let ps: [Adj<W>; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
+                rk4::<M, Adj<W>, NX, NU, NP>(xs, us, &ps, dt, substeps)
             },
             |i, j, v| {
                 if j < NX {
@@ -497,7 +522,7 @@ pub fn rk4_hessian<M, const NX: usize, const NU: usize, const NP: usize>(
             },
             |j, col, v| write_hessian(curv, j, col, v),
         );
-        start += WIDTH;
+        start += W;
     }
     symmetrise_curvature(curv);
 }
@@ -522,22 +547,47 @@ pub fn output_hessian<
 ) where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
+    match width_for(NX + NU) {
+        4 => output_hessian_w::<M, NX, NU, NP, NY, NYN, 4>(x, u, p, w, tape.at(), curv),
+        8 => output_hessian_w::<M, NX, NU, NP, NY, NYN, 8>(x, u, p, w, tape.at(), curv),
+        _ => output_hessian_w::<M, NX, NU, NP, NY, NYN, 16>(x, u, p, w, tape.at(), curv),
+    }
+}
+
+fn output_hessian_w<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+    const W: usize,
+>(
+    x: &SVector<f64, NX>,
+    u: &SVector<f64, NU>,
+    p: &SVector<f64, NP>,
+    w: &SVector<f64, NY>,
+    tape: &mut WideTape<W>,
+    curv: &mut Curvature<NX, NU>,
+) where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let mut start = 0;
     while start < NX + NU {
-        second_order_sweep::<NX, NU, NY>(
+        second_order_sweep::<NX, NU, NY, W>(
             x,
             u,
             w,
             start,
             tape,
             |xs, us| {
-                let ps: [Adj; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
+                let ps: [Adj<W>; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
                 M::output(xs, us, &ps)
             },
             |_, _, _| {},
             |j, col, v| write_hessian(curv, j, col, v),
         );
-        start += WIDTH;
+        start += W;
     }
     symmetrise_curvature(curv);
 }
@@ -559,24 +609,49 @@ pub fn terminal_output_hessian<
 where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
+    // The stages' width (of `NX + NU`), so that one tape, warmed by the stages, serves both.
+    match width_for(NX + NU) {
+        4 => terminal_output_hessian_w::<M, NX, NU, NP, NY, NYN, 4>(x, p, w, tape.at()),
+        8 => terminal_output_hessian_w::<M, NX, NU, NP, NY, NYN, 8>(x, p, w, tape.at()),
+        _ => terminal_output_hessian_w::<M, NX, NU, NP, NY, NYN, 16>(x, p, w, tape.at()),
+    }
+}
+
+fn terminal_output_hessian_w<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+    const W: usize,
+>(
+    x: &SVector<f64, NX>,
+    p: &SVector<f64, NP>,
+    w: &SVector<f64, NYN>,
+    tape: &mut WideTape<W>,
+) -> SMatrix<f64, NX, NX>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let mut h = SMatrix::<f64, NX, NX>::zeros();
     let none = SVector::<f64, 0>::zeros();
     let mut start = 0;
     while start < NX {
-        second_order_sweep::<NX, 0, NYN>(
+        second_order_sweep::<NX, 0, NYN, W>(
             x,
             &none,
             w,
             start,
             tape,
             |xs, _| {
-                let ps: [Adj; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
+                let ps: [Adj<W>; NP] = core::array::from_fn(|i| Adj::constant(p[i]));
                 M::terminal_output(xs, &ps)
             },
             |_, _, _| {},
             |j, col, v| h[(j, col)] = v,
         );
-        start += WIDTH;
+        start += W;
     }
     (h + h.transpose()) * 0.5
 }

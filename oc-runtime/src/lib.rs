@@ -21,7 +21,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adaptive;
-pub mod adjoint;
+mod adjoint;
 pub mod capi;
 pub mod estimation;
 mod finite;

@@ -4,7 +4,7 @@
 //! solves the same problems (`--write-problems`) with IPOPT and fatrop, and `--reference`
 //! compares the costs problem by problem.
 //!
-//! The set (issue 12 of the project's history): N, dt, weights and bounds of
+//! The set: N, dt, weights and bounds of
 //! `tests/data/bluerov2_open_loop_N20.json`; x0 position uniform ±5 m, roll and pitch ±0.3 rad,
 //! yaw ±π, linear velocities ±2 m/s, angular rates ±1 rad/s; the external-force slots uniform
 //! ±10 N (N m), every other slot its default × (1 + U(−0.5, 0.5)); a constant reference with
@@ -243,8 +243,7 @@ struct Summary {
     /// Against the best of the reference solvers (cold start only, with `--reference`).
     #[serde(skip_serializing_if = "Option::is_none")]
     versus_reference: Option<Versus>,
-    /// Against each reference solver on its own (issue 12's cost goal is stated against
-    /// IPOPT's), by solver name.
+    /// Against each reference solver on its own, by solver name.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     versus_each: BTreeMap<String, Versus>,
 }

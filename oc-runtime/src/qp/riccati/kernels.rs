@@ -13,7 +13,7 @@ use nalgebra::SMatrix;
 /// `a b + c`, fused where the target has FMA (x86-64-v3 and later, as this repository's
 /// `.cargo/config.toml` selects). Without the target feature `f64::mul_add` is a call into a
 /// software routine: built for plain x86-64, a program of RTI steps and full SQP solves spent
-/// 39 % of its instructions in it (callgrind, 2026-12-22). There the product is rounded before
+/// 39 % of its instructions in it (callgrind). There the product is rounded before
 /// the sum.
 #[inline(always)]
 fn fma(a: f64, b: f64, c: f64) -> f64 {
