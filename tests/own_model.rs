@@ -72,6 +72,13 @@ fn own_model_lock_is_a_part_of_the_workspace_lock() {
         example.iter().any(|(n, _)| n == "nalgebra") && example.iter().any(|(n, _)| n == "oc"),
         "the example locks oc and its dependencies: {example:?}"
     );
+    // A crate that asks `oc` for nothing more compiles neither the generic QP back end nor serde.
+    for unasked in ["clarabel", "serde"] {
+        assert!(
+            !example.iter().any(|(n, _)| n == unasked),
+            "examples/own_model/Cargo.lock locks {unasked}, which oc's default features leave out"
+        );
+    }
     // The example itself is no package of the workspace.
     let missing: Vec<_> = example
         .iter()

@@ -4,7 +4,8 @@
 
 /// ∞-norms of the KKT conditions at an iterate and its multipliers (of the NLP in the SQP's
 /// statistics).
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct KktResiduals {
     /// Stationarity of the Lagrangian.
     pub stat: f64,
@@ -32,7 +33,8 @@ impl KktResiduals {
 }
 
 /// Tolerances on the four KKT residuals ([`KktResiduals`]).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct KktTolerances {
     /// Stationarity.
     pub stat: f64,

@@ -231,6 +231,7 @@ impl From<&SolverConfig> for OcConfig {
                 .map_or(0, |s| u32::try_from(s).unwrap_or(u32::MAX)),
             qp: match c.qp {
                 QpBackend::Riccati => 0,
+                #[cfg(feature = "clarabel")]
                 QpBackend::Clarabel => 1,
             },
             qp_max_iter: u32::try_from(c.qp_max_iter()).unwrap_or(u32::MAX),
@@ -246,6 +247,7 @@ impl OcConfig {
     pub fn to_config(&self) -> Result<SolverConfig, &'static str> {
         let qp = match self.qp {
             0 => QpBackend::Riccati,
+            #[cfg(feature = "clarabel")]
             1 => QpBackend::Clarabel,
             _ => return Err("unknown QP back end code (expected 0 riccati, 1 clarabel)"),
         };

@@ -149,7 +149,8 @@ pub fn chi2_quantile_999(dof: usize) -> f64 {
 }
 
 /// Counts of the observer's measurement updates ([`Eaob::stats`]).
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct EaobStats {
     /// Measurements accepted (the update was applied).
     pub accepted: usize,

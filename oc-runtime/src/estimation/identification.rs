@@ -215,7 +215,8 @@ impl<const K: usize> IdentificationGroup<K> {
 }
 
 /// Where the acceleration regressor comes from (module docs).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum AccelerationSource {
     /// The observer model's acceleration (the derivative ratio as is).
     Model,

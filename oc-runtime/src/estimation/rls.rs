@@ -89,7 +89,8 @@ use nalgebra::{SMatrix, SVector};
 use super::{check_finite, EstimationError};
 
 /// Settings of the variable forgetting factor (eqs. 25, 27).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct VffSettings {
     /// Short window `n` (samples).
     pub short_window: usize,
@@ -144,7 +145,8 @@ impl VffSettings {
 }
 
 /// Constant or variable forgetting factor.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Forgetting {
     /// RLS-FF: constant λ (the paper's baseline: 0.98).
     Constant(f64),
@@ -153,7 +155,8 @@ pub enum Forgetting {
 }
 
 /// The sample gate of an [`Rls`] (see the module docs, "Robustness").
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RlsGate {
     /// Hard range: a sample with `|y|`, `|e|` or any `|Φ_i|` above it is always rejected
     /// (default 1e12; squares and products of such numbers stay far from overflow).
@@ -201,14 +204,15 @@ impl RlsGate {
 }
 
 /// Settings of an [`Rls`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RlsSettings {
     /// The forgetting factor.
     pub forgetting: Forgetting,
     /// Upper bound of `trace(P)` (anti wind-up); `P` is scaled down when it exceeds it.
     pub max_trace: f64,
     /// Which samples are accepted.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub gate: RlsGate,
 }
 
@@ -233,7 +237,8 @@ impl RlsSettings {
 }
 
 /// Why the last sample was not used ([`Rls::last_outcome`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum SampleOutcome {
     /// The sample updated `Θ` and `P`.
     Accepted,
@@ -248,7 +253,8 @@ pub enum SampleOutcome {
 }
 
 /// Counts of an [`Rls`]'s samples.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RlsStats {
     /// Samples that updated the estimate.
     pub accepted: usize,

@@ -16,30 +16,8 @@ use clarabel::solver::{
     ZeroConeT,
 };
 
+pub use super::clarabel_settings::ClarabelQpSettings;
 use super::{KktResiduals, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
-
-/// Options of [`ClarabelQpSolver`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub struct ClarabelQpSettings {
-    /// Tolerances: clarabel's primal and dual feasibility tests take the smallest of
-    /// stationarity, dynamics and bounds, its absolute and relative gap tests complementarity.
-    pub tol: KktTolerances,
-    /// Maximum number of clarabel iterations.
-    pub max_iter: usize,
-    /// Print clarabel's log.
-    pub verbose: bool,
-}
-
-impl Default for ClarabelQpSettings {
-    fn default() -> Self {
-        Self {
-            tol: KktTolerances::uniform(1e-8),
-            max_iter: 100,
-            verbose: false,
-        }
-    }
-}
 
 /// Which multiplier a bound row of the sparse problem belongs to.
 #[derive(Debug, Clone, Copy)]

@@ -43,11 +43,15 @@
 //! [`QpSolver`] is the trait the SQP driver is generic over; [`AnyQpSolver`] picks a back end at
 //! run time from a [`QpBackend`].
 
+#[cfg(feature = "clarabel")]
 mod clarabel;
+mod clarabel_settings;
 mod problem;
 pub mod riccati;
 
-pub use self::clarabel::{ClarabelQpSettings, ClarabelQpSolver};
+#[cfg(feature = "clarabel")]
+pub use self::clarabel::ClarabelQpSolver;
+pub use self::clarabel_settings::ClarabelQpSettings;
 pub use crate::kkt::{KktResiduals, KktTolerances};
 pub use problem::{OcpQp, QpSolution, QpStage, QpTerminal};
 pub use riccati::{ReducedHessianCheck, RiccatiSettings, RiccatiSolver};
@@ -55,8 +59,9 @@ pub use riccati::{ReducedHessianCheck, RiccatiSettings, RiccatiSolver};
 use std::str::FromStr;
 
 /// How a QP solve ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[non_exhaustive]
 pub enum QpStatus {
     /// All residuals are below the tolerances.
@@ -194,7 +199,8 @@ pub enum QpBackend {
     /// [`RiccatiSolver`]: structure-exploiting interior point, allocation free.
     #[default]
     Riccati,
-    /// [`ClarabelQpSolver`]: generic sparse conic solver.
+    /// `ClarabelQpSolver`: generic sparse conic solver (the feature `clarabel`).
+    #[cfg(feature = "clarabel")]
     Clarabel,
 }
 
@@ -204,7 +210,12 @@ impl FromStr for QpBackend {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
             "riccati" => Ok(Self::Riccati),
+            #[cfg(feature = "clarabel")]
             "clarabel" => Ok(Self::Clarabel),
+            #[cfg(not(feature = "clarabel"))]
+            "clarabel" => Err(
+                "the clarabel QP back end is not compiled in (the feature `clarabel` of oc)".into(),
+            ),
             other => Err(format!(
                 "unknown QP back end `{other}` (expected `riccati` or `clarabel`)"
             )),
@@ -216,6 +227,7 @@ impl std::fmt::Display for QpBackend {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
             Self::Riccati => "riccati",
+            #[cfg(feature = "clarabel")]
             Self::Clarabel => "clarabel",
         })
     }
@@ -227,6 +239,7 @@ pub enum AnyQpSolver<const NX: usize, const NU: usize> {
     /// The Riccati interior-point back end.
     Riccati(RiccatiSolver<NX, NU>),
     /// The clarabel back end.
+    #[cfg(feature = "clarabel")]
     Clarabel(ClarabelQpSolver<NX, NU>),
 }
 
@@ -238,8 +251,11 @@ impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
         riccati: RiccatiSettings,
         clarabel: ClarabelQpSettings,
     ) -> Self {
+        #[cfg(not(feature = "clarabel"))]
+        let _ = clarabel;
         match backend {
             QpBackend::Riccati => Self::Riccati(RiccatiSolver::new(n, riccati)),
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => Self::Clarabel(ClarabelQpSolver::new(n, clarabel)),
         }
     }
@@ -248,6 +264,7 @@ impl<const NX: usize, const NU: usize> AnyQpSolver<NX, NU> {
     pub fn backend(&self) -> QpBackend {
         match self {
             Self::Riccati(_) => QpBackend::Riccati,
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(_) => QpBackend::Clarabel,
         }
     }
@@ -261,6 +278,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     ) -> Result<QpInfo, QpError> {
         match self {
             Self::Riccati(s) => s.solve(qp, sol),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.solve(qp, sol),
         }
     }
@@ -268,6 +286,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     fn prepare(&mut self, qp: &OcpQp<NX, NU>, sol: &QpSolution<NX, NU>) -> Result<(), QpError> {
         match self {
             Self::Riccati(s) => s.prepare(qp, sol),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.prepare(qp, sol),
         }
     }
@@ -279,6 +298,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     ) -> Result<QpInfo, QpError> {
         match self {
             Self::Riccati(s) => s.solve_prepared(qp, sol),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.solve_prepared(qp, sol),
         }
     }
@@ -286,6 +306,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     fn set_warm_start(&mut self, warm_start: bool, active_set_guess: bool) {
         match self {
             Self::Riccati(s) => s.set_warm_start(warm_start, active_set_guess),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.set_warm_start(warm_start, active_set_guess),
         }
     }
@@ -293,6 +314,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     fn set_tolerances(&mut self, tol: KktTolerances) {
         match self {
             Self::Riccati(s) => s.set_tolerances(tol),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.set_tolerances(tol),
         }
     }
@@ -300,6 +322,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     fn horizon(&self) -> usize {
         match self {
             Self::Riccati(s) => QpSolver::horizon(s),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => QpSolver::horizon(s),
         }
     }
@@ -307,6 +330,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for AnyQpSolver<NX, NU> 
     fn convexity(&self) -> Convexity {
         match self {
             Self::Riccati(s) => s.convexity(),
+            #[cfg(feature = "clarabel")]
             Self::Clarabel(s) => s.convexity(),
         }
     }

@@ -11,8 +11,9 @@ use crate::kkt::KktTolerances;
 use crate::qp::{ClarabelQpSettings, QpBackend, RiccatiSettings};
 
 /// The Hessian of the Lagrangian in the QP.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[non_exhaustive]
 pub enum Hessian {
     /// Gauss–Newton `dt·J'WJ`: the cost's curvature only, positive semidefinite by construction,
@@ -565,6 +566,7 @@ impl SolverConfig {
     pub fn qp_tol(&self) -> KktTolerances {
         match self.qp {
             QpBackend::Riccati => self.riccati.tol,
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => self.clarabel.tol,
         }
     }
@@ -573,6 +575,7 @@ impl SolverConfig {
     pub fn qp_max_iter(&self) -> usize {
         match self.qp {
             QpBackend::Riccati => self.riccati.max_iter,
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => self.clarabel.max_iter,
         }
     }
@@ -601,6 +604,7 @@ impl SolverConfig {
         }
         match self.qp {
             QpBackend::Riccati => self.riccati.validate().map_err(SqpError::Config)?,
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => {}
         }
         self.sqp.validate()?;

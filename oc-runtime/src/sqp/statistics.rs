@@ -8,8 +8,9 @@ use crate::qp::{QpError, QpStatus};
 /// Only [`SqpStatus::Converged`], [`SqpStatus::Acceptable`] and [`SqpStatus::RtiStep`] are
 /// usable ([`SqpStatus::is_usable`]); every other status says why the solve stopped, with the
 /// last accepted iterate kept (never a rejected trial point).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[non_exhaustive]
 pub enum SqpStatus {
     /// Nothing has been solved yet (the statistics of a new solver).
@@ -43,8 +44,9 @@ pub enum SqpStatus {
 }
 
 /// Why a QP back end refused a subproblem ([`SqpStatus::QpRejected`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[non_exhaustive]
 pub enum QpRejection {
     /// Bounds with a lower bound above the upper one.
@@ -117,7 +119,8 @@ fn qp_status_name(s: QpStatus) -> &'static str {
 }
 
 /// Statistics of one call.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[non_exhaustive]
 pub struct SolveStats {
     /// Outcome.
