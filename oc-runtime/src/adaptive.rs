@@ -489,14 +489,17 @@ where
     /// Fault injection, for tests of the degraded paths: at the next [`AdaptiveMpc::step`] the
     /// observer (`Degradation::Observer`) or the first identifier
     /// (`Degradation::Identification`) fails with [`EstimationError::Diverged`] instead of
-    /// running. `Degradation::None` injects nothing.
+    /// running. `Degradation::None` injects nothing. With the feature `fault-injection`.
+    #[cfg(feature = "fault-injection")]
     pub fn fail_estimator_once(&mut self, which: Degradation) {
         self.forced = which;
     }
 
     /// Fault injection, for tests of a controller's fallback: the next [`AdaptiveMpc::step`]
     /// runs no solve, as if its time budget had been zero: the status is
-    /// [`SqpStatus::TimeLimit`] and the iterate is the previous plan, shifted as usual.
+    /// [`SqpStatus::TimeLimit`] and the iterate is the previous plan, shifted as usual. With the
+    /// feature `fault-injection`.
+    #[cfg(feature = "fault-injection")]
     pub fn skip_next_solve(&mut self) {
         self.skip_solve = true;
     }
