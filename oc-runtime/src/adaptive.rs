@@ -34,7 +34,7 @@
 //! the slots of the last period, from the last initial state with the applied control): it
 //! predicts better than the observer, whose process model holds `ŵ` constant (with the paper's
 //! rigid-body observer, the whole damping at the last sample's velocity). The identifiers wait
-//! (the regression would fit a prediction), and after [`REACQUIRE_AFTER`] periods without any
+//! (the regression would fit a prediction), and after [`AdaptiveMpc::set_reacquire_after`] periods (10) without any
 //! sample the observer starts again from the next one.
 //!
 //! A failed estimator is not trusted again in the run: re-initialising it is a decision for
@@ -70,9 +70,8 @@ pub enum SolveMode {
     Rti,
 }
 
-/// Periods without a measurement after which the observer starts again from the next one
-/// (half a second at 20 Hz; [`AdaptiveMpc::step`]).
-pub const REACQUIRE_AFTER: usize = 10;
+/// The default of [`AdaptiveMpc::set_reacquire_after`]: half a second at 20 Hz.
+const REACQUIRE_AFTER: usize = 10;
 
 /// Which estimators an [`AdaptiveMpc`] still uses (module docs, "Degraded operation"); ordered
 /// from the full controller to standard MPC.
@@ -195,6 +194,8 @@ pub struct AdaptiveMpc<
     skip_solve: bool,
     /// Periods in a row without a measurement.
     unmeasured: usize,
+    /// Periods without a measurement after which the observer starts again.
+    reacquire_after: usize,
     /// The observer's rejection count at the last step.
     rejections_seen: usize,
 }
@@ -249,6 +250,7 @@ where
             forced: Degradation::None,
             skip_solve: false,
             unmeasured: 0,
+            reacquire_after: REACQUIRE_AFTER,
             rejections_seen: 0,
         })
     }
@@ -266,7 +268,7 @@ where
 
     /// One control period (Algorithm 1, lines 4–13) with the measurement `z` (`None`: none
     /// arrived: the observer only predicts, the identifiers wait, and the MPC starts from its own
-    /// prediction, as after a measurement the observer's gate rejected; after [`REACQUIRE_AFTER`] such periods the observer starts again from the
+    /// prediction, as after a measurement the observer's gate rejected; after [`AdaptiveMpc::set_reacquire_after`] such periods the observer starts again from the
     /// next measurement). References and weights are set on
     /// [`AdaptiveMpc::solver_mut`] before the call (in RTI mode, before [`AdaptiveMpc::prepare`]).
     /// In RTI mode the identified slots reach the QP of the next period. A rejected measurement
@@ -278,7 +280,7 @@ where
         z: Option<&SVector<f64, NZ>>,
     ) -> Result<AdaptiveStep<NU, NP>, AdaptiveError> {
         // Lines 5–6: observer. The first period only corrects (nothing was applied before).
-        let reacquire = self.started && self.unmeasured >= REACQUIRE_AFTER;
+        let reacquire = self.started && self.unmeasured >= self.reacquire_after;
         self.unmeasured = if z.is_some() {
             0
         } else {
@@ -479,6 +481,16 @@ where
     /// Which estimators are still in use (module docs, "Degraded operation").
     pub fn degradation(&self) -> Degradation {
         self.degradation
+    }
+
+    /// After `periods` periods in a row without a measurement the observer starts again from the
+    /// next one (its prediction has drifted; default 10, half a second at 20 Hz). At least 1.
+    pub fn set_reacquire_after(&mut self, periods: usize) -> Result<(), AdaptiveError> {
+        if periods == 0 {
+            return Err(AdaptiveError::Config("reacquire_after must be at least 1"));
+        }
+        self.reacquire_after = periods;
+        Ok(())
     }
 
     /// The estimator's error that caused the current degradation.

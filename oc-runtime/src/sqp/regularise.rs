@@ -98,6 +98,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         whole: bool,
         pins: Pins,
     ) -> Option<f64> {
+        self.check.set_pivot_tol(settings.pivot_tol);
         // The shifts change only diagonals of `Q_k` and `R_k`: after the first test the check
         // keeps its transposes of `A_k`, `B_k`, `S_k`.
         let mut tested = false;
@@ -316,6 +317,7 @@ mod tests {
         held_search_start: 3,
         active_tol: 1e-6,
         held_multiplier: 1e-8,
+        pivot_tol: 1e-12,
     };
 
     #[test]

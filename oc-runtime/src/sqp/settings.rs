@@ -127,6 +127,9 @@ pub struct InertiaSettings {
     /// ... and held there when the bound's multiplier exceeds this (an interior-point QP leaves
     /// about `μ/s` on a bound that is not active). Fitted on the BlueROV2.
     pub held_multiplier: f64,
+    /// The convexity test passes a pivot of the Riccati recursion that needs at most this
+    /// regularisation relative to its size (rounding, not curvature).
+    pub pivot_tol: f64,
 }
 
 impl Default for InertiaSettings {
@@ -138,6 +141,7 @@ impl Default for InertiaSettings {
             held_search_start: 3,
             active_tol: 1e-6,
             held_multiplier: 1e-8,
+            pivot_tol: 1e-12,
         }
     }
 }
@@ -167,6 +171,9 @@ impl InertiaSettings {
             return Err(SqpError::Setting(
                 "held_multiplier must be finite and non-negative",
             ));
+        }
+        if !(self.pivot_tol >= 0.0 && self.pivot_tol < 1.0) {
+            return Err(SqpError::Setting("pivot_tol must lie in [0, 1)"));
         }
         Ok(())
     }

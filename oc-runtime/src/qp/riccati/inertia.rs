@@ -10,15 +10,14 @@
 use super::factor::{self, NewtonStage, StageData, StageFactor};
 use crate::qp::OcpQp;
 
-/// Relative regularisation the test tolerates in a pivot (rounding, not curvature).
-const PIVOT_REG_REL: f64 = 1e-12;
-
 /// The workspace of the test for horizon `N`, sized once.
 #[derive(Debug, Clone)]
 pub struct ReducedHessianCheck<const NX: usize, const NU: usize> {
     data: Vec<StageData<NX, NU>>,
     rhs: Vec<NewtonStage<NX, NU>>,
     fac: Vec<StageFactor<NX, NU>>,
+    /// Relative regularisation the test tolerates in a pivot (rounding, not curvature).
+    pivot_tol: f64,
 }
 
 impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
@@ -28,7 +27,14 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             data: vec![StageData::zeros(); n],
             rhs: vec![NewtonStage::zeros(); n + 1],
             fac: vec![StageFactor::new(); n + 1],
+            pivot_tol: 1e-12,
         }
+    }
+
+    /// Sets the relative regularisation a pivot may need and still pass (default 1e-12: the
+    /// rounding of the recursion, not curvature).
+    pub fn set_pivot_tol(&mut self, pivot_tol: f64) {
+        self.pivot_tol = pivot_tol;
     }
 
     /// Whether the reduced Hessian of `qp` (of the horizon this check was built for) is
@@ -54,7 +60,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             &self.data,
             &self.rhs,
             0.0,
-            PIVOT_REG_REL,
+            self.pivot_tol,
             None,
             &mut self.fac,
             factor::ALL,
