@@ -29,18 +29,46 @@ pub enum ProblemError {
     /// `y_ref` per stage without `N` vectors.
     #[error("`y_ref` must be one vector or N = {0} vectors")]
     Reference(usize),
+    /// A starting point with another number of stages than the horizon's.
+    #[error("`initial_guess.{what}` has {got} stages, expected {expected} (N = {n})")]
+    GuessStages {
+        /// `X` or `U`.
+        what: &'static str,
+        /// Given.
+        got: usize,
+        /// Expected (`N + 1` states, `N` controls).
+        expected: usize,
+        /// The horizon.
+        n: usize,
+    },
     /// The solver rejected the data.
     #[error(transparent)]
     Solver(#[from] SqpError),
 }
 
-/// Box bounds on every control.
+/// Box bounds on every control (or every state of stages 1..=N); `null` is no bound.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Bounds {
-    /// Lower bounds.
+    /// Lower bounds (`null`: −∞).
+    #[serde(deserialize_with = "lower_or_none")]
     pub lower: Vec<f64>,
-    /// Upper bounds.
+    /// Upper bounds (`null`: +∞).
+    #[serde(deserialize_with = "upper_or_none")]
     pub upper: Vec<f64>,
+}
+
+fn bounds_or_none<'de, D: serde::Deserializer<'de>>(d: D, none: f64) -> Result<Vec<f64>, D::Error> {
+    let v = Vec::<Option<f64>>::deserialize(d)?;
+    Ok(v.into_iter().map(|b| b.unwrap_or(none)).collect())
+}
+
+fn lower_or_none<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    bounds_or_none(d, f64::NEG_INFINITY)
+}
+
+fn upper_or_none<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    bounds_or_none(d, f64::INFINITY)
 }
 
 /// The stage reference: one vector for all stages, or one per stage.
@@ -55,6 +83,7 @@ pub enum Reference {
 
 /// A starting point of the SQP.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Guess {
     /// States `x_0 … x_N`.
     #[serde(rename = "X")]
@@ -77,6 +106,9 @@ pub struct Problem {
     /// Control box (default: the model's bounds).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub control_bounds: Option<Bounds>,
+    /// State box on stages 1..=N (default: none; `x_0` is fixed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub state_bounds: Option<Bounds>,
     /// Diagonal of the stage weight.
     pub W_diag: Vec<f64>,
     /// Diagonal of the terminal weight.
@@ -100,17 +132,120 @@ pub struct Problem {
     pub initial_guess: Option<Guess>,
 }
 
-/// `{"X": …, "U": …}` is a starting point; any other value (a note, `null`) means the cold
-/// start, as docs/problem-format.md says.
+/// An object `{"X": …, "U": …}` is a starting point (both members, nothing else); a string (a
+/// note) or `null` means the cold start, as docs/problem-format.md says.
 fn guess_or_nothing<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Guess>, D::Error> {
     let v = serde_json::Value::deserialize(d)?;
-    if v.get("X").is_some() || v.get("U").is_some() {
-        serde_json::from_value(v)
+    match v {
+        serde_json::Value::Object(_) => serde_json::from_value(v)
             .map(Some)
-            .map_err(serde::de::Error::custom)
-    } else {
-        Ok(None)
+            .map_err(|e| serde::de::Error::custom(format!("initial_guess: {e}"))),
+        serde_json::Value::String(_) | serde_json::Value::Null => Ok(None),
+        _ => Err(serde::de::Error::custom(
+            "initial_guess: expected {\"X\": …, \"U\": …}, or a string (a note) for the cold start",
+        )),
     }
+}
+
+/// The members of a problem object.
+const MEMBERS: [&str; 13] = [
+    "model",
+    "N",
+    "dt_s",
+    "x0",
+    "control_bounds",
+    "state_bounds",
+    "W_diag",
+    "W_N_diag",
+    "y_ref",
+    "x_ref_terminal",
+    "params",
+    "initial_guess",
+    "notes",
+];
+
+/// Members that document a problem for a reader and are not read (besides `notes` and any
+/// member whose name ends in `_note`).
+const DOCUMENTATION: [&str; 7] = [
+    "description",
+    "model_description",
+    "state_order",
+    "control_order",
+    "integrator",
+    "stage_cost",
+    "terminal_cost",
+];
+
+/// Levenshtein distance of two short names (case-insensitive).
+fn distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (
+        a.to_lowercase().chars().collect(),
+        b.to_lowercase().chars().collect(),
+    );
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+/// The member a misspelt `name` most likely meant, if one is close: one that begins with it (or
+/// it with the member), else the nearest by edit distance.
+fn suggestion(name: &str) -> Option<&'static str> {
+    let lower = name.to_lowercase();
+    let prefix = |m: &str| {
+        let m = m.to_lowercase();
+        lower.len() >= 2 && m.len() >= 2 && (m.starts_with(&lower) || lower.starts_with(&m))
+    };
+    MEMBERS
+        .iter()
+        .map(|m| (!prefix(m), distance(name, m), *m))
+        .filter(|(not_prefix, d, m)| !not_prefix || *d <= 2.max(m.len() / 4))
+        .min()
+        .map(|(_, _, m)| m)
+}
+
+/// Rejects members of a problem object that are neither read nor documentation, naming the
+/// closest member.
+pub fn check_members(problem: &serde_json::Map<String, serde_json::Value>) -> Result<(), String> {
+    for name in problem.keys() {
+        let known = MEMBERS.contains(&name.as_str())
+            || DOCUMENTATION.contains(&name.as_str())
+            || name.ends_with("_note");
+        if !known {
+            let hint = suggestion(name)
+                .map(|m| format!(" (did you mean `{m}`?)"))
+                .unwrap_or_default();
+            return Err(format!(
+                "unknown member `{name}` of the problem{hint}; notes for a reader go in `notes` \
+                 or a member whose name ends in `_note` (docs/problem-format.md)"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The problem of a file's JSON: its `problem` member (the file's other members are free), or
+/// the whole object. Unknown members of the problem are rejected ([`check_members`]); every
+/// error names the member.
+pub fn parse(v: serde_json::Value) -> Result<Problem, String> {
+    let serde_json::Value::Object(mut file) = v else {
+        return Err("expected a JSON object (a problem, or a file with a `problem` member)".into());
+    };
+    let (problem, context) = match file.remove("problem") {
+        Some(serde_json::Value::Object(p)) => (p, "`problem`"),
+        Some(_) => return Err("`problem` is not an object".into()),
+        None => (file, "the problem"),
+    };
+    check_members(&problem).map_err(|e| e.replace("the problem", context))?;
+    serde_json::from_value(serde_json::Value::Object(problem))
+        .map_err(|e| format!("{context}: {e}"))
 }
 
 fn vector<const D: usize>(
@@ -184,6 +319,12 @@ impl Problem {
                 &vector::<NU>(m, "control_bounds.upper", &b.upper)?,
             )?;
         }
+        if let Some(b) = &self.state_bounds {
+            s.set_state_bounds_all(
+                &vector::<NX>(m, "state_bounds.lower", &b.lower)?,
+                &vector::<NX>(m, "state_bounds.upper", &b.upper)?,
+            )?;
+        }
         let w = vector::<NY>(m, "W_diag", &self.W_diag)?;
         s.set_weight_all(&SMatrix::from_diagonal(&w))?;
         let wn = vector::<NYN>(m, "W_N_diag", &self.W_N_diag)?;
@@ -223,13 +364,15 @@ impl Problem {
         let m = M::NAME;
         s.cold_start();
         if let Some(g) = &self.initial_guess {
-            if g.x.len() != self.N + 1 || g.u.len() != self.N {
-                return Err(ProblemError::Length {
-                    model: m,
-                    what: "initial_guess (stages)",
-                    got: g.u.len(),
-                    expected: self.N,
-                });
+            for (what, got, expected) in [("X", g.x.len(), self.N + 1), ("U", g.u.len(), self.N)] {
+                if got != expected {
+                    return Err(ProblemError::GuessStages {
+                        what,
+                        got,
+                        expected,
+                        n: self.N,
+                    });
+                }
             }
             for (k, x) in g.x.iter().enumerate() {
                 s.set_state_guess(k, &vector::<NX>(m, "initial_guess.X", x)?)?;

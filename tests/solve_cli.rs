@@ -112,6 +112,102 @@ fn bad_problems_exit_2_with_the_model_named() {
     assert_eq!(solve(&[slot.to_str().unwrap()]).status.code(), Some(2));
 }
 
+/// The stderr of a solve that must exit 2.
+fn rejected(path: &std::path::Path) -> String {
+    let out = solve(&[path.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn misspelt_members_are_rejected_with_the_member_meant() {
+    for (wrong, meant) in [
+        ("controls_bounds", "control_bounds"),
+        ("parms", "params"),
+        ("dt", "dt_s"),
+        ("W_diagonal", "W_diag"),
+    ] {
+        let f = scratch_problem(wrong, |p| {
+            let v = p.as_object_mut().unwrap();
+            let value = v.get(meant).cloned().unwrap_or(serde_json::json!(0.05));
+            v.insert(wrong.to_string(), value);
+        });
+        let err = rejected(&f);
+        assert!(
+            err.contains(&format!("`{wrong}`")) && err.contains(&format!("did you mean `{meant}`")),
+            "{wrong}: {err}"
+        );
+    }
+    // Lowercase x/u in the starting point: an error, not a silent cold start.
+    let f = scratch_problem("lower-guess", |p| {
+        p["initial_guess"] = serde_json::json!({"x": [], "u": []})
+    });
+    assert!(rejected(&f).contains("initial_guess"));
+    // Notes stay allowed: the reference file's own (`state_order`, `params_note`, …), `notes`.
+    let f = scratch_problem("notes", |p| p["notes"] = serde_json::json!("a note"));
+    converged(&solve(&[f.to_str().unwrap()]));
+}
+
+#[test]
+fn field_errors_name_the_field_in_both_formats() {
+    let text = std::fs::read_to_string(reference()).unwrap();
+    let v: Value = serde_json::from_str(&text).unwrap();
+    let mut bare = v["problem"].clone();
+    bare.as_object_mut().unwrap().remove("N");
+    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-bare.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(&bare).unwrap()).unwrap();
+    let err = rejected(&path);
+    assert!(
+        err.contains("`N`") && !err.contains("no `problem` object"),
+        "{err}"
+    );
+    let wrapped = scratch_problem("no-n", |p| {
+        p.as_object_mut().unwrap().remove("N");
+    });
+    assert!(rejected(&wrapped).contains("`N`"));
+}
+
+#[test]
+fn a_guess_of_the_wrong_length_says_which_and_how_many() {
+    let f = scratch_problem("short-guess", |p| {
+        p["initial_guess"] = serde_json::json!({
+            "X": vec![vec![0.0; 12]; 20],
+            "U": vec![vec![0.0; 4]; 20],
+        })
+    });
+    let err = rejected(&f);
+    assert!(
+        err.contains("initial_guess.X") && err.contains("has 20") && err.contains("expected 21"),
+        "{err}"
+    );
+}
+
+#[test]
+fn state_bounds_are_honoured_and_stage_0_is_the_fixed_initial_state() {
+    // A ceiling on the depth (NED z ≤ 0.3 m from stage 1 on) below the target's 0.5 m: the
+    // bound is active at the end, and it must hold at every stage but the first.
+    let f = scratch_problem("state-bounds", |p| {
+        let lower = vec![serde_json::Value::Null; 12];
+        let mut upper = vec![serde_json::Value::Null; 12];
+        upper[2] = serde_json::json!(0.3);
+        p["state_bounds"] = serde_json::json!({"lower": lower, "upper": upper});
+    });
+    let v = converged(&solve(&[f.to_str().unwrap()]));
+    let z: Vec<f64> = v["X"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x[2].as_f64().unwrap())
+        .collect();
+    assert!(z.iter().all(|&z| z <= 0.3 + 1e-6), "{z:?}");
+    assert!(z.iter().any(|&z| z > 0.29), "the bound is active: {z:?}");
+}
+
 /// `x_udot = m` makes the surge inertia `m − X_u̇` zero: the model evaluates to NaN/inf. That is
 /// never `converged`, and the output has no `null`.
 #[test]
@@ -210,4 +306,18 @@ fn the_program_is_called_oc() {
     assert!(out.status.success());
     let version = String::from_utf8_lossy(&out.stdout);
     assert!(version.starts_with("oc "), "{version}");
+}
+
+#[test]
+fn an_empty_robustness_set_is_an_option_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+        .args(["bench", "robustness", "--count", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--count") && err.contains("at least 1"),
+        "{err}"
+    );
 }

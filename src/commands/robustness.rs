@@ -44,8 +44,8 @@ pub enum Start {
 /// Options of `oc bench robustness`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Number of random problems.
-    #[arg(long, default_value_t = 10_000)]
+    /// Number of random problems (at least 1).
+    #[arg(long, default_value_t = 10_000, value_parser = at_least_one)]
     pub count: usize,
     /// Number of problems for the clarabel back end (about 10× slower; at most --count).
     #[arg(long, default_value_t = 1_000)]
@@ -93,6 +93,15 @@ pub struct Args {
     /// Write the summary and every result as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+}
+
+/// `--count`: a whole number of at least 1.
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Errors of the benchmark.

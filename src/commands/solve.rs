@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use oc_runtime::model::LeastSquares;
 use oc_runtime::qp::QpBackend;
 use oc_runtime::sqp::{Hessian, KktResiduals, SolveStats, Solver, SolverConfig, SqpError};
-use serde::{Deserialize, Serialize, Serializer};
+use serde::{Serialize, Serializer};
 
 use crate::problem::{Problem, ProblemError};
 
@@ -61,13 +61,21 @@ pub enum SolveError {
         /// Cause.
         source: std::io::Error,
     },
-    /// The file is not a problem of the expected format.
-    #[error("{path} is not a problem file: {source}")]
-    Parse {
+    /// The file is not JSON.
+    #[error("{path} is not JSON: {source}")]
+    Json {
         /// File.
         path: PathBuf,
         /// Cause.
         source: serde_json::Error,
+    },
+    /// The file is not a problem of the expected format.
+    #[error("{path} is not a problem file: {message}")]
+    Parse {
+        /// File.
+        path: PathBuf,
+        /// What is wrong, naming the member.
+        message: String,
     },
     /// The problem's data are invalid.
     #[error("{path}: {source}")]
@@ -88,13 +96,6 @@ pub enum SolveError {
     /// The solver rejected the configuration.
     #[error(transparent)]
     Solver(#[from] SqpError),
-}
-
-#[derive(Deserialize)]
-struct File {
-    problem: Option<Problem>,
-    #[serde(flatten)]
-    bare: Option<Problem>,
 }
 
 /// A number of the output: finite values as JSON numbers, others as the strings `"nan"`,
@@ -175,17 +176,15 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
         path: args.problem.clone(),
         source,
     })?;
-    let file: File = serde_json::from_str(&text).map_err(|source| SolveError::Parse {
-        path: args.problem.clone(),
-        source,
-    })?;
-    let pb = file
-        .problem
-        .or(file.bare)
-        .ok_or_else(|| SolveError::Parse {
+    let json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|source| SolveError::Json {
             path: args.problem.clone(),
-            source: serde::de::Error::custom("no `problem` object"),
+            source,
         })?;
+    let pb = crate::problem::parse(json).map_err(|message| SolveError::Parse {
+        path: args.problem.clone(),
+        message,
+    })?;
     // One arm per model of `models/` (its module name is the model's name).
     let out = generated::with_model!(pb.model_name(), m => solve_model::<
         m::Model,
@@ -238,10 +237,13 @@ where
     Ok(Output {
         model: M::NAME,
         status: stats.status.name(),
+        // The QP's own status in the case style of every status (snake_case).
         qp_status: match stats.status {
-            oc_runtime::sqp::SqpStatus::QpFailure(q) => Some(format!("{q:?}")),
+            oc_runtime::sqp::SqpStatus::QpFailure(q) => serde_json::to_value(q).ok(),
+            oc_runtime::sqp::SqpStatus::QpRejected(r) => serde_json::to_value(r).ok(),
             _ => None,
-        },
+        }
+        .and_then(|v| v.as_str().map(str::to_owned)),
         converged: stats.status == oc_runtime::sqp::SqpStatus::Converged,
         iterations: stats.iterations,
         qp_iterations: stats.qp_iterations,

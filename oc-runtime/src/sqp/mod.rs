@@ -71,6 +71,12 @@ pub enum SqpError {
         /// The last valid index.
         last: usize,
     },
+    /// State bounds at stage 0, where the state is the fixed initial state `x̂_0`.
+    #[error(
+        "state bounds at stage 0: x_0 is the fixed initial state (set_x0); state bounds apply \
+         from stage 1"
+    )]
+    InitialStateBounds,
     /// A lower bound above its upper bound.
     #[error("bound {index} at stage {stage}: lower {lower} > upper {upper}")]
     InvalidBounds {

@@ -222,6 +222,7 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
     ) -> Result<(), SqpError> {
         let n = self.horizon();
         match k {
+            Some(0) => return Err(SqpError::InitialStateBounds),
             Some(k) => {
                 check_stage("state bounds", k, n)?;
                 check_bounds(lb, ub, k)?;

@@ -360,3 +360,26 @@ where
         self.core.cost()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::SVector;
+
+    use super::super::test_problem::config;
+    use super::*;
+    use crate::test_model::{Unicycle, NP, NU, NX};
+
+    #[test]
+    fn state_bounds_at_stage_0_are_rejected_and_change_nothing() {
+        let mut s = Solver::<Unicycle, NX, NU, NP, 6, 4>::new(config()).unwrap();
+        let (lb, ub) = (SVector::from([-1.0; NX]), SVector::from([1.0; NX]));
+        let before = (s.core.ocp.x_lb.clone(), s.core.ocp.x_ub.clone());
+        assert!(matches!(
+            s.set_state_bounds(0, &lb, &ub),
+            Err(SqpError::InitialStateBounds)
+        ));
+        assert_eq!((s.core.ocp.x_lb.clone(), s.core.ocp.x_ub.clone()), before);
+        s.set_state_bounds(1, &lb, &ub).unwrap();
+        assert_eq!((s.core.ocp.x_lb[1], s.core.ocp.x_ub[1]), (lb, ub));
+    }
+}
