@@ -321,3 +321,19 @@ fn an_empty_robustness_set_is_an_option_error() {
         "{err}"
     );
 }
+
+#[test]
+fn unreachable_tolerances_are_rejected_by_the_option_the_user_set() {
+    let r = reference();
+    let out = solve(&[r.to_str().unwrap(), "--tol", "1e-15"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("at least 1e-13") && !err.contains("acceptable"),
+        "{err}"
+    );
+    // A huge tolerance is the user's choice: the guess passes at once, no overflowing
+    // acceptable level is blamed.
+    let v = converged(&solve(&[r.to_str().unwrap(), "--tol", "1e307"]));
+    assert_eq!(v["iterations"], 0);
+}

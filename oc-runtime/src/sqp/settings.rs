@@ -410,7 +410,9 @@ impl SqpSettings {
     /// --tol` option).
     pub fn with_tol(mut self, tol: f64) -> Self {
         self.tol = KktTolerances::uniform(tol);
-        self.acceptable_tol = self.tol.scaled(100.0);
+        // 100·tol, or the largest finite level: a huge tolerance is the user's to reject, not
+        // an overflow of the acceptable level they never set.
+        self.acceptable_tol = KktTolerances::uniform((tol * 100.0).min(f64::MAX));
         self
     }
 
@@ -423,6 +425,13 @@ impl SqpSettings {
         }
         if !self.tol.is_valid() {
             return Err(SqpError::Setting("tolerances must be finite and positive"));
+        }
+        let t = &self.tol;
+        if [t.stat, t.eq, t.ineq, t.comp].iter().any(|&t| t < MIN_TOL) {
+            return Err(SqpError::Setting(
+                "tolerances must be at least 1e-13: below, the rounding of the residuals and of \
+                 the QP's solution (about 1e-14) makes them unreachable",
+            ));
         }
         if !self.acceptable_tol.is_valid() {
             return Err(SqpError::Setting(
@@ -521,6 +530,10 @@ pub struct SolverConfig {
 
 /// The QP tolerance and iteration limit a solver's back end starts with.
 const QP_TOL: f64 = 1e-9;
+
+/// The smallest SQP tolerance: the KKT residuals of a converged BlueROV2 solve round to about
+/// 1e-14 (scaled), and the QP solves to a tenth of the SQP's tolerance, so 1e-14 is out of reach.
+const MIN_TOL: f64 = 1e-13;
 const QP_MAX_ITER: usize = 100;
 
 impl SolverConfig {
