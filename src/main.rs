@@ -6,6 +6,18 @@
 // `!(a <= b)` rejects NaN together with out-of-range values (as in oc-runtime).
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+/// `println!` that ends the program with exit status 2 and a message when standard output
+/// cannot be written (a full disk, a closed descriptor) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
+            eprintln!("error: cannot write to standard output: {e}");
+            std::process::exit(2);
+        }
+    }};
+}
+
 mod commands;
 mod experiments;
 mod problem;

@@ -337,3 +337,25 @@ fn unreachable_tolerances_are_rejected_by_the_option_the_user_set() {
     let v = converged(&solve(&[r.to_str().unwrap(), "--tol", "1e307"]));
     assert_eq!(v["iterations"], 0);
 }
+
+#[test]
+fn a_full_standard_output_is_an_error_not_a_panic() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+        .args(["solve", reference().to_str().unwrap()])
+        .stdout(full.try_clone().unwrap())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("cannot write to standard output"), "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+        .args(["model", "bluerov2"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -178,12 +178,12 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
         runs,
     };
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&report).expect("serialisable")
         );
     } else {
-        println!(
+        outln!(
             "{:>4} {:>9} {:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>8} {:>9} {:>9} {:>10} {:>7}",
             "N",
             "qp",
@@ -200,7 +200,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
             "allocs"
         );
         for r in &report.runs {
-            println!(
+            outln!(
                 "{:>4} {:>9} {:>6} {:>8.3}ms {:>8.3}ms {:>10.3}ms {:>8.3}ms {:>8.3}ms {:>8.2} {:>9.2} {:>8.0}% {:>10.4} {:>7.1}",
                 r.n, r.qp, r.steps, r.rti_ms_median, r.rti_ms_p99, r.feedback_ms_median, r.sqp_ms_median,
                 r.sqp_ms_p99, r.sqp_iterations_mean, r.rti_qp_iterations_mean,

@@ -123,7 +123,7 @@ pub fn run(args: &Args) -> Result<(), ModelError> {
         { m::NYN },
     >(args)?, other => return Err(ModelError::Unknown(other.to_string())));
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&d).expect("serialisable")
         );
@@ -222,41 +222,49 @@ where
 }
 
 fn print_text(d: &Description) {
-    println!(
+    outln!(
         "model {}: nx = {}, nu = {}, np = {}, ny = {}, nyn = {}, RK4 substeps = {}",
-        d.model, d.nx, d.nu, d.np, d.ny, d.nyn, d.rk4_substeps
+        d.model,
+        d.nx,
+        d.nu,
+        d.np,
+        d.ny,
+        d.nyn,
+        d.rk4_substeps
     );
-    println!("states:   {}", d.states.join(", "));
+    outln!("states:   {}", d.states.join(", "));
     if !d.angle_states.is_empty() {
-        println!("angles:   {} (#[angle])", d.angle_states.join(", "));
+        outln!("angles:   {} (#[angle])", d.angle_states.join(", "));
     }
-    println!("controls:");
+    outln!("controls:");
     for c in &d.controls {
         let f = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), |v| format!("{v}"));
-        println!(
+        outln!(
             "  {:<8} in [{}, {}]",
             c.name,
             f(c.lower, "-inf"),
             f(c.upper, "inf")
         );
     }
-    println!("parameter slots:");
+    outln!("parameter slots:");
     for p in &d.params {
-        println!("  {:<8} = {:>9}   {}", p.name, p.default, p.doc);
+        outln!("  {:<8} = {:>9}   {}", p.name, p.default, p.doc);
     }
-    println!("stage output:    {}", d.outputs.join(", "));
-    println!("terminal output: {}", d.terminal_outputs.join(", "));
+    outln!("stage output:    {}", d.outputs.join(", "));
+    outln!("terminal output: {}", d.terminal_outputs.join(", "));
     let l = &d.linearisation;
-    println!(
+    outln!(
         "\nRK4 map over dt = {} s at x = {:?}, u = {:?} (default parameters):",
-        l.dt, l.x, l.u
+        l.dt,
+        l.x,
+        l.u
     );
-    println!("x_next = {:?}", l.x_next);
+    outln!("x_next = {:?}", l.x_next);
     let mat = |name: &str, m: &Vec<Vec<f64>>| {
-        println!("{name} =");
+        outln!("{name} =");
         for (row, state) in m.iter().zip(&d.states) {
             let cells: Vec<String> = row.iter().map(|v| format!("{v:>9.4}")).collect();
-            println!("  {:<6} [{}]", state, cells.join(" "));
+            outln!("  {:<6} [{}]", state, cells.join(" "));
         }
     };
     mat("A = dF/dx", &l.a);

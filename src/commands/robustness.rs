@@ -597,7 +597,7 @@ fn summarise(
 }
 
 fn print_summary(s: &Summary) {
-    println!(
+    outln!(
         "{:>8} {:>12} {:>5}: {:>6} problems, converged {:>7.3}% ({}), acceptable {}, failed {}, \
          iterations {}/{}/{} (median/p99/max), time {:.2}/{:.2}/{:.2} ms, past max_time {}, \
          false infeasible {}",
@@ -618,7 +618,7 @@ fn print_summary(s: &Summary) {
         s.past_max_time,
         s.false_infeasible
     );
-    println!(
+    outln!(
         "{:>28} time: {:.0}% linearising, {:.0}% QP ({:.1} QP iterations per SQP iteration), \
          {:.0}% line search and the rest",
         "",
@@ -634,7 +634,7 @@ fn print_summary(s: &Summary) {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     if !failures.is_empty() {
-        println!("{:>28} not converged: {}", "", failures.join(", "));
+        outln!("{:>28} not converged: {}", "", failures.join(", "));
     }
     // The best of the solvers is a line of its own only if it is not one solver's.
     if let (Some(v), false) = (&s.versus_reference, s.versus_each.len() == 1) {
@@ -648,7 +648,7 @@ fn print_summary(s: &Summary) {
 
 /// One line of the cost comparison with `name`.
 fn print_versus(name: &str, v: &Versus) {
-    println!(
+    outln!(
         "{:>28} vs {name}: {} solved by it, {} by both, {} at its cost or lower ({} lower), {} \
          higher (worst +{:.2e} relative)",
         "",

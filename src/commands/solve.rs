@@ -199,7 +199,7 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
             model: other.to_string(),
         })
     });
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&out).expect("serialisable")
     );
