@@ -359,3 +359,12 @@ fn a_full_standard_output_is_an_error_not_a_panic() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn a_horizon_the_machine_cannot_hold_is_an_error_not_an_abort() {
+    for n in [1_000_000u64, 1_000_000_000, u64::MAX] {
+        let f = scratch_problem(&format!("n{n}"), |p| p["N"] = serde_json::json!(n));
+        let err = rejected(&f);
+        assert!(err.contains("at most 100000"), "N = {n}: {err}");
+    }
+}

@@ -531,6 +531,13 @@ pub struct SolverConfig {
 /// The QP tolerance and iteration limit a solver's back end starts with.
 const QP_TOL: f64 = 1e-9;
 
+/// The longest horizon a solver is built for: a horizon the machine cannot hold is an error, not
+/// an aborted allocation (real-time horizons are tens to hundreds of stages).
+const MAX_HORIZON: usize = 100_000;
+
+/// The most RK4 substeps per interval (each costs a model evaluation per stage and iteration).
+const MAX_SUBSTEPS: usize = 1000;
+
 /// The smallest SQP tolerance: the KKT residuals of a converged BlueROV2 solve round to about
 /// 1e-14 (scaled), and the QP solves to a tenth of the SQP's tolerance, so 1e-14 is out of reach.
 const MIN_TOL: f64 = 1e-13;
@@ -606,11 +613,19 @@ impl SolverConfig {
         if self.horizon == 0 {
             return Err(SqpError::Config("the horizon must be at least 1"));
         }
+        if self.horizon > MAX_HORIZON {
+            return Err(SqpError::Config(
+                "the horizon must be at most 100000 stages (the solver's memory grows with it)",
+            ));
+        }
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(SqpError::Config("dt must be positive and finite"));
         }
         if self.substeps == Some(0) {
             return Err(SqpError::Config("substeps must be at least 1"));
+        }
+        if self.substeps.is_some_and(|m| m > MAX_SUBSTEPS) {
+            return Err(SqpError::Config("substeps must be at most 1000"));
         }
         if !self.qp_tol().is_valid() {
             return Err(SqpError::Config(
