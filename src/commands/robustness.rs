@@ -44,8 +44,8 @@ pub enum Start {
 /// Options of `oc bench robustness`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Number of random problems (at least 1).
-    #[arg(long, default_value_t = 10_000, value_parser = at_least_one)]
+    /// Number of random problems (1 to 1000000).
+    #[arg(long, default_value_t = 10_000, value_parser = problem_count)]
     pub count: usize,
     /// Number of problems for the clarabel back end (about 10× slower; at most --count).
     #[arg(long, default_value_t = 1_000)]
@@ -95,10 +95,11 @@ pub struct Args {
     pub json: Option<PathBuf>,
 }
 
-/// `--count`: a whole number of at least 1.
-fn at_least_one(s: &str) -> Result<usize, String> {
+/// `--count`: a whole number from 1 to 1000000 (the set is held in memory, about 1 kB a problem).
+fn problem_count(s: &str) -> Result<usize, String> {
     match s.parse::<usize>() {
         Ok(0) => Err("must be at least 1".into()),
+        Ok(n) if n > 1_000_000 => Err("must be at most 1000000".into()),
         Ok(n) => Ok(n),
         Err(e) => Err(e.to_string()),
     }
