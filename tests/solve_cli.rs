@@ -368,3 +368,22 @@ fn a_horizon_the_machine_cannot_hold_is_an_error_not_an_abort() {
         assert!(err.contains("at most 100000"), "N = {n}: {err}");
     }
 }
+
+#[test]
+fn a_benchmark_of_no_steps_or_of_a_horizon_too_long_is_an_error() {
+    for args in [
+        &["bench", "--steps", "0"][..],
+        &["bench", "--horizons", "4294967296", "--steps", "1"][..],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}

@@ -59,6 +59,16 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 }
 
+/// `--steps`: a whole number from 1 to 1000000 (a run of no steps measures nothing).
+fn step_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1: a run of no steps measures nothing".into()),
+        Ok(n) if n > 1_000_000 => Err("must be at most 1000000".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Options of `oc bench`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -68,8 +78,8 @@ pub struct Args {
     /// QP back ends to measure (`riccati`, `clarabel`).
     #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
     pub qp: Vec<QpBackend>,
-    /// Closed-loop steps per run (0.05 s each).
-    #[arg(long, default_value_t = 800)]
+    /// Closed-loop steps per run (0.05 s each; 1 to 1000000).
+    #[arg(long, default_value_t = 800, value_parser = step_count)]
     pub steps: usize,
     /// Closed-loop steps for the clarabel runs (it is ~10x slower; 0 = same as --steps).
     #[arg(long, default_value_t = 200)]
