@@ -265,9 +265,13 @@ fn vector<const D: usize>(
 }
 
 impl Problem {
-    /// The model the problem names (`bluerov2` if none).
-    pub fn model_name(&self) -> &str {
-        self.model.as_deref().unwrap_or("bluerov2")
+    /// The model the problem names (`bluerov2` if none), spelt as its module (`cart-pole` and
+    /// `cart_pole` name the same model, as in `oc model`).
+    pub fn model_name(&self) -> String {
+        self.model
+            .as_deref()
+            .unwrap_or("bluerov2")
+            .replace('-', "_")
     }
 
     /// The parameter slots of every stage: the model's defaults with `params` applied.

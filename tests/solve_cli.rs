@@ -387,3 +387,22 @@ fn a_benchmark_of_no_steps_or_of_a_horizon_too_long_is_an_error() {
         );
     }
 }
+
+#[test]
+fn a_problem_names_its_model_as_oc_model_does() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/cart_pole_swing_up.json");
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    v["problem"]["model"] = serde_json::json!("cart-pole");
+    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-dash.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let out = solve(&[path.to_str().unwrap(), "--max-iter", "200"]);
+    assert_ne!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["model"], "cart_pole");
+}

@@ -186,7 +186,8 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
         message,
     })?;
     // One arm per model of `models/` (its module name is the model's name).
-    let out = generated::with_model!(pb.model_name(), m => solve_model::<
+    let model = pb.model_name();
+    let out = generated::with_model!(model.as_str(), m => solve_model::<
         m::Model,
         { m::NX },
         { m::NU },
