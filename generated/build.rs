@@ -2,8 +2,8 @@
 //!
 //! Writes `$OUT_DIR/models.rs`, which `src/lib.rs` includes: one `include!` per `models/*.rs`
 //! (sorted by name), the list `MODEL_NAMES`, and the macros `with_model!`, `for_each_model!` and
-//! `call_for_each_model!` through which the CLI, the tests and the C ABI (`oc-capi`) reach every
-//! model without naming it.
+//! `call_for_each_model!` through which the CLI, the tests and the C library (`oc-capi-lib`)
+//! reach every model without naming it.
 //! A model file must hold `pub mod <file stem>` (the module name is the model's name in problem
 //! files and on the command line); the build fails with a message that says so otherwise.
 
@@ -92,7 +92,7 @@ macro_rules! for_each_model {{
 }}
 
 /// Invokes a macro once per model of `models/` with the model's name and module:
-/// `call_for_each_model!(oc_runtime::c_api)` expands to `oc_runtime::c_api!(bluerov2,
+/// `call_for_each_model!(oc_capi::c_api)` expands to `oc_capi::c_api!(bluerov2,
 /// ::generated::bluerov2); …` (items or statements, as the macro makes them).
 #[macro_export]
 macro_rules! call_for_each_model {{

@@ -6,8 +6,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::ptr::null_mut;
 
-use oc_runtime::capi::types::OC_OK;
-use oc_runtime::capi::{OcConfig, OcStats};
+use oc_capi::types::OC_OK;
+use oc_capi::{OcConfig, OcStats};
 
 struct Counting;
 
@@ -34,9 +34,11 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-// The library's functions for the BlueROV2, expanded here as `oc-capi` expands them (the library
-// itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C against it).
-oc_runtime::c_api!(c, generated::bluerov2);
+// The library's functions for the BlueROV2, expanded here as `oc-capi-lib` expands them (the
+// library itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C
+// against it).
+oc_capi::c_api!(bluerov2, generated::bluerov2);
+use oc_bluerov2 as c;
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;

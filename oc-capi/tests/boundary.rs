@@ -5,14 +5,16 @@
 use std::ffi::CStr;
 use std::ptr::{null, null_mut};
 
-use oc_runtime::capi::types::{
+use oc_capi::types::{
     OC_ERROR_INVALID, OC_ERROR_LENGTH, OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_OK,
 };
-use oc_runtime::capi::{OcConfig, OcSettings, OcStats};
+use oc_capi::{OcConfig, OcSettings, OcStats};
 
-// The library's functions for the BlueROV2, expanded here as `oc-capi` expands them (the library
-// itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C against it).
-oc_runtime::c_api!(c, generated::bluerov2);
+// The library's functions for the BlueROV2, expanded here as `oc-capi-lib` expands them (the
+// library itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C
+// against it).
+oc_capi::c_api!(bluerov2, generated::bluerov2);
+use oc_bluerov2 as c;
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;
@@ -205,7 +207,7 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
                 ..before
             },
             OcSettings {
-                tol: oc_runtime::capi::OcKkt {
+                tol: oc_capi::OcKkt {
                     stat: 0.0,
                     ..before.tol
                 },

@@ -1,5 +1,6 @@
-//! The checked-in headers (`include/oc_<model>.h`) are what the models generate today, declare
-//! exactly the functions the library exports, and compile as C and C++ together.
+//! The checked-in headers (`include/oc_common.h` and `include/oc_<model>.h`) are what the
+//! header writer and the models generate today, declare exactly the functions the library
+//! exports, and compile as C and C++ together, the common one also on its own.
 //! `OC_UPDATE_HEADERS=1 cargo test -p oc-capi --test header` rewrites them.
 
 mod common;
@@ -9,16 +10,31 @@ use std::path::Path;
 
 use common::{compile, include_dir};
 
-/// Every model's name and C header, from `c_api!` expanded as the library expands it.
-fn headers() -> Vec<(&'static str, String)> {
+/// Every model's name and C header, as `oc_<name>::header()` of `c_api!(name, …)` writes it
+/// for the library (the function that `header()` calls, with the library's names).
+fn model_headers() -> Vec<(&'static str, String)> {
     let mut out = Vec::new();
     macro_rules! push {
         ($name:ident, $model:path) => {{
-            oc_runtime::c_api!($name, $model);
-            out.push((stringify!($name), $name::header()));
+            use $model as m;
+            let text = oc_capi::header::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(
+                stringify!($name),
+            );
+            out.push((stringify!($name), text));
         }};
     }
     generated::call_for_each_model!(push);
+    out
+}
+
+/// Every checked-in header: its file name and its fresh text.
+fn headers() -> Vec<(String, String)> {
+    let mut out = vec![("oc_common.h".to_string(), oc_capi::common_header())];
+    out.extend(
+        model_headers()
+            .into_iter()
+            .map(|(n, text)| (format!("oc_{n}.h"), text)),
+    );
     out
 }
 
@@ -26,8 +42,8 @@ fn headers() -> Vec<(&'static str, String)> {
 fn the_checked_in_headers_are_fresh() {
     let update = std::env::var_os("OC_UPDATE_HEADERS").is_some();
     let mut stale = Vec::new();
-    for (name, text) in headers() {
-        let path = include_dir().join(format!("oc_{name}.h"));
+    for (file, text) in headers() {
+        let path = include_dir().join(&file);
         if update {
             std::fs::write(&path, &text).expect("the header is writable");
             continue;
@@ -43,10 +59,7 @@ fn the_checked_in_headers_are_fresh() {
          change, then `OC_UPDATE_HEADERS=1 cargo test -p oc-capi --test header`"
     );
     // No header of a model that is gone.
-    let names: BTreeSet<String> = headers()
-        .into_iter()
-        .map(|(n, _)| format!("oc_{n}.h"))
-        .collect();
+    let names: BTreeSet<String> = headers().into_iter().map(|(file, _)| file).collect();
     for entry in std::fs::read_dir(include_dir()).expect("include/ is readable") {
         let file = entry
             .expect("entry")
@@ -54,6 +67,28 @@ fn the_checked_in_headers_are_fresh() {
             .to_string_lossy()
             .to_string();
         assert!(names.contains(&file), "include/{file} belongs to no model");
+    }
+}
+
+#[test]
+fn each_model_header_includes_the_common_one_and_repeats_none_of_it() {
+    let common = oc_capi::common_header();
+    for (name, text) in model_headers() {
+        assert!(
+            text.contains("\n#include \"oc_common.h\"\n"),
+            "oc_{name}.h includes oc_common.h"
+        );
+        for shared in [
+            "#define OC_OK ",
+            "#define OC_STATUS_CONVERGED ",
+            "#define OC_HESSIAN_EXACT ",
+            "typedef struct oc_kkt",
+            "} oc_stats;",
+            "oc_status_is_usable(int32_t status)",
+        ] {
+            assert!(common.contains(shared), "oc_common.h has {shared}");
+            assert!(!text.contains(shared), "oc_{name}.h repeats {shared}");
+        }
     }
 }
 
@@ -73,9 +108,7 @@ fn declared(text: &str, prefix: &str) -> BTreeSet<String> {
 #[test]
 fn every_header_declares_exactly_the_exported_functions() {
     // The functions `c_api!` exports, from its source: `concat!("oc_", stringify!($name), "_f")`.
-    let src = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../oc-runtime/src/capi/mod.rs"),
-    )
+    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs"))
     .expect("the macro's source is readable");
     let exported: BTreeSet<String> = src
         .split("stringify!($name), \"_")
@@ -83,7 +116,7 @@ fn every_header_declares_exactly_the_exported_functions() {
         .map(|rest| rest.split('"').next().expect("a name").to_string())
         .collect();
     assert!(exported.len() > 20, "{exported:?}");
-    for (name, text) in headers() {
+    for (name, text) in model_headers() {
         let prefix = format!("oc_{name}_");
         assert_eq!(declared(&text, &prefix), exported, "header of {name}");
     }
@@ -92,34 +125,38 @@ fn every_header_declares_exactly_the_exported_functions() {
 #[test]
 fn every_header_compiles_as_c_and_cpp_together() {
     let dir = common::scratch("headers");
-    let includes: String = headers()
+    let body = "int main(void) { return oc_status_is_usable(OC_STATUS_CONVERGED) ? 0 : 1; }\n";
+    // Every model's header (each includes the common one), and the common one alone.
+    let all: String = model_headers()
         .iter()
         .map(|(n, _)| format!("#include \"oc_{n}.h\"\n"))
         .collect();
-    let body = "int main(void) { return oc_status_is_usable(OC_STATUS_CONVERGED) ? 0 : 1; }\n";
-    let c = dir.join("all.c");
-    std::fs::write(&c, format!("{includes}{body}")).expect("writable");
-    let cpp = dir.join("all.cpp");
-    std::fs::write(&cpp, format!("{includes}{body}")).expect("writable");
-    compile(
-        "cc",
-        &["-std=c99", "-pedantic"],
-        &c,
-        &dir.join("all_c"),
-        None,
-    );
-    compile(
-        "c++",
-        &["-std=c++17", "-pedantic"],
-        &cpp,
-        &dir.join("all_cpp"),
-        None,
-    );
+    let alone = "#include \"oc_common.h\"\n".to_string();
+    for (what, includes) in [("all", all), ("common", alone)] {
+        let c = dir.join(format!("{what}.c"));
+        std::fs::write(&c, format!("{includes}{body}")).expect("writable");
+        let cpp = dir.join(format!("{what}.cpp"));
+        std::fs::write(&cpp, format!("{includes}{body}")).expect("writable");
+        compile(
+            "cc",
+            &["-std=c99", "-pedantic"],
+            &c,
+            &dir.join(format!("{what}_c")),
+            None,
+        );
+        compile(
+            "c++",
+            &["-std=c++17", "-pedantic"],
+            &cpp,
+            &dir.join(format!("{what}_cpp")),
+            None,
+        );
+    }
 }
 
 /// Every field of the shared structs, in declaration order, as (struct, field, offset) in Rust.
 fn rust_layout() -> Vec<(&'static str, &'static str, usize)> {
-    use oc_runtime::capi::{OcConfig, OcKkt, OcSettings, OcStats};
+    use oc_capi::{OcConfig, OcKkt, OcSettings, OcStats};
     use std::mem::{offset_of, size_of};
     macro_rules! fields {
         ($c:literal, $t:ty, [$($f:ident),*]) => {
@@ -179,7 +216,7 @@ fn rust_layout() -> Vec<(&'static str, &'static str, usize)> {
 fn the_headers_structs_have_the_rust_layout() {
     let layout = rust_layout();
     let mut c = String::from(
-        "#include <stddef.h>\n#include <stdio.h>\n#include \"oc_bluerov2.h\"\nint main(void) {\n",
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"oc_common.h\"\nint main(void) {\n",
     );
     for (s, f, _) in &layout {
         if *f == "sizeof" {

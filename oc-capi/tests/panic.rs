@@ -5,8 +5,8 @@
 use std::ffi::CStr;
 use std::ptr::null_mut;
 
-use oc_runtime::capi::types::{OC_ERROR_PANIC, OC_OK};
-use oc_runtime::capi::OcConfig;
+use oc_capi::types::{OC_ERROR_PANIC, OC_OK};
+use oc_capi::OcConfig;
 
 /// A model that panics when its `trip` slot is set: a stand-in for a bug in model code.
 #[oc_runtime::model(crate = "::oc_runtime")]
@@ -42,7 +42,9 @@ pub mod fragile {
     }
 }
 
-oc_runtime::c_api!(c, crate::fragile);
+// The C name is the model module's own name: the functions are in the module `oc_fragile`.
+oc_capi::c_api!(fragile, crate::fragile);
+use oc_fragile as c;
 
 fn message(h: *const c::Solver) -> String {
     // SAFETY: a live handle; the message is NUL terminated.

@@ -10,7 +10,6 @@
 //! - [`sqp`]: the multiple-shooting SQP / SQP-RTI solver over a generated model;
 //! - [`estimation`]: the EAOB observer, RLS-FF / RLS-VFF and identification groups;
 //! - [`adaptive`]: Algorithm 1 — observer + identifiers + injection into the solver's slots;
-//! - [`capi`]: the C ABI of a generated solver ([`c_api!`] per model) and its header;
 //! - [`sim`]: what a closed-loop simulation of any vehicle shares (its error type, the NED / FRD
 //!   kinematics); the BlueROV2's simulator is `generated::bluerov2_vehicle`.
 //!
@@ -22,7 +21,6 @@
 
 pub mod adaptive;
 pub mod adjoint;
-pub mod capi;
 pub mod estimation;
 mod finite;
 pub mod integrator;

@@ -12,3 +12,14 @@ pub use oc_runtime::*;
 /// defaults, the `Model` type with `rk4` and `linearise`, and the `Solver` alias. The expansion
 /// names this crate as `::oc`; `#[oc::model(crate = "…")]` names it otherwise.
 pub use oc_macros::model;
+
+// The C ABI, with the feature `capi` only: a crate that does not ask compiles none of it.
+/// The C ABI of a model (the crate `oc-capi`; feature `capi`): the `#[repr(C)]` types, the
+/// handle behind the C functions, and the header writer (`capi::common_header`).
+#[cfg(feature = "capi")]
+pub use oc_capi as capi;
+/// `oc::c_api!(name, path::to::model)`: the model's `extern "C"` functions `oc_<name>_…` in a
+/// module `oc_<name>`, with its C header `oc_<name>::header()` (feature `capi`; the macro of
+/// `oc-capi`).
+#[cfg(feature = "capi")]
+pub use oc_capi::c_api;

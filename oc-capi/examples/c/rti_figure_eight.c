@@ -7,11 +7,11 @@
  * prints one summary line (position RMSE, RTI step time median and p99, feedback median) and with --trace one
  * CSV line per step (t, position, control), which the tests compare with the same loop in Rust.
  * Build (docs/embedding.md):
- *   cargo build --release -p oc-capi
+ *   cargo build --release -p oc-capi-lib
  *   cc -O2 -I oc-capi/include oc-capi/examples/c/rti_figure_eight.c \
  *      target/release/liboc_capi.a -lpthread -ldl -lm -o rti_figure_eight */
 #define _POSIX_C_SOURCE 199309L
-#include "oc_bluerov2.h"
+#include "oc_bluerov2.h" /* and, through it, oc_common.h (beside it in oc-capi/include/) */
 
 #include <math.h>
 #include <stdio.h>

@@ -6,11 +6,11 @@
 //   mpc_node [STEPS [--trace]]
 //
 // Build (docs/embedding.md):
-//   cargo build --release -p oc-capi
+//   cargo build --release -p oc-capi-lib
 //   c++ -O2 -std=c++17 -I oc-capi/include oc-capi/examples/cpp/mpc_node.cpp
 //       -L target/release -Wl,-rpath,$PWD/target/release -loc_capi -o mpc_node
 // (one command).
-#include "oc_bluerov2.h"
+#include "oc_bluerov2.h"  // and, through it, oc_common.h (beside it in oc-capi/include/)
 
 #include <array>
 #include <cmath>

@@ -1,10 +1,10 @@
 //! Building the C and C++ programs of the tests with the system compilers against the library.
 //!
-//! `cargo test` builds the crate's `rlib` for the tests but not its `staticlib` and `cdylib`, so
-//! the tests build those themselves: `cargo build -p oc-capi --profile edit` into the same target
-//! directory (the `edit` profile's folder has a lock of its own, so this does not wait for the
-//! `cargo test` that runs it; it is release-grade code without LTO, and CI builds the runtime in
-//! that profile anyway).
+//! The library of every model is the package `oc-capi-lib`, a `staticlib` and `cdylib` that
+//! `cargo test -p oc-capi` does not build, so the tests build it themselves: `cargo build -p
+//! oc-capi-lib --profile edit` into the same target directory (the `edit` profile's folder has a
+//! lock of its own, so this does not wait for the `cargo test` that runs it; it is release-grade
+//! code without LTO, and CI builds the runtime in that profile anyway).
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -47,7 +47,7 @@ pub fn library_dir() -> PathBuf {
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let target = target_dir();
             let output = Command::new(cargo)
-                .args(["build", "-p", "oc-capi", "--profile", "edit", "--lib"])
+                .args(["build", "-p", "oc-capi-lib", "--profile", "edit", "--lib"])
                 .arg("--manifest-path")
                 .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml"))
                 .arg("--target-dir")
@@ -56,7 +56,7 @@ pub fn library_dir() -> PathBuf {
                 .expect("cargo can be run");
             assert!(
                 output.status.success(),
-                "cargo build -p oc-capi failed:\n{}",
+                "cargo build -p oc-capi-lib failed:\n{}",
                 String::from_utf8_lossy(&output.stderr)
             );
             target.join("edit")

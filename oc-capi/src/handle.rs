@@ -12,15 +12,14 @@ use std::fmt::Write as _;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use nalgebra::{SMatrix, SVector};
+use oc_runtime::integrator::rk4_step;
+use oc_runtime::model::LeastSquares;
+use oc_runtime::sqp::{Solver, SolverConfig, SqpError};
 
-use super::types::{
+use crate::types::{
     status_code, OcConfig, OcSettings, OcStats, OC_ERROR_INVALID, OC_ERROR_LENGTH,
     OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_ERROR_PANIC, OC_OK,
 };
-use crate::finite::all_finite;
-use crate::integrator::rk4_step;
-use crate::model::LeastSquares;
-use crate::sqp::{Solver, SolverConfig, SqpError};
 
 /// Room for one error message, NUL terminated (longer messages are cut).
 const MESSAGE: usize = 256;
@@ -832,7 +831,7 @@ where
         };
         // No solver to validate them here.
         for (what, v) in [("x", xs), ("u", us), ("p", ps)] {
-            if !all_finite(v) {
+            if !v.iter().all(|x| x.is_finite()) {
                 return thread_error(OC_ERROR_NON_FINITE, format_args!("{what} is not finite"));
             }
         }

@@ -1,9 +1,9 @@
 //! The `#[repr(C)]` types of the C ABI and their conversions to and from the Rust settings and
 //! statistics. The header ([`mod@super::header`]) declares the same structs, field for field.
 
-use crate::kkt::{KktResiduals, KktTolerances};
-use crate::qp::{QpBackend, QpStatus};
-use crate::sqp::{
+use oc_runtime::kkt::{KktResiduals, KktTolerances};
+use oc_runtime::qp::{QpBackend, QpStatus};
+use oc_runtime::sqp::{
     Globalisation, Hessian, RtiSettings, SolveStats, SolverConfig, SqpSettings, SqpStatus,
 };
 
@@ -35,6 +35,8 @@ pub fn status_code(s: SqpStatus) -> i32 {
         SqpStatus::Unsolved => 8,
         SqpStatus::QpRejected(_) => 9,
         SqpStatus::HessianNotConvex => 10,
+        // `OC_STATUS_OTHER`: a status of a newer runtime that this crate does not name yet.
+        _ => 11,
     }
 }
 
@@ -46,6 +48,8 @@ pub fn qp_status_code(s: QpStatus) -> i32 {
         QpStatus::PrimalInfeasible => 2,
         QpStatus::DualInfeasible => 3,
         QpStatus::NumericalFailure => 4,
+        // `OC_QP_OTHER`: a QP status of a newer runtime that this crate does not name yet.
+        _ => 5,
     }
 }
 
@@ -131,6 +135,9 @@ fn hessian_code(h: Hessian) -> i32 {
         Hessian::GaussNewton => 0,
         Hessian::Exact => 1,
         Hessian::Auto => 2,
+        // A Hessian of a newer runtime without a C code: one that no setter accepts, so that
+        // passing it back fails (`OC_ERROR_INVALID`) instead of choosing another Hessian.
+        _ => -1,
     }
 }
 
@@ -232,6 +239,8 @@ impl From<&SolverConfig> for OcConfig {
             qp: match c.qp {
                 QpBackend::Riccati => 0,
                 QpBackend::Clarabel => 1,
+                // As for the Hessian: no C code, and `create` rejects it.
+                _ => -1,
             },
             qp_max_iter: u32::try_from(c.qp_max_iter()).unwrap_or(u32::MAX),
             dt: c.dt,
