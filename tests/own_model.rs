@@ -106,3 +106,36 @@ fn readme_model_is_the_example_model() {
         module(&main, "examples/own_model/src/main.rs")
     );
 }
+
+/// The normal dependencies of `oc` with the given features, one package name per line.
+fn oc_dependencies(features: &[&str]) -> Vec<String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = Command::new(cargo)
+        .args(["tree", "--locked", "--offline", "-p", "oc", "-e", "normal"])
+        .args(["--prefix", "none", "--format", "{p}", "--manifest-path"])
+        .arg(repository().join("Cargo.toml"))
+        .args(features.iter().flat_map(|f| ["--features", f]))
+        .current_dir(repository())
+        .output()
+        .expect("cargo starts");
+    assert!(
+        out.status.success(),
+        "cargo tree failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .collect()
+}
+
+/// A crate that depends on `oc` without its feature `capi` compiles none of the C ABI: `oc-capi`
+/// is no dependency of it then, and is one with the feature.
+#[test]
+fn oc_depends_on_the_c_abi_only_with_its_feature_capi() {
+    let plain = oc_dependencies(&[]);
+    assert!(plain.iter().any(|p| p == "oc-runtime"), "{plain:?}");
+    assert!(!plain.iter().any(|p| p.starts_with("oc-capi")), "{plain:?}");
+    let with = oc_dependencies(&["capi"]);
+    assert!(with.iter().any(|p| p == "oc-capi"), "{with:?}");
+}

@@ -364,7 +364,7 @@ where
          #ifdef __cplusplus\nextern \"C\" {{\n#endif\n",
         M::NAME
     );
-    let _ = writeln!(out, "\n/* ---- The model `{}` ---- */\n", M::NAME);
+    let _ = writeln!(out, "/* ---- The model `{}` ---- */\n", M::NAME);
     for (n, v, doc) in [
         ("NX", NX, "states"),
         ("NU", NU, "controls"),

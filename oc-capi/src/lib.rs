@@ -4,7 +4,7 @@
 //!
 //! [`c_api!`]`(name, path::to::model_module)` emits, for one `#[oc::model]` module, the
 //! `extern "C"` functions `oc_<name>_create`, `…_solve`, `…_feedback`, … (the list is the
-//! header's, [`header()`]) in a module `oc_<name>`, with `oc_<name>::header()`, the model's C
+//! header's, [`header()`]) in a module `name`, with `name::header()`, the model's C
 //! header. Their bodies are the generic [`Handle`] functions, so the per-model code is one line
 //! per function. The types, codes and statuses every model shares are in one header of their
 //! own, [`common_header()`] (`oc_common.h`), which each model's header includes.
@@ -24,13 +24,13 @@
 //! that links it; run it again after a change of the model):
 //!
 //! ```ignore
-//! oc::c_api!(quad2d, crate::quad2d); // symbols oc_quad2d_create, …; module oc_quad2d
+//! oc::c_api!(quad2d_c, crate::quad2d); // symbols oc_quad2d_c_create, …; module quad2d_c
 //!
 //! #[test]
 //! fn write_the_c_headers() {
 //!     std::fs::create_dir_all("include").unwrap();
 //!     std::fs::write("include/oc_common.h", oc::capi::common_header()).unwrap();
-//!     std::fs::write("include/oc_quad2d.h", oc_quad2d::header()).unwrap();
+//!     std::fs::write("include/oc_quad2d_c.h", quad2d_c::header()).unwrap();
 //! }
 //! ```
 #![deny(missing_docs)]
@@ -43,29 +43,28 @@ pub use handle::Handle;
 pub use header::{common_header, header};
 pub use types::{OcConfig, OcKkt, OcSettings, OcStats};
 
-/// What [`c_api!`] expands to beyond this crate's items; no interface.
-#[doc(hidden)]
-pub mod __private {
-    pub use oc_capi_macros::prefixed_module;
-}
-
 /// Emits the C ABI of one model module: `c_api!(name, path::to::module)` defines a module
-/// `oc_<name>` holding `extern "C"` functions exported as `oc_<name>_<function>` (the Rust path
-/// `oc_<name>::solve` is the C name `oc_<name>_solve`), the handle type `oc_<name>::Solver`, and
-/// `oc_<name>::header()`, the C header that declares them ([`header()`]).
+/// `name` holding `extern "C"` functions exported as `oc_<name>_<function>` (the Rust path
+/// `name::solve` is the C name `oc_<name>_solve`), the handle type `name::Solver`, and
+/// `name::header()`, the C header that declares them ([`header()`]).
 ///
-/// `name` may be the model module's own name: the module is `oc_<name>`, never `<name>`.
+/// The module is `name` itself, so `name` cannot be the model module's own name in the same
+/// module; for C names after the model's, put the line in a module of its own (the symbols do
+/// not depend on where the module is).
 ///
 /// ```ignore
 /// #[oc::model]
 /// pub mod point_mass { /* … */ }
-/// oc::c_api!(point_mass, crate::point_mass); // symbols oc_point_mass_create, …
-/// let text = oc_point_mass::header();        // the text of oc_point_mass.h
+/// oc::c_api!(point_mass_c, crate::point_mass); // symbols oc_point_mass_c_create, …
+/// let text = point_mass_c::header();           // the text of oc_point_mass_c.h
+///
+/// mod c {
+///     oc::c_api!(point_mass, crate::point_mass); // symbols oc_point_mass_create, …
+/// }
 /// ```
 #[macro_export]
 macro_rules! c_api {
     ($name:ident, $model:path) => {
-        $crate::__private::prefixed_module! {
         /// The C ABI of the model (`oc_capi`): `extern "C"` functions exported as
         /// `oc_<name>_<function>`, documented in the generated header ([`header`]).
         #[allow(clippy::missing_safety_doc, missing_docs)]
@@ -311,7 +310,6 @@ macro_rules! c_api {
                     )
                 }
             }
-        }
         }
     };
 }

@@ -37,8 +37,7 @@ static GLOBAL: Counting = Counting;
 // The library's functions for the BlueROV2, expanded here as `oc-capi-lib` expands them (the
 // library itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C
 // against it).
-oc_capi::c_api!(bluerov2, generated::bluerov2);
-use oc_bluerov2 as c;
+oc_capi::c_api!(c, generated::bluerov2);
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;

@@ -13,8 +13,7 @@ use oc_capi::{OcConfig, OcSettings, OcStats};
 // The library's functions for the BlueROV2, expanded here as `oc-capi-lib` expands them (the
 // library itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C
 // against it).
-oc_capi::c_api!(bluerov2, generated::bluerov2);
-use oc_bluerov2 as c;
+oc_capi::c_api!(c, generated::bluerov2);
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;
@@ -83,6 +82,13 @@ fn solve_and_controls(h: *mut c::Solver) -> (i32, Vec<f64>, Vec<f64>) {
 #[test]
 fn a_solve_through_the_c_abi_converges_and_reports_its_statistics() {
     let h = create();
+    let mut before = OcStats::default();
+    // SAFETY: live handle, valid out pointer.
+    assert_eq!(unsafe { c::get_stats(h, &mut before) }, OC_OK);
+    assert_eq!(
+        before.status, 8,
+        "OC_STATUS_UNSOLVED before any solve: {before:?}"
+    );
     load(h);
     let (status, u, _) = solve_and_controls(h);
     assert_eq!(status, 0, "OC_STATUS_CONVERGED; {}", message(h));

@@ -10,17 +10,13 @@ use std::path::Path;
 
 use common::{compile, include_dir};
 
-/// Every model's name and C header, as `oc_<name>::header()` of `c_api!(name, …)` writes it
-/// for the library (the function that `header()` calls, with the library's names).
+/// Every model's name and C header, from `c_api!` expanded as the library expands it.
 fn model_headers() -> Vec<(&'static str, String)> {
     let mut out = Vec::new();
     macro_rules! push {
         ($name:ident, $model:path) => {{
-            use $model as m;
-            let text = oc_capi::header::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(
-                stringify!($name),
-            );
-            out.push((stringify!($name), text));
+            oc_capi::c_api!($name, $model);
+            out.push((stringify!($name), $name::header()));
         }};
     }
     generated::call_for_each_model!(push);
@@ -109,7 +105,7 @@ fn declared(text: &str, prefix: &str) -> BTreeSet<String> {
 fn every_header_declares_exactly_the_exported_functions() {
     // The functions `c_api!` exports, from its source: `concat!("oc_", stringify!($name), "_f")`.
     let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs"))
-    .expect("the macro's source is readable");
+        .expect("the macro's source is readable");
     let exported: BTreeSet<String> = src
         .split("stringify!($name), \"_")
         .skip(1)

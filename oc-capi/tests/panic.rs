@@ -42,9 +42,7 @@ pub mod fragile {
     }
 }
 
-// The C name is the model module's own name: the functions are in the module `oc_fragile`.
-oc_capi::c_api!(fragile, crate::fragile);
-use oc_fragile as c;
+oc_capi::c_api!(c, crate::fragile);
 
 fn message(h: *const c::Solver) -> String {
     // SAFETY: a live handle; the message is NUL terminated.

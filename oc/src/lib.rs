@@ -19,7 +19,6 @@ pub use oc_macros::model;
 #[cfg(feature = "capi")]
 pub use oc_capi as capi;
 /// `oc::c_api!(name, path::to::model)`: the model's `extern "C"` functions `oc_<name>_…` in a
-/// module `oc_<name>`, with its C header `oc_<name>::header()` (feature `capi`; the macro of
-/// `oc-capi`).
+/// module `name`, with its C header `name::header()` (feature `capi`; the macro of `oc-capi`).
 #[cfg(feature = "capi")]
 pub use oc_capi::c_api;

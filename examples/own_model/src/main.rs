@@ -8,9 +8,9 @@
 //!   rollout of its controls and its cost is `J`.
 //! - The RTI loop, on a plant integrated ten times finer, reaches a farther setpoint with the
 //!   force bounds active at the start and never exceeded.
-//! - The model's C ABI (`oc::c_api!`, named as the model's module is), called as C calls it,
-//!   solves the full SQP's problem to the same controls, bit for bit, and its header declares
-//!   the functions and includes the common header.
+//! - The model's C ABI (`oc::c_api!`, with `oc`'s feature `capi`), called as C calls it, solves
+//!   the full SQP's problem to the same controls, bit for bit, and its header declares the
+//!   functions and includes the common header.
 
 use oc::nalgebra::{SMatrix, SVector};
 use oc::sqp::{SolverConfig, SqpStatus};
@@ -260,10 +260,9 @@ fn rti_loop() -> Result<(), Failure> {
     Ok(())
 }
 
-// The C ABI of the model: `oc_point_mass_create`, `oc_point_mass_solve`, … in the module
-// `oc_point_mass` (docs/embedding.md); a C program links them from this crate built as a
-// `staticlib`. The C name may be the model module's: the macro's module is `oc_<name>`.
-oc::c_api!(point_mass, crate::point_mass);
+// The C ABI of the model: `oc_point_mass_c_create`, `oc_point_mass_c_solve`, … (docs/embedding.md);
+// a C program links them from this crate built as a `staticlib`.
+oc::c_api!(point_mass_c, crate::point_mass);
 
 /// The full SQP's problem through the C functions, against the Rust API.
 fn c_abi() -> Result<(), Failure> {
@@ -288,7 +287,7 @@ fn c_abi() -> Result<(), Failure> {
     let mut h = std::ptr::null_mut();
     // SAFETY: every pointer is valid for the length the call is told; one handle, freed once.
     let (codes, status) = unsafe {
-        use oc_point_mass as c;
+        use point_mass_c as c;
         let codes = [
             c::config_default(config.as_mut_ptr(), HORIZON as u32, DT),
             c::create(config.as_ptr(), &mut h),
@@ -313,10 +312,10 @@ fn c_abi() -> Result<(), Failure> {
         status == 0 && rust_status == SqpStatus::Converged && same,
         format!("the C ABI converges (status {status}) to the Rust solver's controls, bit for bit"),
     )?;
-    let header = oc_point_mass::header();
+    let header = point_mass_c::header();
     check(
-        header.contains("int32_t oc_point_mass_solve(oc_point_mass_solver *solver);")
-            && header.contains("#define OC_POINT_MASS_NX 4"),
+        header.contains("int32_t oc_point_mass_c_solve(oc_point_mass_c_solver *solver);")
+            && header.contains("#define OC_POINT_MASS_C_NX 4"),
         "the header declares the functions and the dimensions".into(),
     )?;
     let common = oc::capi::common_header();
