@@ -82,7 +82,8 @@ static inline int oc_status_is_usable(int32_t status) {
 #define OC_HESSIAN_AUTO 2
 /** Structure-exploiting Riccati interior point (allocation free; the default). */
 #define OC_QP_RICCATI 0
-/** clarabel, the generic conic solver. */
+/** clarabel, the generic conic solver, in a library built with it (oc's own is); else
+ *  *_create rejects it. */
 #define OC_QP_CLARABEL 1
 
 /** The four KKT residuals, or their tolerances. */

@@ -217,7 +217,7 @@ pub struct OcConfig {
     pub horizon: u32,
     /// RK4 substeps per interval; 0 takes the model's default.
     pub substeps: u32,
-    /// QP back end: `OC_QP_RICCATI` (0) or `OC_QP_CLARABEL` (1).
+    /// QP back end: `OC_QP_RICCATI` (0) or `OC_QP_CLARABEL` (1, with the feature `clarabel`).
     pub qp: i32,
     /// QP iteration limit (at least 1).
     pub qp_max_iter: u32,
@@ -238,6 +238,7 @@ impl From<&SolverConfig> for OcConfig {
                 .map_or(0, |s| u32::try_from(s).unwrap_or(u32::MAX)),
             qp: match c.qp {
                 QpBackend::Riccati => 0,
+                #[cfg(feature = "clarabel")]
                 QpBackend::Clarabel => 1,
                 // As for the Hessian: no C code, and `create` rejects it.
                 _ => -1,
@@ -255,7 +256,15 @@ impl OcConfig {
     pub fn to_config(&self) -> Result<SolverConfig, &'static str> {
         let qp = match self.qp {
             0 => QpBackend::Riccati,
+            #[cfg(feature = "clarabel")]
             1 => QpBackend::Clarabel,
+            #[cfg(not(feature = "clarabel"))]
+            1 => {
+                return Err(
+                    "the clarabel QP back end is not compiled in (the feature `clarabel` \
+                            of oc-capi, or of oc with `capi`)",
+                )
+            }
             _ => return Err("unknown QP back end code (expected 0 riccati, 1 clarabel)"),
         };
         let mut c = SolverConfig::new(self.horizon as usize, self.dt)

@@ -242,6 +242,34 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
     }
 }
 
+/// `OC_QP_CLARABEL` (1): a solver on clarabel that converges as the Riccati one does, with the
+/// feature `clarabel` (which the library, and so `cargo test --workspace`, turns on); without it,
+/// `create` rejects the code and says why.
+#[test]
+fn the_clarabel_code_makes_a_clarabel_solver_only_with_the_feature() {
+    let cfg = OcConfig { qp: 1, ..config() };
+    let mut h = null_mut();
+    // SAFETY: valid pointers; the handle, when made, is freed once.
+    unsafe {
+        let code = c::create(&cfg, &mut h);
+        if cfg!(feature = "clarabel") {
+            assert_eq!(code, OC_OK, "{}", message(null()));
+            load(h);
+            let (status, _, _) = solve_and_controls(h);
+            assert_eq!(status, 0, "OC_STATUS_CONVERGED; {}", message(h));
+            c::free(h);
+        } else {
+            assert_eq!(code, OC_ERROR_INVALID);
+            assert!(h.is_null());
+            assert!(
+                message(null()).contains("clarabel QP back end is not compiled in"),
+                "{:?}",
+                message(null())
+            );
+        }
+    }
+}
+
 #[test]
 fn null_handles_and_bad_configurations_are_errors_with_a_message() {
     // SAFETY: null handles and valid or null pointers.
