@@ -5,14 +5,15 @@
 use std::ffi::CStr;
 use std::ptr::{null, null_mut};
 
-use oc_runtime::capi::types::{
+use oc_capi::types::{
     OC_ERROR_INVALID, OC_ERROR_LENGTH, OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_OK,
 };
-use oc_runtime::capi::{OcConfig, OcSettings, OcStats};
+use oc_capi::{OcConfig, OcSettings, OcStats};
 
-// The library's functions for the BlueROV2, expanded here as `oc-capi` expands them (the library
-// itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C against it).
-oc_runtime::c_api!(c, generated::bluerov2);
+// The library's functions for the BlueROV2, expanded here as `oc-capi-lib` expands them (the
+// library itself is a staticlib / cdylib, which Rust tests cannot link; `examples.rs` runs C
+// against it).
+oc_capi::c_api!(c, generated::bluerov2);
 
 const NX: usize = generated::bluerov2::NX;
 const NU: usize = generated::bluerov2::NU;
@@ -81,6 +82,13 @@ fn solve_and_controls(h: *mut c::Solver) -> (i32, Vec<f64>, Vec<f64>) {
 #[test]
 fn a_solve_through_the_c_abi_converges_and_reports_its_statistics() {
     let h = create();
+    let mut before = OcStats::default();
+    // SAFETY: live handle, valid out pointer.
+    assert_eq!(unsafe { c::get_stats(h, &mut before) }, OC_OK);
+    assert_eq!(
+        before.status, 8,
+        "OC_STATUS_UNSOLVED before any solve: {before:?}"
+    );
     load(h);
     let (status, u, _) = solve_and_controls(h);
     assert_eq!(status, 0, "OC_STATUS_CONVERGED; {}", message(h));
@@ -205,7 +213,7 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
                 ..before
             },
             OcSettings {
-                tol: oc_runtime::capi::OcKkt {
+                tol: oc_capi::OcKkt {
                     stat: 0.0,
                     ..before.tol
                 },
@@ -231,6 +239,34 @@ fn bad_inputs_are_rejected_with_their_code_and_change_nothing() {
     unsafe {
         c::free(h);
         c::free(reference);
+    }
+}
+
+/// `OC_QP_CLARABEL` (1): a solver on clarabel that converges as the Riccati one does, with the
+/// feature `clarabel` (which the library, and so `cargo test --workspace`, turns on); without it,
+/// `create` rejects the code and says why.
+#[test]
+fn the_clarabel_code_makes_a_clarabel_solver_only_with_the_feature() {
+    let cfg = OcConfig { qp: 1, ..config() };
+    let mut h = null_mut();
+    // SAFETY: valid pointers; the handle, when made, is freed once.
+    unsafe {
+        let code = c::create(&cfg, &mut h);
+        if cfg!(feature = "clarabel") {
+            assert_eq!(code, OC_OK, "{}", message(null()));
+            load(h);
+            let (status, _, _) = solve_and_controls(h);
+            assert_eq!(status, 0, "OC_STATUS_CONVERGED; {}", message(h));
+            c::free(h);
+        } else {
+            assert_eq!(code, OC_ERROR_INVALID);
+            assert!(h.is_null());
+            assert!(
+                message(null()).contains("clarabel QP back end is not compiled in"),
+                "{:?}",
+                message(null())
+            );
+        }
     }
 }
 

@@ -5,8 +5,8 @@
 use std::ffi::CStr;
 use std::ptr::null_mut;
 
-use oc_runtime::capi::types::{OC_ERROR_PANIC, OC_OK};
-use oc_runtime::capi::OcConfig;
+use oc_capi::types::{OC_ERROR_PANIC, OC_OK};
+use oc_capi::OcConfig;
 
 /// A model that panics when its `trip` slot is set: a stand-in for a bug in model code.
 #[oc_runtime::model(crate = "::oc_runtime")]
@@ -42,7 +42,7 @@ pub mod fragile {
     }
 }
 
-oc_runtime::c_api!(c, crate::fragile);
+oc_capi::c_api!(c, crate::fragile);
 
 fn message(h: *const c::Solver) -> String {
     // SAFETY: a live handle; the message is NUL terminated.

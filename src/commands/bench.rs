@@ -59,6 +59,16 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 }
 
+/// `--steps`: a whole number from 1 to 1000000 (a run of no steps measures nothing).
+fn step_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1: a run of no steps measures nothing".into()),
+        Ok(n) if n > 1_000_000 => Err("must be at most 1000000".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Options of `oc bench`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -68,8 +78,8 @@ pub struct Args {
     /// QP back ends to measure (`riccati`, `clarabel`).
     #[arg(long, value_delimiter = ',', default_values_t = vec![QpBackend::Riccati, QpBackend::Clarabel])]
     pub qp: Vec<QpBackend>,
-    /// Closed-loop steps per run (0.05 s each).
-    #[arg(long, default_value_t = 800)]
+    /// Closed-loop steps per run (0.05 s each; 1 to 1000000).
+    #[arg(long, default_value_t = 800, value_parser = step_count)]
     pub steps: usize,
     /// Closed-loop steps for the clarabel runs (it is ~10x slower; 0 = same as --steps).
     #[arg(long, default_value_t = 200)]
@@ -178,12 +188,12 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
         runs,
     };
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&report).expect("serialisable")
         );
     } else {
-        println!(
+        outln!(
             "{:>4} {:>9} {:>6} {:>10} {:>10} {:>12} {:>10} {:>10} {:>8} {:>9} {:>9} {:>10} {:>7}",
             "N",
             "qp",
@@ -200,7 +210,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
             "allocs"
         );
         for r in &report.runs {
-            println!(
+            outln!(
                 "{:>4} {:>9} {:>6} {:>8.3}ms {:>8.3}ms {:>10.3}ms {:>8.3}ms {:>8.3}ms {:>8.2} {:>9.2} {:>8.0}% {:>10.4} {:>7.1}",
                 r.n, r.qp, r.steps, r.rti_ms_median, r.rti_ms_p99, r.feedback_ms_median, r.sqp_ms_median,
                 r.sqp_ms_p99, r.sqp_iterations_mean, r.rti_qp_iterations_mean,

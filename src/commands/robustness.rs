@@ -4,7 +4,7 @@
 //! solves the same problems (`--write-problems`) with IPOPT and fatrop, and `--reference`
 //! compares the costs problem by problem.
 //!
-//! The set (issue 12 of the project's history): N, dt, weights and bounds of
+//! The set: N, dt, weights and bounds of
 //! `tests/data/bluerov2_open_loop_N20.json`; x0 position uniform ±5 m, roll and pitch ±0.3 rad,
 //! yaw ±π, linear velocities ±2 m/s, angular rates ±1 rad/s; the external-force slots uniform
 //! ±10 N (N m), every other slot its default × (1 + U(−0.5, 0.5)); a constant reference with
@@ -44,8 +44,8 @@ pub enum Start {
 /// Options of `oc bench robustness`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Number of random problems.
-    #[arg(long, default_value_t = 10_000)]
+    /// Number of random problems (1 to 1000000).
+    #[arg(long, default_value_t = 10_000, value_parser = problem_count)]
     pub count: usize,
     /// Number of problems for the clarabel back end (about 10× slower; at most --count).
     #[arg(long, default_value_t = 1_000)]
@@ -93,6 +93,16 @@ pub struct Args {
     /// Write the summary and every result as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+}
+
+/// `--count`: a whole number from 1 to 1000000 (the set is held in memory, about 1 kB a problem).
+fn problem_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) if n > 1_000_000 => Err("must be at most 1000000".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Errors of the benchmark.
@@ -243,8 +253,7 @@ struct Summary {
     /// Against the best of the reference solvers (cold start only, with `--reference`).
     #[serde(skip_serializing_if = "Option::is_none")]
     versus_reference: Option<Versus>,
-    /// Against each reference solver on its own (issue 12's cost goal is stated against
-    /// IPOPT's), by solver name.
+    /// Against each reference solver on its own, by solver name.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     versus_each: BTreeMap<String, Versus>,
 }
@@ -589,7 +598,7 @@ fn summarise(
 }
 
 fn print_summary(s: &Summary) {
-    println!(
+    outln!(
         "{:>8} {:>12} {:>5}: {:>6} problems, converged {:>7.3}% ({}), acceptable {}, failed {}, \
          iterations {}/{}/{} (median/p99/max), time {:.2}/{:.2}/{:.2} ms, past max_time {}, \
          false infeasible {}",
@@ -610,7 +619,7 @@ fn print_summary(s: &Summary) {
         s.past_max_time,
         s.false_infeasible
     );
-    println!(
+    outln!(
         "{:>28} time: {:.0}% linearising, {:.0}% QP ({:.1} QP iterations per SQP iteration), \
          {:.0}% line search and the rest",
         "",
@@ -626,7 +635,7 @@ fn print_summary(s: &Summary) {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     if !failures.is_empty() {
-        println!("{:>28} not converged: {}", "", failures.join(", "));
+        outln!("{:>28} not converged: {}", "", failures.join(", "));
     }
     // The best of the solvers is a line of its own only if it is not one solver's.
     if let (Some(v), false) = (&s.versus_reference, s.versus_each.len() == 1) {
@@ -640,7 +649,7 @@ fn print_summary(s: &Summary) {
 
 /// One line of the cost comparison with `name`.
 fn print_versus(name: &str, v: &Versus) {
-    println!(
+    outln!(
         "{:>28} vs {name}: {} solved by it, {} by both, {} at its cost or lower ({} lower), {} \
          higher (worst +{:.2e} relative)",
         "",

@@ -396,9 +396,9 @@ fn report<S: serde::Serialize>(
     }
     if common.json {
         let json = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
-        println!("{json}");
+        outln!("{json}");
     } else {
-        print!("{table}");
+        out!("{table}");
     }
     Ok(())
 }
@@ -591,9 +591,9 @@ fn training(common: &Common) -> Result<(), String> {
     };
     if common.json {
         let json = serde_json::to_string_pretty(&all).map_err(|e| e.to_string())?;
-        println!("{json}");
+        outln!("{json}");
     } else {
-        print!("{table}");
+        out!("{table}");
     }
     Ok(())
 }

@@ -8,8 +8,9 @@
 //!   rollout of its controls and its cost is `J`.
 //! - The RTI loop, on a plant integrated ten times finer, reaches a farther setpoint with the
 //!   force bounds active at the start and never exceeded.
-//! - The model's C ABI (`oc::c_api!`), called as C calls it, solves the full SQP's problem to the
-//!   same controls, bit for bit, and its header declares the functions.
+//! - The model's C ABI (`oc::c_api!`, with `oc`'s feature `capi`), called as C calls it, solves
+//!   the full SQP's problem to the same controls, bit for bit, and its header declares the
+//!   functions and includes the common header.
 
 use oc::nalgebra::{SMatrix, SVector};
 use oc::sqp::{SolverConfig, SqpStatus};
@@ -316,6 +317,13 @@ fn c_abi() -> Result<(), Failure> {
         header.contains("int32_t oc_point_mass_c_solve(oc_point_mass_c_solver *solver);")
             && header.contains("#define OC_POINT_MASS_C_NX 4"),
         "the header declares the functions and the dimensions".into(),
+    )?;
+    let common = oc::capi::common_header();
+    check(
+        header.contains("#include \"oc_common.h\"")
+            && !header.contains("typedef struct oc_config")
+            && common.contains("typedef struct oc_config"),
+        "the model's header includes oc_common.h, which declares the shared types".into(),
     )
 }
 

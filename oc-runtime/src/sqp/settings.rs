@@ -11,8 +11,9 @@ use crate::kkt::KktTolerances;
 use crate::qp::{ClarabelQpSettings, QpBackend, RiccatiSettings};
 
 /// The Hessian of the Lagrangian in the QP.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[non_exhaustive]
 pub enum Hessian {
     /// Gauss–Newton `dt·J'WJ`: the cost's curvature only, positive semidefinite by construction,
@@ -126,6 +127,9 @@ pub struct InertiaSettings {
     /// ... and held there when the bound's multiplier exceeds this (an interior-point QP leaves
     /// about `μ/s` on a bound that is not active). Fitted on the BlueROV2.
     pub held_multiplier: f64,
+    /// The convexity test passes a pivot of the Riccati recursion that needs at most this
+    /// regularisation relative to its size (rounding, not curvature).
+    pub pivot_tol: f64,
 }
 
 impl Default for InertiaSettings {
@@ -137,6 +141,7 @@ impl Default for InertiaSettings {
             held_search_start: 3,
             active_tol: 1e-6,
             held_multiplier: 1e-8,
+            pivot_tol: 1e-12,
         }
     }
 }
@@ -166,6 +171,9 @@ impl InertiaSettings {
             return Err(SqpError::Setting(
                 "held_multiplier must be finite and non-negative",
             ));
+        }
+        if !(self.pivot_tol >= 0.0 && self.pivot_tol < 1.0) {
+            return Err(SqpError::Setting("pivot_tol must lie in [0, 1)"));
         }
         Ok(())
     }
@@ -402,7 +410,9 @@ impl SqpSettings {
     /// --tol` option).
     pub fn with_tol(mut self, tol: f64) -> Self {
         self.tol = KktTolerances::uniform(tol);
-        self.acceptable_tol = self.tol.scaled(100.0);
+        // 100·tol, or the largest finite level: a huge tolerance is the user's to reject, not
+        // an overflow of the acceptable level they never set.
+        self.acceptable_tol = KktTolerances::uniform((tol * 100.0).min(f64::MAX));
         self
     }
 
@@ -415,6 +425,13 @@ impl SqpSettings {
         }
         if !self.tol.is_valid() {
             return Err(SqpError::Setting("tolerances must be finite and positive"));
+        }
+        let t = &self.tol;
+        if [t.stat, t.eq, t.ineq, t.comp].iter().any(|&t| t < MIN_TOL) {
+            return Err(SqpError::Setting(
+                "tolerances must be at least 1e-13: below, the rounding of the residuals and of \
+                 the QP's solution (about 1e-14) makes them unreachable",
+            ));
         }
         if !self.acceptable_tol.is_valid() {
             return Err(SqpError::Setting(
@@ -513,6 +530,17 @@ pub struct SolverConfig {
 
 /// The QP tolerance and iteration limit a solver's back end starts with.
 const QP_TOL: f64 = 1e-9;
+
+/// The longest horizon a solver is built for: a horizon the machine cannot hold is an error, not
+/// an aborted allocation (real-time horizons are tens to hundreds of stages).
+const MAX_HORIZON: usize = 100_000;
+
+/// The most RK4 substeps per interval (each costs a model evaluation per stage and iteration).
+const MAX_SUBSTEPS: usize = 1000;
+
+/// The smallest SQP tolerance: the KKT residuals of a converged BlueROV2 solve round to about
+/// 1e-14 (scaled), and the QP solves to a tenth of the SQP's tolerance, so 1e-14 is out of reach.
+const MIN_TOL: f64 = 1e-13;
 const QP_MAX_ITER: usize = 100;
 
 impl SolverConfig {
@@ -565,6 +593,7 @@ impl SolverConfig {
     pub fn qp_tol(&self) -> KktTolerances {
         match self.qp {
             QpBackend::Riccati => self.riccati.tol,
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => self.clarabel.tol,
         }
     }
@@ -573,6 +602,7 @@ impl SolverConfig {
     pub fn qp_max_iter(&self) -> usize {
         match self.qp {
             QpBackend::Riccati => self.riccati.max_iter,
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => self.clarabel.max_iter,
         }
     }
@@ -583,11 +613,19 @@ impl SolverConfig {
         if self.horizon == 0 {
             return Err(SqpError::Config("the horizon must be at least 1"));
         }
+        if self.horizon > MAX_HORIZON {
+            return Err(SqpError::Config(
+                "the horizon must be at most 100000 stages (the solver's memory grows with it)",
+            ));
+        }
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(SqpError::Config("dt must be positive and finite"));
         }
         if self.substeps == Some(0) {
             return Err(SqpError::Config("substeps must be at least 1"));
+        }
+        if self.substeps.is_some_and(|m| m > MAX_SUBSTEPS) {
+            return Err(SqpError::Config("substeps must be at most 1000"));
         }
         if !self.qp_tol().is_valid() {
             return Err(SqpError::Config(
@@ -601,6 +639,7 @@ impl SolverConfig {
         }
         match self.qp {
             QpBackend::Riccati => self.riccati.validate().map_err(SqpError::Config)?,
+            #[cfg(feature = "clarabel")]
             QpBackend::Clarabel => {}
         }
         self.sqp.validate()?;
