@@ -1,5 +1,5 @@
-//! The paper's experiments through the `oc` program, as a user runs them: the outcomes the issue
-//! asks for, the files a run leaves, and errors for bad options.
+//! The paper's experiments through the `oc` program, as a user runs them: the outcomes they
+//! must reach, the files a run leaves, and errors for bad options.
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -256,7 +256,7 @@ pub enum Experiment {
     /// solver_outage (4 s without solves), all (everything, one after the other). Prints per
     /// scenario and controller the position RMSE (whole run, before, after and 10 s after the
     /// fault), fallbacks, observer rejections, estimator failures, whether the run completed
-    /// and the largest command, and the goals; writes `faults.csv`, `summary.json` and
+    /// and the largest command, and what a controller must do under faults, measured; writes `faults.csv`, `summary.json` and
     /// per scenario `<scenario>/<controller>.csv` and `<scenario>/errors.svg`. The adaptive MPC
     /// is trained once (without faults) and starts every scenario from that training.
     Faults {

@@ -1,4 +1,4 @@
-//! The closed loop under faults (issue 14): the fault set of a run ([`Faults`], one flag each in
+//! The closed loop under faults: the fault set of a run ([`Faults`], one flag each in
 //! `oc sim lemniscate`, combinable) and `oc sim faults`, which runs a documented set of
 //! [`SCENARIOS`] on the lemniscate for every controller and scores each run before and after
 //! its fault.
@@ -159,7 +159,7 @@ pub const OUTAGE_DURATION: f64 = 4.0;
 /// The window before a fault that its "before" RMSE covers (s): one period of the lemniscate
 /// (`4π` s), so that before and after compare whole figures.
 pub const BEFORE_WINDOW: f64 = 4.0 * core::f64::consts::PI;
-/// The time a controller is given to recover from a fault (s; the issue's 10 s).
+/// The time a controller is given to recover from a fault (s).
 pub const RECOVERY_TIME: f64 = 10.0;
 
 /// The scenarios of `oc sim faults`, by name.
@@ -356,7 +356,7 @@ pub struct ScenarioSummary {
     pub controllers: BTreeMap<&'static str, FaultScore>,
 }
 
-/// The goals of issue 14, as measured.
+/// What a controller must do under faults (docs/experiments.md, "Faults"), as measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct Goals {
     /// Every run completed with finite commands.
@@ -385,7 +385,7 @@ pub struct Summary {
     pub duration_s: f64,
     /// Per scenario, in the order run.
     pub scenarios: Vec<ScenarioSummary>,
-    /// The issue's goals, measured.
+    /// What the controllers must do under faults, measured.
     pub goals: Goals,
 }
 

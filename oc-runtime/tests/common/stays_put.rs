@@ -1,6 +1,6 @@
 //! The check every large-residual test of the full SQP makes: it converges, and a solve restarted
 //! at its own solution (with its multipliers) takes at most one iteration and does not move it
-//! (issue 12: Gauss–Newton steps that overshoot near the optimum must not drift away from it).
+//! (Gauss–Newton steps that overshoot near the optimum must not drift away from it).
 
 use nalgebra::SVector;
 use oc_runtime::model::LeastSquares;

@@ -115,7 +115,7 @@ fn cart_pole_swing_converges_tightly_and_stays_put() {
     converges_and_stays_put(&mut s, "cart_pole");
 }
 
-/// The case: after a converged solve, slots that make `m − X_u̇ = 0`.
+/// A model that cannot be evaluated: after a converged solve, slots that make `m − X_u̇ = 0`.
 #[test]
 fn nan_model_evaluations_are_never_converged() {
     use generated::bluerov2::{Model, Solver, NP, NX, NY};

@@ -3,7 +3,7 @@
 //! tracking problems reach KKT 1e-10, reproduce IPOPT's solution
 //! (`tests/data/surface_vessel_large_residual.json`, written by
 //! `tests/data/surface_vessel_reference.py`), and a solve restarted at its own solution stays there
-//! (issue 12: Gauss–Newton steps that overshoot near the optimum must not drift away from it).
+//! (Gauss–Newton steps that overshoot near the optimum must not drift away from it).
 //! `Hessian::GaussNewton` alone is not tested here: on these problems it does not converge
 //! (docs/solver.md, "Gauss–Newton on the surface vessel"), which `Auto` detects and leaves.
 
