@@ -198,6 +198,13 @@ fn state_bounds_are_honoured_and_stage_0_is_the_fixed_initial_state() {
         p["state_bounds"] = serde_json::json!({"lower": lower, "upper": upper});
     });
     let v = converged(&solve(&[f.to_str().unwrap()]));
+    // The same with 1e20 for "no bound", as acados and IPOPT users write it.
+    let g = scratch_problem("state-bounds-1e20", |p| {
+        let mut upper = vec![serde_json::json!(1e20); 12];
+        upper[2] = serde_json::json!(0.3);
+        p["state_bounds"] = serde_json::json!({"lower": vec![-1e20; 12], "upper": upper});
+    });
+    assert_eq!(converged(&solve(&[g.to_str().unwrap()]))["X"], v["X"]);
     let z: Vec<f64> = v["X"]
         .as_array()
         .unwrap()

@@ -56,6 +56,21 @@ fn check_weight<const D: usize>(w: &SMatrix<f64, D, D>, stage: usize) -> Result<
     Ok(())
 }
 
+/// A bound of magnitude at least this is no bound (IPOPT's `nlp_upper_bound_inf`, 1e19): users
+/// write 1e20 for "none", and an interior-point QP cannot scale against such a bound.
+const NO_BOUND: f64 = 1e19;
+
+/// `(lb, ub)` with every bound of magnitude at least [`NO_BOUND`] made infinite.
+fn effective<const D: usize>(
+    lb: &SVector<f64, D>,
+    ub: &SVector<f64, D>,
+) -> (SVector<f64, D>, SVector<f64, D>) {
+    (
+        lb.map(|l| if l <= -NO_BOUND { f64::NEG_INFINITY } else { l }),
+        ub.map(|u| if u >= NO_BOUND { f64::INFINITY } else { u }),
+    )
+}
+
 fn check_bounds<const D: usize>(
     lb: &SVector<f64, D>,
     ub: &SVector<f64, D>,
@@ -198,6 +213,7 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
         ub: &SVector<f64, NU>,
     ) -> Result<(), SqpError> {
         let n = self.horizon();
+        let (lb, ub) = &effective(lb, ub);
         match k {
             Some(k) => {
                 check_stage("control bounds", k, n.saturating_sub(1))?;
@@ -221,6 +237,7 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
         ub: &SVector<f64, NX>,
     ) -> Result<(), SqpError> {
         let n = self.horizon();
+        let (lb, ub) = &effective(lb, ub);
         match k {
             Some(0) => return Err(SqpError::InitialStateBounds),
             Some(k) => {

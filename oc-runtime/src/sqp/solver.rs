@@ -145,7 +145,7 @@ where
         self.changed(accepted)
     }
 
-    /// Control bounds of stage `k` (±inf for none).
+    /// Control bounds of stage `k` (±inf for none; a magnitude of at least 1e19 counts as none).
     pub fn set_control_bounds(
         &mut self,
         k: usize,
@@ -166,7 +166,8 @@ where
         self.changed(accepted)
     }
 
-    /// State bounds of stage `k` (1..=N; stage 0 is the fixed initial state).
+    /// State bounds of stage `k` (1..=N; stage 0 is the fixed initial state; ±inf, or a
+    /// magnitude of at least 1e19, for none).
     pub fn set_state_bounds(
         &mut self,
         k: usize,
@@ -381,5 +382,26 @@ mod tests {
         assert_eq!((s.core.ocp.x_lb.clone(), s.core.ocp.x_ub.clone()), before);
         s.set_state_bounds(1, &lb, &ub).unwrap();
         assert_eq!((s.core.ocp.x_lb[1], s.core.ocp.x_ub[1]), (lb, ub));
+    }
+
+    #[test]
+    fn bounds_of_1e19_or_more_are_no_bounds() {
+        let mut s = Solver::<Unicycle, NX, NU, NP, 6, 4>::new(config()).unwrap();
+        let (lb, ub) = (SVector::from([-1e20; NX]), SVector::from([1e19; NX]));
+        s.set_state_bounds_all(&lb, &ub).unwrap();
+        assert!(s.core.ocp.x_lb[3].iter().all(|&b| b == f64::NEG_INFINITY));
+        assert!(s.core.ocp.x_ub[3].iter().all(|&b| b == f64::INFINITY));
+        s.set_control_bounds(
+            0,
+            &SVector::from([-1e30, -1.0]),
+            &SVector::from([2.0, 1e300]),
+        )
+        .unwrap();
+        assert_eq!(s.core.ocp.u_lb[0], SVector::from([f64::NEG_INFINITY, -1.0]));
+        assert_eq!(s.core.ocp.u_ub[0], SVector::from([2.0, f64::INFINITY]));
+        // Finite bounds below it stay.
+        s.set_control_bounds(1, &SVector::from([-1e18, -1.0]), &SVector::from([1.0, 1.0]))
+            .unwrap();
+        assert_eq!(s.core.ocp.u_lb[1][0], -1e18);
     }
 }
