@@ -472,3 +472,28 @@ fn faults_run_to_the_end_and_are_in_the_summaries() {
         assert!(help.contains(flag), "{flag} missing from --help");
     }
 }
+
+/// A folder that cannot be written is an error before any simulation, not after every run.
+#[test]
+fn an_unwritable_out_folder_fails_before_the_work() {
+    let dir = scratch("unwritable");
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"").unwrap();
+    let bad = file.join("out");
+    for experiment in ["lemniscate", "faults", "training"] {
+        let out = oc()
+            .args(["sim", experiment, "--out", bad.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{experiment}: {err}");
+        assert!(
+            err.contains("--out") && err.contains("cannot write"),
+            "{err}"
+        );
+        assert!(
+            !err.contains("simulated"),
+            "{experiment} ran before failing: {err}"
+        );
+    }
+}

@@ -378,6 +378,23 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
 }
 
+/// Up front, before any simulation: the run's folder (unless `--no-files`) exists or can be
+/// made, and a file can be written in it, so a bad `--out` costs no finished run.
+fn check_out(common: &Common, default_out: &str) -> Result<(), String> {
+    if common.no_files {
+        return Ok(());
+    }
+    let out = common
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(default_out));
+    let probe = out.join(".oc-write-check");
+    std::fs::create_dir_all(&out)
+        .and_then(|()| std::fs::write(&probe, b""))
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(|e| format!("--out {}: cannot write there: {e}", out.display()))
+}
+
 /// Writes the run's folder (unless `--no-files`) and prints the table or the JSON.
 fn report<S: serde::Serialize>(
     common: &Common,
@@ -454,6 +471,7 @@ fn lemniscate(kinds: &[Kind], faults: &FaultArgs, common: &Common) -> Result<(),
         faults: faults.faults()?,
         ..common.scenario(10.0)?
     };
+    check_out(common, "runs/lemniscate")?;
     if let Some(d) = scenario.duration {
         check_duration_fits(d, scenario.mpc.dt, kinds.len())?;
     }
@@ -503,6 +521,7 @@ fn fault_scenarios(
     if let Some(d) = scenario.duration {
         check_duration_fits(d, scenario.mpc.dt, kinds.len())?;
     }
+    check_out(common, "runs/faults")?;
     eprintln!(
         "faults on the lemniscate, {}: {} scenarios × {} controllers",
         scenario.setup().describe(),
@@ -550,6 +569,7 @@ fn training(common: &Common) -> Result<(), String> {
     };
     let mut summaries = Vec::with_capacity(disturbances.len());
     let mut table = String::new();
+    check_out(common, "runs/training")?;
     let root = common
         .out
         .clone()
