@@ -497,3 +497,22 @@ fn an_unwritable_out_folder_fails_before_the_work() {
         );
     }
 }
+
+#[test]
+fn a_controller_named_twice_is_an_option_error() {
+    for experiment in ["lemniscate", "faults"] {
+        let out = oc()
+            .args([
+                "sim",
+                experiment,
+                "--controllers",
+                "mpc,pid,mpc",
+                "--no-files",
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains("`mpc` is named twice"), "{err}");
+    }
+}

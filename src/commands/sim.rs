@@ -378,6 +378,16 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
 }
 
+/// `--controllers` names each controller once (a second run would overwrite the first's row).
+fn check_distinct(kinds: &[Kind]) -> Result<(), String> {
+    for (i, k) in kinds.iter().enumerate() {
+        if kinds[..i].contains(k) {
+            return Err(format!("--controllers: `{}` is named twice", k.name()));
+        }
+    }
+    Ok(())
+}
+
 /// Up front, before any simulation: the run's folder (unless `--no-files`) exists or can be
 /// made, and a file can be written in it, so a bad `--out` costs no finished run.
 fn check_out(common: &Common, default_out: &str) -> Result<(), String> {
@@ -467,6 +477,7 @@ fn lemniscate(kinds: &[Kind], faults: &FaultArgs, common: &Common) -> Result<(),
     if kinds.is_empty() {
         return Err("--controllers: name at least one controller".into());
     }
+    check_distinct(kinds)?;
     let scenario = Scenario {
         faults: faults.faults()?,
         ..common.scenario(10.0)?
@@ -505,6 +516,7 @@ fn fault_scenarios(
     if kinds.is_empty() || names.is_empty() {
         return Err("--controllers, --scenarios: name at least one".into());
     }
+    check_distinct(kinds)?;
     if !(fault_time.is_finite() && fault_time >= 0.0) {
         return Err("--fault-time must be a time >= 0 (s)".into());
     }
