@@ -516,3 +516,14 @@ fn a_controller_named_twice_is_an_option_error() {
         assert!(err.contains("`mpc` is named twice"), "{err}");
     }
 }
+
+#[test]
+fn a_run_shorter_than_one_control_period_is_an_option_error() {
+    let out = oc()
+        .args(["sim", "lemniscate", "--duration", "1e-9", "--no-files"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("at least one control period"), "{err}");
+}

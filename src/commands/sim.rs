@@ -306,6 +306,14 @@ impl Common {
             if !(d.is_finite() && d > 0.0) {
                 return Err("--duration must be positive".into());
             }
+            // Shorter than one control period, nothing is simulated and the scores would read
+            // as perfect tracking.
+            let dt = MpcSettings::default().dt;
+            if d < dt {
+                return Err(format!(
+                    "--duration must be at least one control period ({dt} s)"
+                ));
+            }
         }
         Ok(Scenario {
             disturbance,
