@@ -193,7 +193,8 @@ int32_t oc_surface_vessel_get_stats(oc_surface_vessel_solver *solver, oc_stats *
 /* ---- The model ----------------------------------------------------------------------- */
 
 /** The model's RK4 map x_next = F(x, u, p) over `dt` in `substeps` steps (0: the model's
- *  default OC_SURFACE_VESSEL_SUBSTEPS), e.g. to simulate the vehicle. No handle needed. */
+ *  default OC_SURFACE_VESSEL_SUBSTEPS; at most 1000), e.g. to simulate the vehicle. No handle needed. A result
+ *  that is not finite is OC_ERROR_NON_FINITE, x_next left as it was. */
 int32_t oc_surface_vessel_rk4_step(const double *x, size_t x_len, const double *u, size_t u_len,
                    const double *p, size_t p_len, double dt, uint32_t substeps, double *x_next,
                    size_t x_next_len);

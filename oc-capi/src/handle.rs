@@ -798,7 +798,8 @@ where
     // ----- the model ------------------------------------------------------------------------
 
     /// `P_rk4_step`: the model's RK4 map `x_next = F(x, u, p)` over `dt` in `substeps` steps
-    /// (0: the model's default), for simulating the vehicle; no handle needed.
+    /// (0: the model's default; at most 1000), for simulating the vehicle; no handle needed. A
+    /// result that is not finite is `OC_ERROR_NON_FINITE`, `x_next` left as it was.
     ///
     /// # Safety
     /// Each pointer null or pointing to its `*_len` values (`x_next` writable).
@@ -853,6 +854,12 @@ where
                 },
             );
         }
+        if substeps > 1000 {
+            return thread_error(
+                OC_ERROR_INVALID,
+                format_args!("substeps must be at most 1000 (0: the model's own)"),
+            );
+        }
         let steps = if substeps == 0 {
             M::SUBSTEPS
         } else {
@@ -868,6 +875,12 @@ where
             )
         });
         match r {
+            // The model does not evaluate to a number here (a singular mass from the slots, a
+            // step too long): an error, and `x_next` untouched.
+            Ok(next) if !next.iter().all(|v| v.is_finite()) => thread_error(
+                OC_ERROR_NON_FINITE,
+                format_args!("the RK4 step is not finite (the model at x, u, p over dt)"),
+            ),
             Ok(next) => {
                 // SAFETY: non-null, `NX` writable values (the caller's contract).
                 let out = unsafe { std::slice::from_raw_parts_mut(x_next, NX) };

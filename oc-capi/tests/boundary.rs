@@ -379,6 +379,35 @@ fn rk4_step_is_the_models_rk4_map_and_checks_its_arrays() {
     );
     assert_eq!(message(null()), "u is not finite");
     assert_eq!(step(&u, NU, 0.05, null_mut()), OC_ERROR_NULL);
+    // A step the model cannot take in floating point (dt = 1e308): an error, not OC_OK with NaN.
+    assert_eq!(step(&u, NU, 1e308, next.as_mut_ptr()), OC_ERROR_NON_FINITE);
+    assert!(
+        message(null()).contains("not finite"),
+        "{}",
+        message(null())
+    );
+    // Substeps beyond 1000 would take minutes (UINT32_MAX hung): rejected.
+    // SAFETY: as above.
+    let many = unsafe {
+        c::rk4_step(
+            x.as_ptr(),
+            NX,
+            u.as_ptr(),
+            NU,
+            p.as_ptr(),
+            NP,
+            0.05,
+            u32::MAX,
+            next.as_mut_ptr(),
+            NX,
+        )
+    };
+    assert_eq!(many, OC_ERROR_INVALID);
+    assert!(
+        message(null()).contains("at most 1000"),
+        "{}",
+        message(null())
+    );
     // Against three explicit RK4 steps of the model's right-hand side (not the runtime's RK4).
     let f = |x: &[f64; NX]| Model::rhs(x, &u, &p);
     let mut xr = x;
