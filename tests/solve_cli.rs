@@ -413,3 +413,21 @@ fn a_problem_names_its_model_as_oc_model_does() {
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["model"], "cart_pole");
 }
+
+#[test]
+fn an_unwritable_json_path_fails_before_the_campaign() {
+    let dir = std::env::temp_dir().join(format!("oc-solve-cli-{}-json", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"").unwrap();
+    for bad in [file.join("out.json"), dir.clone()] {
+        let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+            .args(["bench", "robustness", "--count", "20000", "--json"])
+            .arg(&bad)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {err}", bad.display());
+        assert!(err.contains(bad.to_str().unwrap()), "{err}");
+    }
+}

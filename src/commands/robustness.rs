@@ -300,8 +300,31 @@ struct CasadiResult {
     cost: Option<f64>,
 }
 
+/// Up front: a file can be written at `path` (its folder exists and takes a file; the path is
+/// no folder), so a bad `--json` costs no finished campaign.
+fn check_writable(path: &std::path::Path) -> Result<(), RobustnessError> {
+    let io = |source| RobustnessError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    if path.is_dir() {
+        return Err(io(std::io::Error::other("is a folder")));
+    }
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let probe = folder.join(format!(".oc-write-check-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(io)
+}
+
 /// Runs `oc bench robustness`.
 pub fn run(args: &Args) -> Result<(), RobustnessError> {
+    if let Some(path) = &args.json {
+        check_writable(path)?;
+    }
     let set = problems(
         args.count,
         args.seed,
