@@ -31,6 +31,7 @@ macro_rules! out {
 
 mod commands;
 mod experiments;
+mod files;
 mod problem;
 
 use clap::{Parser, Subcommand};

@@ -350,9 +350,11 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
                 .collect(),
         };
         let text = serde_json::to_string(&file).expect("serialisable");
-        std::fs::write(path, text).map_err(|source| RobustnessError::Io {
-            path: path.clone(),
-            source,
+        crate::files::write_atomic(path, text.as_bytes()).map_err(|source| {
+            RobustnessError::Io {
+                path: path.clone(),
+                source,
+            }
         })?;
         eprintln!("wrote {} problems to {}", set.len(), path.display());
     }
@@ -440,9 +442,11 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
         // Non-finite costs of failed solves have no JSON number: write them as null here
         // (serde_json does), documented in docs/solver.md.
         let text = serde_json::to_string(&report).expect("serialisable");
-        std::fs::write(path, text).map_err(|source| RobustnessError::Io {
-            path: path.clone(),
-            source,
+        crate::files::write_atomic(path, text.as_bytes()).map_err(|source| {
+            RobustnessError::Io {
+                path: path.clone(),
+                source,
+            }
         })?;
     }
     Ok(())

@@ -101,7 +101,7 @@ pub fn loop_csv(r: &ControllerRun) -> String {
 }
 
 fn write(dir: &Path, name: &str, contents: &str) -> io::Result<()> {
-    fs::write(dir.join(name), contents)
+    crate::files::write_atomic(&dir.join(name), contents.as_bytes())
 }
 
 fn json<T: serde::Serialize>(v: &T) -> io::Result<String> {
