@@ -19,6 +19,7 @@ mod estimation_eaob;
 mod estimation_identify;
 mod estimation_rls;
 mod exact_hessian;
+mod fitted_defaults;
 mod jacobians;
 mod linearisation_cache;
 mod qp_active_set;
