@@ -527,3 +527,14 @@ fn a_run_shorter_than_one_control_period_is_an_option_error() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("at least one control period"), "{err}");
 }
+
+#[test]
+fn a_fault_after_the_end_of_the_run_is_an_option_error() {
+    let out = oc()
+        .args(["sim", "faults", "--fault-time", "70", "--no-files"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("no fault would happen"), "{err}");
+}

@@ -541,6 +541,12 @@ fn fault_scenarios(
     if let Some(d) = scenario.duration {
         check_duration_fits(d, scenario.mpc.dt, kinds.len())?;
     }
+    let end = scenario.duration_for(&lemniscate::reference());
+    if fault_time >= end {
+        return Err(format!(
+            "--fault-time {fault_time} s is not before the run's end ({end} s): no fault would happen"
+        ));
+    }
     check_out(common, "runs/faults")?;
     eprintln!(
         "faults on the lemniscate, {}: {} scenarios × {} controllers",
