@@ -395,13 +395,16 @@ pub struct Records {
 
 /// The status names counted (`SqpStatus::name`), and `error` for a solver call that returned
 /// an error: a fixed table, so that counting never allocates.
-const STATUS_NAMES: [&str; 9] = [
+const STATUS_NAMES: [&str; 12] = [
+    "unsolved",
     "converged",
     "acceptable",
     "rti_step",
     "max_iterations",
     "time_limit",
     "qp_failure",
+    "qp_rejected",
+    "hessian_not_convex",
     "line_search_failed",
     "non_finite_iterate",
     "error",
