@@ -4,7 +4,10 @@
 //! Constraints `A z + s = b`:
 //!
 //! - zero cone: `x_0 = x0`, then per stage `A_k x_k + B_k u_k − x_{k+1} = −c_k`;
-//! - nonnegative cone: one row per finite bound, `z_i + s = ub_i` or `−z_i + s = −lb_i`.
+//! - nonnegative cone: one row per finite bound, `z_i + s = ub_i` or `−z_i + s = −lb_i`; one
+//!   per finite side of a general constraint, `±(c'x_k + d'u_k) − σ + s = ±bound` (the side's
+//!   sign: − lower, + upper), where a soft side's violation `σ` is a decision variable after the
+//!   stages, with its penalty in the objective and a row `−σ + s = 0`, and a hard side has none.
 //!
 //! clarabel's dual `y` enters its Lagrangian as `+ y'(A z − b)`, so the dynamics rows' duals are
 //! exactly `pi_k` of the [module convention](super), and the bound rows' duals are the bound
@@ -26,6 +29,10 @@ enum BoundRow {
     XUb(usize, usize),
     ULb(usize, usize),
     UUb(usize, usize),
+    /// Side `j` (0 lower, 1 upper) of general constraint `i` at stage `k`.
+    Row(usize, usize, usize),
+    /// The non-negativity of a soft side's violation.
+    Slack,
 }
 
 /// The clarabel back end for horizon `N`, `NX` states and `NU` inputs.
@@ -160,6 +167,9 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
         let n_eq = b.len();
         // Finite bounds.
         let mut rows = Vec::new();
+        // The soft sides' violations: `(stage, row, side, column)`.
+        let mut slacks: Vec<(usize, usize, usize, usize)> = Vec::new();
+        let mut cols = nz;
         let mut push_bound = |col: usize, sign: f64, rhs: f64, which: BoundRow| {
             a.0.push(b.len());
             a.1.push(col);
@@ -195,7 +205,53 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
                 }
             }
         }
-        let cs = solve_sparse(nz, p, &q, a, &b, n_eq, settings)?;
+        for (k, stage_rows) in qp.rows.iter().enumerate() {
+            for (i, row) in stage_rows.iter().enumerate() {
+                let sides = [(-1.0, row.lb, row.soft_lb), (1.0, row.ub, row.soft_ub)];
+                for (j, &(sign, bound, soft)) in sides.iter().enumerate() {
+                    if !bound.is_finite() {
+                        continue;
+                    }
+                    let r = b.len();
+                    for (col, &v) in row.c.iter().enumerate() {
+                        if v != 0.0 {
+                            a.0.push(r);
+                            a.1.push(Self::ix(k) + col);
+                            a.2.push(sign * v);
+                        }
+                    }
+                    if k < n {
+                        for (col, &v) in row.d.iter().enumerate() {
+                            if v != 0.0 {
+                                a.0.push(r);
+                                a.1.push(Self::iu(k) + col);
+                                a.2.push(sign * v);
+                            }
+                        }
+                    }
+                    b.push(sign * bound);
+                    rows.push(BoundRow::Row(k, i, j));
+                    if let Some(pen) = soft {
+                        let col = cols;
+                        cols += 1;
+                        a.0.push(r);
+                        a.1.push(col);
+                        a.2.push(-1.0);
+                        a.0.push(b.len());
+                        a.1.push(col);
+                        a.2.push(-1.0);
+                        b.push(0.0);
+                        rows.push(BoundRow::Slack);
+                        p.0.push(col);
+                        p.1.push(col);
+                        p.2.push(pen.l2);
+                        q.push(pen.l1);
+                        slacks.push((k, i, j, col));
+                    }
+                }
+            }
+        }
+        let cs = solve_sparse(cols, p, &q, a, &b, n_eq, settings)?;
         let status = cs.status;
         let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
         let get = |v: &[f64], i: usize| v.get(i).copied().map_or(0.0, fin);
@@ -217,6 +273,10 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
                 sol.lam_u_ub[k].fill(0.0);
             }
         }
+        sol.fit_rows(qp);
+        for r in sol.rows.iter_mut().flatten() {
+            *r = Default::default();
+        }
         for (r, which) in rows.iter().enumerate() {
             let y = get(&cs.z, n_eq + r).max(0.0);
             match *which {
@@ -224,6 +284,17 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for ClarabelQpSolver<NX,
                 BoundRow::XUb(k, i) => sol.lam_x_ub[k][i] = y,
                 BoundRow::ULb(k, i) => sol.lam_u_lb[k][i] = y,
                 BoundRow::UUb(k, i) => sol.lam_u_ub[k][i] = y,
+                BoundRow::Row(k, i, 0) => sol.rows[k][i].lam_lb = y,
+                BoundRow::Row(k, i, _) => sol.rows[k][i].lam_ub = y,
+                BoundRow::Slack => {}
+            }
+        }
+        for &(k, i, j, col) in &slacks {
+            let sigma = get(&cs.x, col).max(0.0);
+            if j == 0 {
+                sol.rows[k][i].slack_lb = sigma;
+            } else {
+                sol.rows[k][i].slack_ub = sigma;
             }
         }
 

@@ -9,28 +9,37 @@
 //! subject to x_{k+1} = A_k x_k + B_k u_k + c_k,   x_0 = x0 (fixed),
 //!            u_lb_k <= u_k <= u_ub_k                (k = 0..N-1),
 //!            x_lb_k <= x_k <= x_ub_k                (k = 1..N; the bounds of stage 0 are ignored),
+//!            lb_ki − σ_lb,ki <= c_ki'x_k + d_ki'u_k <= ub_ki + σ_ub,ki   (k = 0..N, rows i),
 //! ```
 //!
-//! with `±INFINITY` meaning "no bound" for a component. The data are [`OcpQp`], [`QpStage`] and
-//! [`QpTerminal`]; the solution and the multipliers are a [`QpSolution`].
+//! with `±INFINITY` meaning "no bound" for a component. The general constraints ([`QpRow`], the
+//! rows of `C_k x_k + D_k u_k`; `d = 0` at `k = N`) are hard (`σ = 0`) or soft on each side: a
+//! soft side's violation `σ ≥ 0` costs `l1 σ + ½ l2 σ²` ([`SlackPenalty`]) in the objective. The
+//! data are [`OcpQp`], [`QpStage`], [`QpTerminal`] and [`QpRow`]; the solution and the
+//! multipliers are a [`QpSolution`].
 //!
 //! # Sign convention of the multipliers
 //!
 //! With the Lagrangian
 //!
 //! ```text
-//! L = f + Σ_k pi_k'(A_k x_k + B_k u_k + c_k − x_{k+1}) + Σ lam_ub'(z − ub) + Σ lam_lb'(lb − z),
+//! L = f + Σ_k pi_k'(A_k x_k + B_k u_k + c_k − x_{k+1}) + Σ lam_ub'(z − ub) + Σ lam_lb'(lb − z)
+//!       + Σ lam_g_ub (g − ub − σ_ub) + Σ lam_g_lb (lb − σ_lb − g),     g = c'x_k + d'u_k,
 //! ```
 //!
 //! where `z` runs over the bounded components and every `lam >= 0`, stationarity reads
 //!
 //! ```text
-//! x_k, k = 1..N-1:  Q_k x_k + S_k' u_k + q_k + A_k' pi_k − pi_{k−1} + lam_x_ub_k − lam_x_lb_k = 0
-//! u_k, k = 0..N-1:  R_k u_k + S_k x_k + r_k + B_k' pi_k + lam_u_ub_k − lam_u_lb_k = 0
-//! x_N:              Q_N x_N + q_N − pi_{N−1} + lam_x_ub_N − lam_x_lb_N = 0
+//! x_k, k = 1..N-1:  Q_k x_k + S_k' u_k + q_k + A_k' pi_k − pi_{k−1} + lam_x_ub_k − lam_x_lb_k
+//!                   + Σ_i (lam_g_ub − lam_g_lb)_ki c_ki = 0
+//! u_k, k = 0..N-1:  R_k u_k + S_k x_k + r_k + B_k' pi_k + lam_u_ub_k − lam_u_lb_k
+//!                   + Σ_i (lam_g_ub − lam_g_lb)_ki d_ki = 0
+//! x_N:              Q_N x_N + q_N − pi_{N−1} + lam_x_ub_N − lam_x_lb_N + Σ_i (…)_Ni c_Ni = 0
+//! σ (soft side):    l1 + l2 σ − lam_g ≥ 0,  σ (l1 + l2 σ − lam_g) = 0
 //! ```
 //!
-//! The multipliers of infinite bounds are zero, and so are those of stage 0's state bounds.
+//! The multipliers of infinite bounds are zero, and so are those of stage 0's state bounds; a
+//! soft side's multiplier never exceeds `l1 + l2 σ`.
 //!
 //! # Back ends
 //!
@@ -53,7 +62,7 @@ pub mod riccati;
 pub use self::clarabel::ClarabelQpSolver;
 pub use self::clarabel_settings::ClarabelQpSettings;
 pub use crate::kkt::{KktResiduals, KktTolerances};
-pub use problem::{OcpQp, QpSolution, QpStage, QpTerminal};
+pub use problem::{OcpQp, QpRow, QpSolution, QpStage, QpTerminal, RowSolution, SlackPenalty};
 pub use riccati::{ReducedHessianCheck, RiccatiSettings, RiccatiSolver};
 
 use std::str::FromStr;
@@ -125,6 +134,16 @@ pub enum QpError {
         lower: f64,
         /// The upper bound.
         upper: f64,
+    },
+    /// A general constraint that cannot be meant (see [`QpRow`]).
+    #[error("invalid general constraint {index} at stage {stage}: {reason}")]
+    InvalidRow {
+        /// Stage index (`N` for the terminal stage).
+        stage: usize,
+        /// The row's index within the stage.
+        index: usize,
+        /// What is wrong.
+        reason: &'static str,
     },
     /// The back end refused the problem (clarabel setup failure).
     #[error("QP back end error: {0}")]

@@ -77,6 +77,80 @@ impl<const NX: usize> Default for QpTerminal<NX> {
     }
 }
 
+/// The penalty of the slack `σ ≥ 0` of one soft side of a [`QpRow`]: `l1·σ + ½·l2·σ²` in the
+/// objective (acados' `zl`/`Zl`, `zu`/`Zu`).
+///
+/// With `l1` above the side's multiplier in the hard problem, the soft problem has the hard
+/// one's solution wherever the hard one is feasible (an exact penalty); `l2` alone moves the
+/// solution by `λ/l2` into the violation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlackPenalty {
+    /// Linear weight (`≥ 0`).
+    pub l1: f64,
+    /// Quadratic weight (`≥ 0`).
+    pub l2: f64,
+}
+
+impl SlackPenalty {
+    /// `l1·σ + ½·l2·σ²`.
+    pub fn new(l1: f64, l2: f64) -> Self {
+        Self { l1, l2 }
+    }
+
+    /// The penalty of a slack of `sigma`.
+    pub fn cost(&self, sigma: f64) -> f64 {
+        self.l1 * sigma + 0.5 * self.l2 * sigma * sigma
+    }
+}
+
+/// One general constraint of a stage, `lb ≤ c'x_k + d'u_k ≤ ub` (a row of `C_k x_k + D_k u_k`).
+///
+/// `±INFINITY` means no bound on that side, `lb = ub` an equality. A soft side allows a
+/// violation `σ ≥ 0` at the price of its [`SlackPenalty`]: `c'x + d'u ≥ lb − σ_lb`,
+/// `c'x + d'u ≤ ub + σ_ub`. At the terminal stage `d` must be zero; at stage 0, where `x_0` is
+/// fixed, a row constrains `u_0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpRow<const NX: usize, const NU: usize> {
+    /// The state coefficients `c`.
+    pub c: SVector<f64, NX>,
+    /// The input coefficients `d`.
+    pub d: SVector<f64, NU>,
+    /// Lower bound; `-INFINITY` = none.
+    pub lb: f64,
+    /// Upper bound; `INFINITY` = none.
+    pub ub: f64,
+    /// The lower side's slack penalty, `None` for a hard side.
+    pub soft_lb: Option<SlackPenalty>,
+    /// The upper side's slack penalty, `None` for a hard side.
+    pub soft_ub: Option<SlackPenalty>,
+}
+
+impl<const NX: usize, const NU: usize> QpRow<NX, NU> {
+    /// The hard row `lb ≤ c'x + d'u ≤ ub`.
+    pub fn new(c: SVector<f64, NX>, d: SVector<f64, NU>, lb: f64, ub: f64) -> Self {
+        Self {
+            c,
+            d,
+            lb,
+            ub,
+            soft_lb: None,
+            soft_ub: None,
+        }
+    }
+
+    /// The row with both sides soft at `penalty`.
+    pub fn soft(mut self, penalty: SlackPenalty) -> Self {
+        self.soft_lb = Some(penalty);
+        self.soft_ub = Some(penalty);
+        self
+    }
+
+    /// `c'x + d'u`.
+    pub fn value(&self, x: &SVector<f64, NX>, u: &SVector<f64, NU>) -> f64 {
+        self.c.dot(x) + self.d.dot(u)
+    }
+}
+
 /// The optimal-control QP (see the [module docs](super) for the formulation and signs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OcpQp<const NX: usize, const NU: usize> {
@@ -86,6 +160,8 @@ pub struct OcpQp<const NX: usize, const NU: usize> {
     pub stages: Vec<QpStage<NX, NU>>,
     /// Terminal stage `N`.
     pub terminal: QpTerminal<NX>,
+    /// The general constraints of stages `0..=N` (`N + 1` entries, most often empty).
+    pub rows: Vec<Vec<QpRow<NX, NU>>>,
 }
 
 fn check_finite<const R: usize, const C: usize>(
@@ -134,6 +210,43 @@ fn check_bounds<const D: usize>(
     Ok(())
 }
 
+/// Rejects a row with non-finite coefficients, NaN or inconsistent bounds, a negative or
+/// non-finite slack penalty, or (at the terminal stage) input coefficients.
+fn check_row<const NX: usize, const NU: usize>(
+    row: &QpRow<NX, NU>,
+    stage: usize,
+    index: usize,
+    terminal: bool,
+) -> Result<(), QpError> {
+    let bad = |reason| {
+        Err(QpError::InvalidRow {
+            stage,
+            index,
+            reason,
+        })
+    };
+    if !(crate::finite::all_finite(row.c.as_slice()) && crate::finite::all_finite(row.d.as_slice()))
+    {
+        return bad("non-finite coefficients");
+    }
+    if terminal && row.d.iter().any(|&v| v != 0.0) {
+        return bad("input coefficients at the terminal stage, which has no input");
+    }
+    let (l, u) = (row.lb, row.ub);
+    if l.is_nan() || u.is_nan() {
+        return bad("a NaN bound");
+    }
+    if l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
+        return bad("lower bound above the upper bound");
+    }
+    for p in [row.soft_lb, row.soft_ub].into_iter().flatten() {
+        if !(p.l1.is_finite() && p.l2.is_finite() && p.l1 >= 0.0 && p.l2 >= 0.0) {
+            return bad("a slack penalty that is negative or not finite");
+        }
+    }
+    Ok(())
+}
+
 impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
     /// A QP of horizon `n` with all data zero and no bounds.
     pub fn new(n: usize) -> Self {
@@ -141,7 +254,13 @@ impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
             x0: SVector::zeros(),
             stages: vec![QpStage::default(); n],
             terminal: QpTerminal::default(),
+            rows: vec![Vec::new(); n + 1],
         }
+    }
+
+    /// Whether any stage has a general constraint.
+    pub fn has_rows(&self) -> bool {
+        self.rows.iter().any(|r| !r.is_empty())
     }
 
     /// The horizon `N` (number of stages with an input).
@@ -173,6 +292,17 @@ impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
         check_finite(&t.q, "terminal q", n)?;
         check_finite(&t.qv, "terminal qv", n)?;
         check_bounds(&t.x_lb, &t.x_ub, "terminal x_lb", "terminal x_ub", n, 0)?;
+        if self.rows.len() != n + 1 {
+            return Err(QpError::HorizonMismatch {
+                expected: n + 1,
+                got: self.rows.len(),
+            });
+        }
+        for (k, rows) in self.rows.iter().enumerate() {
+            for (i, row) in rows.iter().enumerate() {
+                check_row(row, k, i, k == n)?;
+            }
+        }
         Ok(())
     }
 
@@ -189,7 +319,14 @@ impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
         let Some(xn) = sol.x.get(self.horizon()) else {
             return f64::NAN;
         };
-        f + 0.5 * xn.dot(&(self.terminal.q * xn)) + self.terminal.qv.dot(xn)
+        f += 0.5 * xn.dot(&(self.terminal.q * xn)) + self.terminal.qv.dot(xn);
+        for (rows, rs) in self.rows.iter().zip(&sol.rows) {
+            for (row, r) in rows.iter().zip(rs) {
+                f += row.soft_lb.map_or(0.0, |p| p.cost(r.slack_lb));
+                f += row.soft_ub.map_or(0.0, |p| p.cost(r.slack_ub));
+            }
+        }
+        f
     }
 }
 
@@ -210,6 +347,23 @@ pub struct QpSolution<const NX: usize, const NU: usize> {
     pub lam_x_lb: Vec<SVector<f64, NX>>,
     /// Multipliers of the state upper bounds (`N+1` entries, `>= 0`, entry 0 unused and zero).
     pub lam_x_ub: Vec<SVector<f64, NX>>,
+    /// Multipliers and slacks of the general constraints (`N+1` entries, one per
+    /// [`QpRow`] of the stage; the solvers shape it to the QP's rows).
+    pub rows: Vec<Vec<RowSolution>>,
+}
+
+/// Multipliers and slacks of one [`QpRow`] (all `≥ 0`; zero for an infinite or hard side's
+/// slack).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RowSolution {
+    /// Multiplier of the lower side.
+    pub lam_lb: f64,
+    /// Multiplier of the upper side.
+    pub lam_ub: f64,
+    /// Slack (violation) of the lower side: `c'x + d'u ≥ lb − slack_lb`.
+    pub slack_lb: f64,
+    /// Slack (violation) of the upper side: `c'x + d'u ≤ ub + slack_ub`.
+    pub slack_ub: f64,
 }
 
 impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
@@ -223,7 +377,34 @@ impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
             lam_u_ub: vec![SVector::zeros(); n],
             lam_x_lb: vec![SVector::zeros(); n + 1],
             lam_x_ub: vec![SVector::zeros(); n + 1],
+            rows: vec![Vec::new(); n + 1],
         }
+    }
+
+    /// An all-zero solution shaped for `qp` (its horizon and rows).
+    pub fn for_qp(qp: &OcpQp<NX, NU>) -> Self {
+        let mut s = Self::new(qp.horizon());
+        s.fit_rows(qp);
+        s
+    }
+
+    /// Gives every stage as many [`RowSolution`]s as `qp` has rows there (new ones zero).
+    /// Allocates only where a stage has more rows than this solution has held before.
+    pub fn fit_rows(&mut self, qp: &OcpQp<NX, NU>) {
+        self.rows.resize_with(qp.rows.len(), Vec::new);
+        for (s, r) in self.rows.iter_mut().zip(&qp.rows) {
+            s.resize(r.len(), RowSolution::default());
+        }
+    }
+
+    /// Whether the rows have `qp`'s shape.
+    pub fn fits_rows(&self, qp: &OcpQp<NX, NU>) -> bool {
+        self.rows.len() == qp.rows.len()
+            && self
+                .rows
+                .iter()
+                .zip(&qp.rows)
+                .all(|(s, r)| s.len() == r.len())
     }
 
     /// The horizon `N` of this solution (`u.len()`).
@@ -240,6 +421,7 @@ impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
             && self.lam_u_ub.len() == n
             && self.lam_x_lb.len() == n + 1
             && self.lam_x_ub.len() == n + 1
+            && self.rows.len() == n + 1
     }
 
     /// Copies `other` into `self` without allocating (both of the same horizon; entries beyond
@@ -256,6 +438,10 @@ impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
         copy(&mut self.lam_u_ub, &other.lam_u_ub);
         copy(&mut self.lam_x_lb, &other.lam_x_lb);
         copy(&mut self.lam_x_ub, &other.lam_x_ub);
+        let n = self.rows.len().min(other.rows.len());
+        for (a, b) in self.rows[..n].iter_mut().zip(&other.rows[..n]) {
+            a.clone_from(b);
+        }
     }
 
     /// Whether every entry is finite.
@@ -268,5 +454,11 @@ impl<const NX: usize, const NU: usize> QpSolution<NX, NU> {
             && self.lam_u_ub.iter().all(|v| fin(v.as_slice()))
             && self.lam_x_lb.iter().all(|v| fin(v.as_slice()))
             && self.lam_x_ub.iter().all(|v| fin(v.as_slice()))
+            && self.rows.iter().flatten().all(|r| {
+                r.lam_lb.is_finite()
+                    && r.lam_ub.is_finite()
+                    && r.slack_lb.is_finite()
+                    && r.slack_ub.is_finite()
+            })
     }
 }

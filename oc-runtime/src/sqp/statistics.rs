@@ -53,6 +53,8 @@ pub enum QpRejection {
     InvalidBounds,
     /// The data or the warm start has another horizon than the back end.
     HorizonMismatch,
+    /// A general constraint that cannot be meant (bounds, coefficients or slack penalties).
+    InvalidConstraint,
     /// The back end's own setup failed (clarabel).
     Backend,
 }
@@ -65,6 +67,7 @@ impl SqpStatus {
             QpError::NonFinite { .. } => SqpStatus::NonFiniteIterate,
             QpError::InvalidBounds { .. } => SqpStatus::QpRejected(QpRejection::InvalidBounds),
             QpError::HorizonMismatch { .. } => SqpStatus::QpRejected(QpRejection::HorizonMismatch),
+            QpError::InvalidRow { .. } => SqpStatus::QpRejected(QpRejection::InvalidConstraint),
             QpError::Backend(_) => SqpStatus::QpRejected(QpRejection::Backend),
         }
     }

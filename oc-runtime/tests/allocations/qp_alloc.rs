@@ -80,3 +80,70 @@ fn counter_sees_allocations() {
     assert!(allocations() > before);
     drop(v);
 }
+
+/// With general constraints (hard and soft, on inputs and states): after the first solve has
+/// shaped the solver and the solution, neither `solve` nor the prepared solve allocates.
+#[test]
+fn riccati_solve_with_rows_does_not_allocate() {
+    use nalgebra::SVector;
+    use oc_runtime::qp::{QpRow, SlackPenalty};
+    let g = Gen {
+        input_bounds: true,
+        state_bounds: false,
+        grad_scale: 3.0,
+    };
+    let n = 20;
+    let mut qp = random_qp::<12, 4>(n, 400, g);
+    for k in 0..=n {
+        let mut d = SVector::<f64, 4>::zeros();
+        let mut c = SVector::<f64, 12>::zeros();
+        c[2] = 1.0;
+        if k < n {
+            d[0] = 1.0;
+            d[1] = -1.0;
+            qp.rows[k].push(QpRow::new(SVector::zeros(), d, -0.5, 0.5));
+        }
+        let soft = QpRow::new(c, SVector::zeros(), -0.2, 0.2).soft(SlackPenalty::new(1.0, 10.0));
+        qp.rows[k].push(soft);
+    }
+    let mut solver = RiccatiSolver::<12, 4>::new(n, RiccatiSettings::default());
+    let mut rti = RiccatiSolver::<12, 4>::new(n, {
+        let mut s = RiccatiSettings::default();
+        s.warm_start = true;
+        s.active_set_guess = true;
+        s
+    });
+    let mut sol = QpSolution::new(n);
+    let mut rti_sol = QpSolution::new(n);
+    assert_eq!(
+        solver.solve(&qp, &mut sol).expect("valid").status,
+        QpStatus::Solved
+    );
+    rti.solve(&qp, &mut rti_sol).expect("valid");
+
+    let before = allocations();
+    let mut statuses = [QpStatus::NumericalFailure; 4];
+    for (i, status) in statuses.iter_mut().enumerate() {
+        qp.x0[0] += 0.01;
+        *status = solver
+            .solve(&qp, &mut sol)
+            .map_or(QpStatus::NumericalFailure, |i| i.status);
+        if i % 2 == 1 {
+            let prepared = rti
+                .prepare(&qp, &rti_sol)
+                .and_then(|()| rti.solve_prepared(&qp, &mut rti_sol));
+            *status = prepared.map_or(QpStatus::NumericalFailure, |i| i.status);
+        }
+    }
+    let after = allocations();
+    assert_eq!(
+        after - before,
+        0,
+        "solve allocated {} times",
+        after - before
+    );
+    assert!(
+        statuses.iter().all(|s| *s == QpStatus::Solved),
+        "{statuses:?}"
+    );
+}

@@ -78,18 +78,20 @@ pub fn random_qp<const NX: usize, const NU: usize>(n: usize, seed: u64, g: Gen) 
     qp
 }
 
-/// Solves a QP without bounds by one dense LU solve of its KKT system
-/// `[H G'; G 0][z; pi] = [-g; h]` with `z = [x_1..x_N, u_0..u_{N-1}]` and
-/// `G z − h = A_k x_k + B_k u_k + c_k − x_{k+1}`.
+/// Solves a QP without bounds, whose general constraints (if any) are all hard equalities
+/// (`lb = ub`), by one dense LU solve of its KKT system `[H G'; G 0][z; pi; ν] = [-g; h]` with
+/// `z = [x_1..x_N, u_0..u_{N-1}]`, `G z − h = A_k x_k + B_k u_k + c_k − x_{k+1}` and the rows
+/// `c'x_k + d'u_k = lb`; a row's multiplier `ν = λ_ub − λ_lb` is returned split by sign.
 pub fn dense_kkt_solve<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> QpSolution<NX, NU> {
     let n = qp.horizon();
     let nzx = n * NX;
     let nz = nzx + n * NU;
     let ne = n * NX;
+    let nrow: usize = qp.rows.iter().map(Vec::len).sum();
     let xi = |k: usize| (k - 1) * NX; // k >= 1
     let ui = |k: usize| nzx + k * NU;
-    let mut kkt = DMatrix::<f64>::zeros(nz + ne, nz + ne);
-    let mut rhs = DVector::<f64>::zeros(nz + ne);
+    let mut kkt = DMatrix::<f64>::zeros(nz + ne + nrow, nz + ne + nrow);
+    let mut rhs = DVector::<f64>::zeros(nz + ne + nrow);
     for k in 0..n {
         let st = &qp.stages[k];
         for i in 0..NU {
@@ -148,8 +150,36 @@ pub fn dense_kkt_solve<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> 
         }
         rhs[xi(n) + i] -= qp.terminal.qv[i];
     }
+    let mut r = nz + ne;
+    for (k, rows) in qp.rows.iter().enumerate() {
+        for row in rows {
+            assert_eq!(row.lb, row.ub, "the dense solve takes equality rows only");
+            rhs[r] = row.lb;
+            if k == 0 {
+                rhs[r] -= row.c.dot(&qp.x0);
+            } else {
+                for j in 0..NX {
+                    kkt[(r, xi(k) + j)] = row.c[j];
+                    kkt[(xi(k) + j, r)] = row.c[j];
+                }
+            }
+            if k < n {
+                for j in 0..NU {
+                    kkt[(r, ui(k) + j)] = row.d[j];
+                    kkt[(ui(k) + j, r)] = row.d[j];
+                }
+            }
+            r += 1;
+        }
+    }
     let z = kkt.lu().solve(&rhs).expect("dense KKT matrix is singular");
-    let mut sol = QpSolution::<NX, NU>::new(n);
+    let mut sol = QpSolution::<NX, NU>::for_qp(qp);
+    let mut r = nz + ne;
+    for s in sol.rows.iter_mut().flatten() {
+        s.lam_ub = z[r].max(0.0);
+        s.lam_lb = (-z[r]).max(0.0);
+        r += 1;
+    }
     sol.x[0] = qp.x0;
     for k in 1..=n {
         sol.x[k] = SVector::from_fn(|i, _| z[xi(k) + i]);

@@ -27,6 +27,7 @@ mod qp_box_feasible;
 mod qp_errors;
 mod qp_infeasible;
 mod qp_random;
+mod qp_rows;
 mod qp_unconstrained;
 mod qp_warm_start;
 mod rk4;

@@ -12,11 +12,15 @@ use crate::qp::{OcpQp, QpInfo, QpSolution, QpStatus};
 
 impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// Sets `self.fixed` to the active set of the warm start in `sol` (the input bounds with a
-    /// positive multiplier); `false` if the guess holds a state bound (not tried).
+    /// positive multiplier); `false` if the guess holds a state bound or a general constraint
+    /// (not tried).
     pub(super) fn guess_active_set(&mut self, sol: &QpSolution<NX, NU>) -> bool {
         let n = self.n;
         let threshold = self.settings.active_multiplier;
         let active = |l: f64| l > threshold;
+        if !self.rows.inactive_in(sol, threshold) {
+            return false;
+        }
         for k in 1..=n {
             if self.bx[k].active
                 && (sol.lam_x_lb[k].iter().any(|&l| active(l))
@@ -73,6 +77,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 v.bx.clamp_nonnegative();
                 v.bu.clamp_nonnegative();
             }
+            self.rows.clamp_nonnegative();
             let nr = self.residuals(qp, m);
             if nr.absolute_ratio(&self.settings.tol) <= 1.0 {
                 self.last_reg = reg;
@@ -108,6 +113,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             self.settings.reg,
             self.settings.max_reg,
             Some(&self.fixed),
+            None,
             &mut self.fac,
             changed,
         )
@@ -171,6 +177,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             v.bx.set_slacks(&v.x, &self.bx[k]);
             v.bu.set_slacks(&v.u, &self.bu[k]);
         }
+        self.rows.set_from_primal(qp, &self.it);
         for k in 0..n {
             let f = &self.fixed[k];
             if !f.any {

@@ -62,6 +62,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             0.0,
             self.pivot_tol,
             None,
+            None,
             &mut self.fac,
             factor::ALL,
         )

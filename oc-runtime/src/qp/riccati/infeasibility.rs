@@ -6,9 +6,10 @@ use super::RiccatiSolver;
 use crate::qp::{OcpQp, QpStatus};
 
 impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
-    /// Whether any state has a finite bound (without one, the QP is always feasible).
-    pub(super) fn has_state_bounds(&self) -> bool {
-        self.bx[1..].iter().any(|b| b.active)
+    /// Whether any state has a finite bound or any general constraint a hard side (without
+    /// one, the QP is always feasible).
+    pub(super) fn may_be_infeasible(&self) -> bool {
+        self.bx[1..].iter().any(|b| b.active) || self.rows.any_hard()
     }
 
     /// [`QpStatus::PrimalInfeasible`] if the current multipliers, normalised, certify that the
@@ -22,11 +23,13 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// ```
     ///
     /// with a positive value `Σ π_k'c_k + π_0'A_0 x0 + λ_lb'lb − λ_ub'ub > 0` (a ray along which
-    /// the dual is unbounded). Boxes with `lb ≤ ub` on the inputs alone never admit one, so a QP
-    /// whose only inequalities are input boxes is never reported infeasible.
+    /// the dual is unbounded). The general constraints add their forces `(λ_ub − λ_lb)[c; d]`
+    /// and their bounds' terms; a soft side cannot carry a ray (its penalty's stationarity with
+    /// the penalty removed is `λ + ν = 0`). Boxes with `lb ≤ ub` on the inputs alone never admit
+    /// one, so a QP whose only inequalities are input boxes is never reported infeasible.
     pub(super) fn infeasible_or_failed(&self, qp: &OcpQp<NX, NU>) -> QpStatus {
         let n = self.n;
-        if !self.has_state_bounds() {
+        if !self.may_be_infeasible() {
             return QpStatus::NumericalFailure;
         }
         let mut scale = 0.0_f64;
@@ -40,6 +43,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             }
             for x in v.bu.lam_lb.iter().chain(v.bu.lam_ub.iter()) {
                 scale = scale.max(x.abs());
+            }
+        }
+        for (k, rows) in qp.rows.iter().enumerate() {
+            if !rows.is_empty() {
+                scale = scale.max(self.rows.farkas(k, rows).4);
             }
         }
         if !(scale.is_finite() && scale > 0.0) {
@@ -58,12 +66,22 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         };
         for k in 0..=n {
             let v = &self.it[k];
-            let lam_x = v.bx.lam_ub.component_mul(&self.bx[k].m_ub)
+            let mut lam_x = v.bx.lam_ub.component_mul(&self.bx[k].m_ub)
                 - v.bx.lam_lb.component_mul(&self.bx[k].m_lb);
+            let mut lam_g_u = nalgebra::SVector::<f64, NU>::zeros();
+            if !qp.rows[k].is_empty() {
+                let (fx, fu, rv, soft_max, _) = self.rows.farkas(k, &qp.rows[k]);
+                // At stage 0 the fixed `c'x_0` moves the bounds.
+                value += rv + if k == 0 { fx.dot(&qp.x0) } else { 0.0 };
+                lam_x += fx;
+                lam_g_u = fu;
+                stat = stat.max(soft_max);
+            }
             if k < n {
                 let st = &qp.stages[k];
                 let lam_u = v.bu.lam_ub.component_mul(&self.bu[k].m_ub)
-                    - v.bu.lam_lb.component_mul(&self.bu[k].m_lb);
+                    - v.bu.lam_lb.component_mul(&self.bu[k].m_lb)
+                    + lam_g_u;
                 stat = stat.max((st.b.tr_mul(&v.pi) + lam_u).amax());
                 value += v.pi.dot(&st.c) + box_value_u(&self.bu[k], &v.bu);
                 data_scale = data_scale

@@ -32,11 +32,13 @@ mod inertia;
 mod infeasibility;
 pub(crate) mod kernels;
 pub(crate) mod residuals;
+mod rows;
 pub(crate) mod variables;
 
 use self::factor::{FixedInputs, NewtonStage, StageData, StageFactor};
 pub use self::inertia::ReducedHessianCheck;
 use self::residuals::{DataScale, ResNorms, StageRes};
+use self::rows::Rows;
 use self::variables::{BoxData, StageVars};
 
 use super::{
@@ -178,6 +180,8 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     fac: Vec<StageFactor<NX, NU>>,
     data: Vec<StageData<NX, NU>>,
     fixed: Vec<FixedInputs<NU>>,
+    /// The general constraints and their slacks and multipliers.
+    rows: Rows,
     last_reg: f64,
     /// The sizes of the QP's data that scale the tolerances (reset with the bounds, computed
     /// when first needed).
@@ -211,6 +215,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             fac: vec![StageFactor::new(); n + 1],
             data: vec![StageData::zeros(); n],
             fixed: vec![FixedInputs::none(); n],
+            rows: Rows::new(n),
             last_reg: 0.0,
             scale: None,
             prepared: None,
@@ -276,6 +281,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             });
         }
         self.prepared = None;
+        sol.fit_rows(qp);
         if let Some(reg) = p.factorised {
             if let Some(info) = self.active_set_rounds(qp, sol, p.m, reg) {
                 return Ok(info);
@@ -320,6 +326,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.bu[k] = BoxData::none();
             }
         }
+        m += self.rows.setup(qp);
         self.scale = None;
         m
     }
@@ -376,11 +383,13 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 v.bu.init(&v.u, &self.bu[k], &zu, &zu, 1.0, 1.0, mu0);
             }
         }
+        let push = self.settings.warm_push;
+        self.rows.initialise(qp, &self.it, sol, warm, push, mu0);
     }
 
     /// Condenses the bounds into `rhs` for the complementarity target `σμ` (and the Mehrotra
     /// correction of `self.aff` if `corrector`).
-    fn assemble(&mut self, sigma_mu: f64, corrector: bool) {
+    fn assemble(&mut self, qp: &OcpQp<NX, NU>, sigma_mu: f64, corrector: bool) {
         let n = self.n;
         for k in 0..=n {
             let v = &self.it[k];
@@ -398,6 +407,9 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             h.du = du;
             h.gu = r.stat_u + gu;
             h.c = r.eq;
+            if !qp.rows[k].is_empty() {
+                self.rows.assemble(k, &qp.rows[k], sigma_mu, corrector, h);
+            }
         }
     }
 
@@ -444,12 +456,17 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             );
             alpha = v.bx.max_step(&self.bx[k], &d.bx, alpha);
             alpha = v.bu.max_step(&self.bu[k], &d.bu, alpha);
+            if !qp.rows[k].is_empty() {
+                alpha = self
+                    .rows
+                    .expand(k, &qp.rows[k], &dx, &du, sigma_mu, corrector, alpha);
+            }
         }
         alpha
     }
 
     fn step_is_finite(&self) -> bool {
-        self.step.iter().all(StageVars::is_finite)
+        self.step.iter().all(StageVars::is_finite) && self.rows.step_is_finite()
     }
 
     fn write_solution(&self, sol: &mut QpSolution<NX, NU>) {
@@ -471,6 +488,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 sol.lam_u_ub[k] = v.bu.lam_ub;
             }
         }
+        self.rows.write(sol);
     }
 
     /// The residuals of the current iterate into `self.res`, and their norms.
@@ -482,6 +500,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             &self.bu,
             &self.it,
             &mut self.res,
+            &mut self.rows,
             m,
         )
     }
@@ -489,9 +508,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// The sizes of the data that scale the relative tolerances, computed when first needed
     /// after the setup (a pass over every Hessian block: not on the RTI's usual path).
     fn data_scale(&mut self, qp: &OcpQp<NX, NU>) -> DataScale {
-        *self
-            .scale
-            .get_or_insert_with(|| DataScale::of(qp, &self.bx, &self.bu))
+        *self.scale.get_or_insert_with(|| {
+            let mut d = DataScale::of(qp, &self.bx, &self.bu);
+            self.rows.scale(&mut d);
+            d
+        })
     }
 
     fn converged(&mut self, qp: &OcpQp<NX, NU>, nr: &ResNorms) -> bool {
@@ -555,7 +576,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             if !(nr.stat.is_finite() && nr.eq.is_finite() && nr.ineq.is_finite()) {
                 break (QpStatus::NumericalFailure, nr);
             }
-            if self.has_state_bounds()
+            if self.may_be_infeasible()
                 && nr.lam_max
                     > self.settings.infeasible_multiplier * self.data_scale(qp).grad.max(1.0)
                 && !self.primal_converged(qp, &nr)
@@ -579,7 +600,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             iterations += 1;
 
             // Predictor.
-            self.assemble(0.0, false);
+            self.assemble(qp, 0.0, false);
             match factor::factorize(
                 qp,
                 &self.data,
@@ -587,6 +608,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.settings.reg.max(self.settings.newton_prox),
                 self.settings.max_reg,
                 None,
+                Some(&self.rows).filter(|r| r.any),
                 &mut self.fac,
                 factor::ALL,
             ) {
@@ -605,6 +627,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                     comp_aff += v.bx.comp_after(&self.bx[k], &a.bx, alpha_aff);
                     comp_aff += v.bu.comp_after(&self.bu[k], &a.bu, alpha_aff);
                 }
+                comp_aff += self.rows.comp_after_affine(alpha_aff);
                 let mu_aff = comp_aff / m as f64;
                 let sigma = if nr.mu > 0.0 {
                     (mu_aff / nr.mu).powi(3).clamp(0.0, 1.0)
@@ -615,7 +638,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 // Do not drive complementarity far below its tolerance: tiny slacks make the
                 // condensed Hessian ill-conditioned and stall stationarity.
                 let sigma_mu = (sigma * nr.mu).max(self.settings.mu_floor * self.settings.tol.comp);
-                self.assemble(sigma_mu, true);
+                self.assemble(qp, sigma_mu, true);
                 let tau = self.settings.fraction_to_boundary;
                 tau * self.newton_step(qp, sigma_mu, true, 1.0 / tau)
             };
@@ -638,6 +661,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 v.bx.axpy(&self.bx[k], alpha, &d.bx);
                 v.bu.axpy(&self.bu[k], alpha, &d.bu);
             }
+            self.rows.axpy(alpha);
         };
         self.last_reg = last_reg;
         self.write_solution(sol);
@@ -675,6 +699,7 @@ impl<const NX: usize, const NU: usize> QpSolver<NX, NU> for RiccatiSolver<NX, NU
     ) -> Result<QpInfo, QpError> {
         self.check(qp, sol)?;
         self.prepared = None;
+        sol.fit_rows(qp);
         Ok(self.run(qp, sol))
     }
 

@@ -4,6 +4,7 @@ use nalgebra::SVector;
 
 use super::factor::StageData;
 use super::kernels::{amax, fmax, gemm_acc};
+use super::rows::Rows;
 use super::variables::{BoxData, StageVars};
 use crate::kkt::KktTolerances;
 use crate::qp::OcpQp;
@@ -146,6 +147,7 @@ impl DataScale {
 /// Computes the residuals of `it` into `res` and returns their norms. `m` is the number of
 /// finite bounds. Does not allocate.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn compute<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
     data: &[StageData<NX, NU>],
@@ -153,6 +155,7 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
     bu: &[BoxData<NU>],
     it: &[StageVars<NX, NU>],
     res: &mut [StageRes<NX, NU>],
+    rows: &mut Rows,
     m: usize,
 ) -> ResNorms {
     let n = qp.horizon();
@@ -201,6 +204,15 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
         let (rx_lb, rx_ub) = v.bx.residual(&v.x, &bx[k]);
         r.rx_lb = rx_lb;
         r.rx_ub = rx_ub;
+        if !qp.rows[k].is_empty() {
+            let (sx, su) = (&mut r.stat_x, &mut r.stat_u);
+            let rn = rows.stage_residual(k, &qp.rows[k], v, sx, su, k > 0, k < n);
+            nr.stat = fmax(rn.stat, nr.stat);
+            nr.ineq = fmax(rn.ineq, nr.ineq);
+            comp_sum += rn.comp_sum;
+            nr.comp_max = fmax(rn.comp_max, nr.comp_max);
+            nr.lam_max = fmax(rn.lam_max, nr.lam_max);
+        }
 
         nr.stat = amax(&r.stat_u, amax(&r.stat_x, nr.stat));
         nr.eq = amax(&r.eq, nr.eq);

@@ -1,0 +1,475 @@
+//! General constraints `lb ≤ c'x + d'u ≤ ub`, hard and soft: both back ends satisfy the KKT
+//! conditions (checked here, independently of either), agree with each other, reproduce a dense
+//! KKT solve where the rows are equalities, and the soft rows behave as an exact penalty.
+
+use nalgebra::SVector;
+use oc_runtime::qp::{
+    ClarabelQpSettings, ClarabelQpSolver, KktTolerances, OcpQp, QpError, QpRow, QpSolution,
+    QpSolver, QpStatus, RiccatiSettings, RiccatiSolver, SlackPenalty,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::common::qp::{dense_kkt_solve, primal_diff, rand_mat, random_qp, Gen};
+
+fn riccati(n: usize) -> RiccatiSolver<6, 3> {
+    let mut s = RiccatiSettings::default();
+    s.tol = KktTolerances::uniform(1e-10);
+    RiccatiSolver::new(n, s)
+}
+
+fn clarabel(n: usize) -> ClarabelQpSolver<6, 3> {
+    let mut s = ClarabelQpSettings::default();
+    s.tol = KktTolerances::uniform(1e-10);
+    s.max_iter = 200;
+    ClarabelQpSolver::new(n, s)
+}
+
+/// What the rows of [`with_rows`] are.
+#[derive(Clone, Copy)]
+struct RowGen {
+    /// Soft sides with this penalty (else hard).
+    soft: Option<SlackPenalty>,
+    /// Put rows on the states too (around the trajectory of `u = 0`, which meets them).
+    state_rows: bool,
+}
+
+/// A random QP with input boxes `[-1, 1]` and, per stage, two input rows (`|d'u| ≤ 0.6`, as
+/// per-thruster limits on a wrench), and with `state_rows` one mixed row `c'x + d'u` within
+/// ±0.2 of its value on the trajectory of `u = 0` and one terminal row; `u = 0` meets them all.
+fn with_rows(n: usize, seed: u64, g: RowGen) -> OcpQp<6, 3> {
+    let mut qp = random_qp::<6, 3>(
+        n,
+        seed,
+        Gen {
+            input_bounds: true,
+            state_bounds: false,
+            grad_scale: 3.0,
+        },
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let mut x = qp.x0;
+    let soften = |r: QpRow<6, 3>| match g.soft {
+        Some(p) => r.soft(p),
+        None => r,
+    };
+    for k in 0..=n {
+        if k < n {
+            for _ in 0..2 {
+                let d = rand_mat::<3, 1>(&mut rng, 1.0);
+                qp.rows[k].push(soften(QpRow::new(SVector::zeros(), d, -0.6, 0.6)));
+            }
+        }
+        if g.state_rows && k > 0 {
+            let c = rand_mat::<6, 1>(&mut rng, 1.0);
+            let d = if k < n {
+                rand_mat::<3, 1>(&mut rng, 0.5)
+            } else {
+                SVector::zeros()
+            };
+            let v = c.dot(&x);
+            let (lb, ub) = if rng.random_range(0.0..1.0) < 0.5 {
+                (v - 0.2, v + 0.2)
+            } else {
+                (v - 0.2, f64::INFINITY)
+            };
+            qp.rows[k].push(soften(QpRow::new(c, d, lb, ub)));
+        }
+        if k < n {
+            x = qp.stages[k].a * x + qp.stages[k].c;
+        }
+    }
+    qp
+}
+
+/// The KKT conditions of a QP with rows, written from the documented convention: the largest
+/// of stationarity (with the rows' forces), dynamics, bound and row violation, complementarity,
+/// wrong-signed multipliers and slacks, and a soft side's multiplier above `l1 + l2 σ` or below
+/// it with a positive slack.
+#[allow(clippy::needless_range_loop)]
+fn kkt(qp: &OcpQp<6, 3>, s: &QpSolution<6, 3>) -> f64 {
+    let n = qp.horizon();
+    let mut worst = 0.0_f64;
+    let mut upd = |v: f64| worst = worst.max(v.abs());
+    let mut forces = |k: usize| {
+        let (mut fx, mut fu) = (SVector::<f64, 6>::zeros(), SVector::<f64, 3>::zeros());
+        for (row, r) in qp.rows[k].iter().zip(&s.rows[k]) {
+            fx += row.c * (r.lam_ub - r.lam_lb);
+            fu += row.d * (r.lam_ub - r.lam_lb);
+        }
+        (fx, fu)
+    };
+    let fs: Vec<_> = (0..=n).map(&mut forces).collect();
+    for k in 0..n {
+        let st = &qp.stages[k];
+        let (x, u, pi) = (&s.x[k], &s.u[k], &s.pi[k]);
+        let su = st.r * u + st.s * x + st.rv + st.b.transpose() * pi + s.lam_u_ub[k]
+            - s.lam_u_lb[k]
+            + fs[k].1;
+        su.iter().for_each(|&v| upd(v));
+        if k > 0 {
+            let sx = st.q * x + st.s.transpose() * u + st.qv + st.a.transpose() * pi - s.pi[k - 1]
+                + fs[k].0;
+            sx.iter().for_each(|&v| upd(v));
+        }
+        for i in 0..3 {
+            let (ul, uu) = (s.lam_u_lb[k][i], s.lam_u_ub[k][i]);
+            upd((st.u_lb[i] - u[i]).max(0.0));
+            upd((u[i] - st.u_ub[i]).max(0.0));
+            upd(ul.min(0.0));
+            upd(uu.min(0.0));
+            upd(ul * (u[i] - st.u_lb[i]));
+            upd(uu * (st.u_ub[i] - u[i]));
+        }
+        (st.a * x + st.b * u + st.c - s.x[k + 1])
+            .iter()
+            .for_each(|&v| upd(v));
+    }
+    let t = &qp.terminal;
+    (t.q * s.x[n] + t.qv - s.pi[n - 1] + fs[n].0)
+        .iter()
+        .for_each(|&v| upd(v));
+    for k in 0..=n {
+        let u = if k < n { s.u[k] } else { SVector::zeros() };
+        for (row, r) in qp.rows[k].iter().zip(&s.rows[k]) {
+            let g = row.c.dot(&s.x[k]) + row.d.dot(&u);
+            let sides = [
+                (row.lb, row.soft_lb, r.lam_lb, r.slack_lb, g - row.lb),
+                (row.ub, row.soft_ub, r.lam_ub, r.slack_ub, row.ub - g),
+            ];
+            for (bound, soft, lam, sigma, gap) in sides {
+                if !bound.is_finite() {
+                    upd(lam);
+                    continue;
+                }
+                upd(lam.min(0.0));
+                upd(sigma.min(0.0));
+                upd((-(gap + sigma)).max(0.0));
+                upd(lam * (gap + sigma));
+                match soft {
+                    Some(p) => {
+                        let room = p.l1 + p.l2 * sigma - lam;
+                        upd(room.min(0.0));
+                        upd(room * sigma);
+                    }
+                    None => upd(sigma),
+                }
+            }
+        }
+    }
+    worst
+}
+
+fn solve_both(qp: &OcpQp<6, 3>) -> (QpSolution<6, 3>, QpSolution<6, 3>, f64, f64) {
+    let n = qp.horizon();
+    let mut sol_r = QpSolution::new(n);
+    let info_r = riccati(n).solve(qp, &mut sol_r).expect("valid QP");
+    assert_eq!(info_r.status, QpStatus::Solved, "riccati: {info_r:?}");
+    let mut sol_c = QpSolution::new(n);
+    let info_c = clarabel(n).solve(qp, &mut sol_c).expect("valid QP");
+    assert_eq!(info_c.status, QpStatus::Solved, "clarabel: {info_c:?}");
+    (sol_r, sol_c, info_r.objective, info_c.objective)
+}
+
+fn check_agree(qp: &OcpQp<6, 3>, what: &str) -> QpSolution<6, 3> {
+    check_agree_to(qp, what, 1e-6)
+}
+
+/// [`check_agree`] with the back ends' primal solutions within `tol` of each other.
+fn check_agree_to(qp: &OcpQp<6, 3>, what: &str, tol: f64) -> QpSolution<6, 3> {
+    let (sol_r, sol_c, fr, fc) = solve_both(qp);
+    let (kr, kc) = (kkt(qp, &sol_r), kkt(qp, &sol_c));
+    assert!(kr < 1e-7, "{what}: riccati KKT {kr:e}");
+    assert!(kc < 1e-5, "{what}: clarabel KKT {kc:e}");
+    let dp = primal_diff(&sol_r, &sol_c);
+    assert!(dp < tol, "{what}: primal difference {dp:e}");
+    assert!(
+        (fr - fc).abs() < 1e-7 * (1.0 + fr.abs()),
+        "{what}: objectives {fr} vs {fc}"
+    );
+    sol_r
+}
+
+/// How many row sides hold a force in `s`.
+fn active_rows(s: &QpSolution<6, 3>) -> usize {
+    s.rows
+        .iter()
+        .flatten()
+        .map(|r| usize::from(r.lam_lb > 1e-6) + usize::from(r.lam_ub > 1e-6))
+        .sum()
+}
+
+#[test]
+fn hard_rows_on_inputs_and_states_meet_kkt_and_clarabel() {
+    let mut active = 0;
+    for seed in 0..12 {
+        let g = RowGen {
+            soft: None,
+            state_rows: true,
+        };
+        let qp = with_rows(15, seed, g);
+        let s = check_agree(&qp, &format!("seed {seed}"));
+        active += active_rows(&s);
+    }
+    // The check means something only if rows hold: most problems have several active.
+    assert!(
+        active >= 24,
+        "only {active} active row sides over 12 problems"
+    );
+}
+
+#[test]
+fn soft_rows_meet_kkt_and_clarabel_with_l1_l2_and_both() {
+    for (i, p) in [
+        SlackPenalty::new(0.0, 10.0),
+        SlackPenalty::new(5.0, 0.0),
+        SlackPenalty::new(1.0, 1.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut violated = 0;
+        for seed in 0..6 {
+            let g = RowGen {
+                soft: Some(p),
+                state_rows: true,
+            };
+            let qp = with_rows(12, 100 + seed, g);
+            let s = check_agree(&qp, &format!("penalty {i}, seed {seed}"));
+            violated += s
+                .rows
+                .iter()
+                .flatten()
+                .filter(|r| r.slack_lb > 1e-6 || r.slack_ub > 1e-6)
+                .count();
+        }
+        // Cheap slacks are used: the soft rows are violated somewhere.
+        assert!(violated > 0, "penalty {i}: no soft row violated");
+    }
+}
+
+#[test]
+fn an_l1_penalty_above_the_multipliers_gives_the_hard_solution() {
+    let hard = RowGen {
+        soft: None,
+        state_rows: true,
+    };
+    for seed in 0..6 {
+        let qp_hard = with_rows(12, 200 + seed, hard);
+        let (sol_hard, _, f_hard, _) = solve_both(&qp_hard);
+        let lam_max = sol_hard
+            .rows
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |m, r| m.max(r.lam_lb).max(r.lam_ub));
+        assert!(lam_max > 1e-3, "seed {seed}: no row active");
+        let exact = RowGen {
+            soft: Some(SlackPenalty::new(2.0 * lam_max + 1.0, 0.0)),
+            state_rows: true,
+        };
+        let qp_soft = with_rows(12, 200 + seed, exact);
+        let sol_soft = check_agree(&qp_soft, &format!("seed {seed}"));
+        let dp = primal_diff(&sol_hard, &sol_soft);
+        assert!(dp < 1e-6, "seed {seed}: soft differs from hard by {dp:e}");
+        let slack = sol_soft
+            .rows
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |m, r| m.max(r.slack_lb).max(r.slack_ub));
+        assert!(
+            slack < 1e-7,
+            "seed {seed}: slack {slack:e} with an exact penalty"
+        );
+        let f_soft = qp_soft.objective(&sol_soft);
+        assert!((f_hard - f_soft).abs() < 1e-7 * (1.0 + f_hard.abs()));
+        // Below the multipliers the penalty buys violations and a lower cost.
+        let cheap = RowGen {
+            soft: Some(SlackPenalty::new(0.05 * lam_max, 0.0)),
+            state_rows: true,
+        };
+        let qp_cheap = with_rows(12, 200 + seed, cheap);
+        // (Slacks at an L1 kink: clarabel's primal is good to about 1e-6 here, while the
+        // Riccati solution meets the KKT conditions to 1e-7.)
+        let sol_cheap = check_agree_to(&qp_cheap, &format!("seed {seed}, cheap"), 1e-5);
+        assert!(qp_cheap.objective(&sol_cheap) < f_hard - 1e-9);
+    }
+}
+
+#[test]
+fn equality_rows_reproduce_a_dense_kkt_solve() {
+    // A terminal pose on three states, one input combination per stage and one mixed row at a
+    // middle stage, all equalities: what a docking manoeuvre asks for.
+    for seed in 0..4 {
+        let n = 10;
+        let mut qp = random_qp::<6, 3>(
+            n,
+            300 + seed,
+            Gen {
+                input_bounds: false,
+                state_bounds: false,
+                grad_scale: 1.0,
+            },
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for k in 0..n {
+            let d = rand_mat::<3, 1>(&mut rng, 1.0);
+            let v = rng.random_range(-0.5..0.5);
+            qp.rows[k].push(QpRow::new(SVector::zeros(), d, v, v));
+        }
+        let c = rand_mat::<6, 1>(&mut rng, 1.0);
+        let d = rand_mat::<3, 1>(&mut rng, 1.0);
+        qp.rows[5].push(QpRow::new(c, d, 0.3, 0.3));
+        for i in 0..3 {
+            let mut c = SVector::<f64, 6>::zeros();
+            c[i] = 1.0;
+            qp.rows[n].push(QpRow::new(
+                c,
+                SVector::zeros(),
+                0.1 * i as f64,
+                0.1 * i as f64,
+            ));
+        }
+        let reference = dense_kkt_solve(&qp);
+        let net = |s: &QpSolution<6, 3>| -> Vec<f64> {
+            s.rows
+                .iter()
+                .flatten()
+                .map(|r| r.lam_ub - r.lam_lb)
+                .collect()
+        };
+        let nu = net(&reference);
+        let (sol_r, sol_c, _, _) = solve_both(&qp);
+        for (what, s, tol) in [("riccati", &sol_r, 1e-8), ("clarabel", &sol_c, 1e-6)] {
+            let dz = primal_diff(s, &reference);
+            let dl = net(s)
+                .iter()
+                .zip(&nu)
+                .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+            let scale = nu.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+            assert!(dz < tol, "seed {seed}, {what}: primal {dz:e}");
+            assert!(dl < tol * scale, "seed {seed}, {what}: multipliers {dl:e}");
+        }
+    }
+}
+
+/// Stage 3 asks for `u_0 ≥ 2` through a row while its box says `u_0 ≤ 1`.
+fn contradiction(soft: Option<SlackPenalty>) -> OcpQp<6, 3> {
+    let g = RowGen {
+        soft: None,
+        state_rows: false,
+    };
+    let mut qp = with_rows(8, 7, g);
+    let mut d = SVector::<f64, 3>::zeros();
+    d[0] = 1.0;
+    let mut row = QpRow::new(SVector::zeros(), d, 2.0, f64::INFINITY);
+    row.soft_lb = soft;
+    qp.rows[3].push(row);
+    qp
+}
+
+#[test]
+fn an_impossible_hard_row_is_primal_infeasible_and_its_soft_version_solves() {
+    let qp = contradiction(None);
+    let n = qp.horizon();
+    let mut sol = QpSolution::new(n);
+    let info = riccati(n).solve(&qp, &mut sol).expect("valid QP");
+    assert_eq!(info.status, QpStatus::PrimalInfeasible, "riccati: {info:?}");
+    let info = clarabel(n).solve(&qp, &mut sol).expect("valid QP");
+    assert_eq!(
+        info.status,
+        QpStatus::PrimalInfeasible,
+        "clarabel: {info:?}"
+    );
+
+    let qp = contradiction(Some(SlackPenalty::new(10.0, 1.0)));
+    let s = check_agree(&qp, "soft contradiction");
+    let r = s.rows[3][2];
+    // The box holds (hard), so the row gives way by at least 1.
+    assert!(r.slack_lb >= 1.0 - 1e-8, "slack {}", r.slack_lb);
+    assert!(s.u[3][0] <= 1.0 + 1e-8);
+}
+
+#[test]
+fn warm_starts_and_the_prepared_solve_reach_the_cold_solution() {
+    let g = RowGen {
+        soft: Some(SlackPenalty::new(1.0, 10.0)),
+        state_rows: true,
+    };
+    let mut qp = with_rows(15, 42, g);
+    let n = qp.horizon();
+    let mut cold = riccati(n);
+    let mut warm = riccati(n);
+    let mut guess = riccati(n);
+    warm.set_warm_start(true, false);
+    guess.set_warm_start(true, true);
+    let mut s_cold = QpSolution::new(n);
+    let mut s_warm = QpSolution::new(n);
+    let mut s_guess = QpSolution::new(n);
+    for step in 0..4 {
+        // A shifted initial state, as in a closed loop.
+        qp.x0 += SVector::repeat(0.01 * step as f64);
+        for (what, solver, s) in [
+            ("cold", &mut cold, &mut s_cold),
+            ("warm", &mut warm, &mut s_warm),
+        ] {
+            let info = solver.solve(&qp, s).expect("valid QP");
+            assert_eq!(info.status, QpStatus::Solved, "{what}, step {step}");
+        }
+        guess.prepare(&qp, &s_guess).expect("valid QP");
+        let info = guess.solve_prepared(&qp, &mut s_guess).expect("valid QP");
+        assert_eq!(info.status, QpStatus::Solved, "prepared, step {step}");
+        for (what, s) in [("warm", &s_warm), ("prepared", &s_guess)] {
+            let dp = primal_diff(&s_cold, s);
+            assert!(dp < 1e-7, "{what}, step {step}: {dp:e}");
+            assert!(kkt(&qp, s) < 1e-7, "{what}, step {step}");
+        }
+    }
+}
+
+#[test]
+fn bad_rows_are_rejected_and_leave_the_solution_alone() {
+    let g = RowGen {
+        soft: None,
+        state_rows: true,
+    };
+    let good = with_rows(6, 3, g);
+    let n = good.horizon();
+    let mut solver = riccati(n);
+    let mut sol = QpSolution::new(n);
+    solver.solve(&good, &mut sol).expect("valid QP");
+    let before = sol.clone();
+    type Edit = fn(&mut OcpQp<6, 3>);
+    let cases: [(&str, Edit); 6] = [
+        ("NaN coefficient", |qp| qp.rows[2][0].c[1] = f64::NAN),
+        ("lb > ub", |qp| {
+            qp.rows[2][0].lb = 1.0;
+            qp.rows[2][0].ub = 0.0;
+        }),
+        ("NaN bound", |qp| qp.rows[1][0].ub = f64::NAN),
+        ("negative penalty", |qp| {
+            qp.rows[1][1].soft_lb = Some(SlackPenalty::new(-1.0, 0.0))
+        }),
+        ("input at the terminal stage", |qp| {
+            let n = qp.horizon();
+            qp.rows[n][0].d[0] = 1.0;
+        }),
+        ("rows of another horizon", |qp| {
+            qp.rows.pop();
+        }),
+    ];
+    for (what, edit) in cases {
+        let mut qp = good.clone();
+        edit(&mut qp);
+        let err = solver.solve(&qp, &mut sol).expect_err(what);
+        assert!(
+            matches!(
+                err,
+                QpError::InvalidRow { .. } | QpError::HorizonMismatch { .. }
+            ),
+            "{what}: {err}"
+        );
+        assert_eq!(sol, before, "{what}: the solution changed");
+        let e = clarabel(n).solve(&qp, &mut sol).expect_err(what);
+        assert_eq!(e.to_string(), err.to_string());
+    }
+}
