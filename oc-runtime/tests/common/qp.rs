@@ -174,11 +174,9 @@ pub fn dense_kkt_solve<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>) -> 
     }
     let z = kkt.lu().solve(&rhs).expect("dense KKT matrix is singular");
     let mut sol = QpSolution::<NX, NU>::for_qp(qp);
-    let mut r = nz + ne;
-    for s in sol.rows.iter_mut().flatten() {
+    for (r, s) in (nz + ne..).zip(sol.rows.iter_mut().flatten()) {
         s.lam_ub = z[r].max(0.0);
         s.lam_lb = (-z[r]).max(0.0);
-        r += 1;
     }
     sol.x[0] = qp.x0;
     for k in 1..=n {
