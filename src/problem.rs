@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::LeastSquares;
-use oc_runtime::sqp::{Solver, SqpError};
+use oc_runtime::qp::{QpRow, SlackPenalty};
+use oc_runtime::sqp::{ConstraintSet, LinearConstraint, Solver, SqpError};
 use serde::{Deserialize, Serialize};
 
 /// Errors in a problem's data.
@@ -71,6 +72,59 @@ fn upper_or_none<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::
     bounds_or_none(d, f64::INFINITY)
 }
 
+/// The slack penalty of a soft constraint: `l1 σ + ½ l2 σ²` (docs/constraints.md).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Soft {
+    /// Linear weight (default 0).
+    #[serde(default)]
+    pub l1: f64,
+    /// Quadratic weight (default 0).
+    #[serde(default)]
+    pub l2: f64,
+}
+
+/// One general linear constraint `lower ≤ x'c + u'd ≤ upper` (docs/constraints.md).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Constraint {
+    /// Its name (unique in its set).
+    pub name: String,
+    /// State coefficients `c` (default: zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x: Option<Vec<f64>>,
+    /// Control coefficients `d` (default: zero; none in the terminal set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u: Option<Vec<f64>>,
+    /// Lower bound (absent or `null`: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower: Option<f64>,
+    /// Upper bound (absent or `null`: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upper: Option<f64>,
+    /// Both sides soft with this penalty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub soft: Option<Soft>,
+    /// The lower side soft (overrides `soft` there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub soft_lower: Option<Soft>,
+    /// The upper side soft (overrides `soft` there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub soft_upper: Option<Soft>,
+}
+
+/// The general constraints of a problem: the path set (stages 0..N-1) and the terminal set.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Constraints {
+    /// Rows of `(x_k, u_k)` at every stage 0..N-1.
+    #[serde(default)]
+    pub path: Vec<Constraint>,
+    /// Rows of `x_N`.
+    #[serde(default)]
+    pub terminal: Vec<Constraint>,
+}
+
 /// The stage reference: one vector for all stages, or one per stage.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -130,6 +184,9 @@ pub struct Problem {
         deserialize_with = "guess_or_nothing"
     )]
     pub initial_guess: Option<Guess>,
+    /// General linear constraints (default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constraints: Option<Constraints>,
 }
 
 /// An object `{"X": …, "U": …}` is a starting point (both members, nothing else); a string (a
@@ -148,7 +205,7 @@ fn guess_or_nothing<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Gue
 }
 
 /// The members of a problem object.
-const MEMBERS: [&str; 13] = [
+const MEMBERS: [&str; 14] = [
     "model",
     "N",
     "dt_s",
@@ -161,6 +218,7 @@ const MEMBERS: [&str; 13] = [
     "x_ref_terminal",
     "params",
     "initial_guess",
+    "constraints",
     "notes",
 ];
 
@@ -246,6 +304,41 @@ pub fn parse(v: serde_json::Value) -> Result<Problem, String> {
     check_members(&problem).map_err(|e| e.replace("the problem", context))?;
     serde_json::from_value(serde_json::Value::Object(problem))
         .map_err(|e| format!("{context}: {e}"))
+}
+
+impl Constraint {
+    /// The row for the solver; coefficient vectors are checked for length (`what` names the
+    /// set).
+    fn linear<const NX: usize, const NU: usize>(
+        &self,
+        model: &'static str,
+        what: &'static str,
+    ) -> Result<LinearConstraint<NX, NU>, ProblemError> {
+        let coefficients = |v: &Option<Vec<f64>>, field| -> Result<_, ProblemError> {
+            match v {
+                Some(v) if v.len() != field => Err(ProblemError::Length {
+                    model,
+                    what,
+                    got: v.len(),
+                    expected: field,
+                }),
+                Some(v) => Ok(Some(v.clone())),
+                None => Ok(None),
+            }
+        };
+        let c = coefficients(&self.x, NX)?.map_or(SVector::zeros(), SVector::from_vec);
+        let d = coefficients(&self.u, NU)?.map_or(SVector::zeros(), SVector::from_vec);
+        let mut row = QpRow::new(
+            c,
+            d,
+            self.lower.unwrap_or(f64::NEG_INFINITY),
+            self.upper.unwrap_or(f64::INFINITY),
+        );
+        let pen = |s: Option<Soft>| s.map(|s| SlackPenalty::new(s.l1, s.l2));
+        row.soft_lb = pen(self.soft_lower.or(self.soft));
+        row.soft_ub = pen(self.soft_upper.or(self.soft));
+        Ok(LinearConstraint::new(self.name.clone(), row))
+    }
 }
 
 fn vector<const D: usize>(
@@ -346,6 +439,18 @@ impl Problem {
         }
         s.set_terminal_reference(&vector::<NYN>(m, "x_ref_terminal", &self.x_ref_terminal)?)?;
         s.set_params_all(&self.slots::<M, NX, NU, NP, NY, NYN>()?)?;
+        if let Some(c) = &self.constraints {
+            for (set, rows, what) in [
+                (ConstraintSet::Path, &c.path, "constraints.path"),
+                (ConstraintSet::Terminal, &c.terminal, "constraints.terminal"),
+            ] {
+                let rows = rows
+                    .iter()
+                    .map(|r| r.linear::<NX, NU>(m, what))
+                    .collect::<Result<Vec<_>, _>>()?;
+                s.set_constraints(set, &rows)?;
+            }
+        }
         Ok(())
     }
 

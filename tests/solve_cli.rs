@@ -431,3 +431,68 @@ fn an_unwritable_json_path_fails_before_the_campaign() {
         assert!(err.contains(bad.to_str().unwrap()), "{err}");
     }
 }
+
+/// The constraints of the problem format reach the solver: the unreachable soft pose is solved
+/// to IPOPT's cost with its worst violation named; its hard version is a `qp_failure` that says
+/// `primal_infeasible`; a terminal row with input coefficients, a misspelt member of a row and
+/// a row of the wrong length are bad input.
+#[test]
+fn constraints_are_read_reported_and_checked() {
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let file = data.join("surface_vessel_unreachable_pose.json");
+    let v = converged(&solve(&[file.to_str().unwrap(), "--tol", "1e-10"]));
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let ipopt = json["reference"]["optimal_cost"].as_f64().unwrap();
+    let cost = v["cost"].as_f64().unwrap();
+    assert!((cost - ipopt).abs() < 1e-8 * ipopt, "{cost} vs {ipopt}");
+    assert_eq!(v["soft_violation"]["constraint"], "dock_y");
+    assert_eq!(v["soft_violation"]["stage"], 60);
+
+    let edited = |name: &str, edit: &dyn Fn(&mut Value)| {
+        let mut j = json.clone();
+        edit(&mut j["problem"]);
+        let path =
+            std::env::temp_dir().join(format!("oc-solve-cli-{}-{name}.json", std::process::id()));
+        std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
+        path
+    };
+    let hard = edited("hard", &|p| {
+        for r in p["constraints"]["terminal"].as_array_mut().unwrap() {
+            r.as_object_mut().unwrap().remove("soft");
+        }
+    });
+    let out = solve(&[hard.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(3));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (&v["status"], &v["qp_status"]),
+        (
+            &Value::from("qp_failure"),
+            &Value::from("primal_infeasible")
+        )
+    );
+
+    let cases: [(&str, &dyn Fn(&mut Value), &str); 3] = [
+        (
+            "terminal-input",
+            &|p| p["constraints"]["terminal"][0]["u"] = serde_json::json!([1.0, 0.0, 0.0]),
+            "input coefficients",
+        ),
+        (
+            "misspelt",
+            &|p| p["constraints"]["path"][0]["lowr"] = serde_json::json!(0.0),
+            "lowr",
+        ),
+        (
+            "length",
+            &|p| p["constraints"]["path"][0]["u"] = serde_json::json!([1.0]),
+            "constraints.path",
+        ),
+    ];
+    for (name, edit, expected) in cases {
+        let out = solve(&[edited(name, edit).to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(expected), "{name}: {err}");
+    }
+}

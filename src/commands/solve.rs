@@ -164,10 +164,22 @@ struct Output {
     solve_time_ms: f64,
     linearise_time_ms: f64,
     qp_time_ms: f64,
+    /// The soft constraint violated most at the solution (absent: none violated).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    soft_violation: Option<SoftReport>,
     #[serde(rename = "U")]
     u: Vec<Vec<Num>>,
     #[serde(rename = "X")]
     x: Vec<Vec<Num>>,
+}
+
+/// A soft constraint's violation, by name.
+#[derive(Serialize)]
+struct SoftReport {
+    constraint: String,
+    set: &'static str,
+    stage: usize,
+    amount: Num,
 }
 
 /// Runs `oc solve`: prints the solution and returns whether the solve converged.
@@ -261,6 +273,15 @@ where
         solve_time_ms: stats.time_total * 1e3,
         linearise_time_ms: stats.time_linearise * 1e3,
         qp_time_ms: stats.time_qp * 1e3,
+        soft_violation: stats.soft_violation.map(|v| SoftReport {
+            constraint: s
+                .constraint_name(v.set, v.index)
+                .unwrap_or_default()
+                .to_string(),
+            set: v.set.name(),
+            stage: v.stage,
+            amount: Num(v.amount),
+        }),
         u: s.controls().iter().map(|u| nums(u.as_slice())).collect(),
         x: s.states().iter().map(|x| nums(x.as_slice())).collect(),
     })

@@ -55,7 +55,7 @@
 #[cfg(feature = "clarabel")]
 mod clarabel;
 mod clarabel_settings;
-mod problem;
+pub(crate) mod problem;
 pub mod riccati;
 
 #[cfg(feature = "clarabel")]

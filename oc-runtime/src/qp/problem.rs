@@ -212,7 +212,7 @@ fn check_bounds<const D: usize>(
 
 /// Rejects a row with non-finite coefficients, NaN or inconsistent bounds, a negative or
 /// non-finite slack penalty, or (at the terminal stage) input coefficients.
-fn check_row<const NX: usize, const NU: usize>(
+pub(crate) fn check_row<const NX: usize, const NU: usize>(
     row: &QpRow<NX, NU>,
     stage: usize,
     index: usize,

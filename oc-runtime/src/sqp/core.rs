@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use nalgebra::SVector;
 
+use super::constraints::fill_qp_rows;
 use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
 use super::settings::{Hessian, SolverConfig};
@@ -139,6 +140,13 @@ where
             shift_left(&mut s.lam_x_ub);
             s.lam_x_lb[0] = SVector::zeros();
             s.lam_x_ub[0] = SVector::zeros();
+            // The path rows have the same shape at every stage 0..N-1.
+            for k in 0..n.saturating_sub(1) {
+                let (head, tail) = s.rows.split_at_mut(k + 1);
+                if head[k].len() == tail[0].len() {
+                    head[k].copy_from_slice(&tail[0]);
+                }
+            }
         }
     }
 
@@ -157,7 +165,22 @@ where
             &mut self.qp,
         );
         self.qp.x0 = self.x0 - self.xs[0];
-        cost
+        if self.ocp.has_constraints() {
+            fill_qp_rows(&self.ocp, &self.xs, &self.us, &mut self.qp);
+            cost + self.ocp.constraint_terms(&self.xs, &self.us).0
+        } else {
+            cost
+        }
+    }
+
+    /// Shapes the QP, the multipliers and the step for the constraints of the OCP (after they
+    /// were configured; allocates), and forgets the multipliers.
+    pub fn shape_constraints(&mut self) {
+        fill_qp_rows(&self.ocp, &self.xs, &self.us, &mut self.qp);
+        self.mult.fit_rows(&self.qp);
+        self.qp_sol.fit_rows(&self.qp);
+        zero_solution(&mut self.mult);
+        zero_solution(&mut self.qp_sol);
     }
 
     /// [`Core::build`], timed into `stats.time_linearise`.
@@ -220,6 +243,14 @@ where
         blend(&mut m.lam_u_ub, &q.lam_u_ub, alpha);
         blend(&mut m.lam_x_lb, &q.lam_x_lb, alpha);
         blend(&mut m.lam_x_ub, &q.lam_x_ub, alpha);
+        for (a, b) in m.rows.iter_mut().zip(&q.rows) {
+            for (a, b) in a.iter_mut().zip(b) {
+                a.lam_lb += (b.lam_lb - a.lam_lb) * alpha;
+                a.lam_ub += (b.lam_ub - a.lam_ub) * alpha;
+                a.slack_lb += (b.slack_lb - a.slack_lb) * alpha;
+                a.slack_ub += (b.slack_ub - a.slack_ub) * alpha;
+            }
+        }
     }
 
     /// The objective at the iterate.
@@ -283,4 +314,8 @@ fn zero_solution<const NX: usize, const NU: usize>(s: &mut QpSolution<NX, NU>) {
     s.lam_u_ub.iter_mut().for_each(|v| *v = SVector::zeros());
     s.lam_x_lb.iter_mut().for_each(|v| *v = SVector::zeros());
     s.lam_x_ub.iter_mut().for_each(|v| *v = SVector::zeros());
+    s.rows
+        .iter_mut()
+        .flatten()
+        .for_each(|r| *r = Default::default());
 }

@@ -343,6 +343,8 @@ fn add_curvature<const NX: usize, const NU: usize>(
 
 /// Cost and ℓ1 norm of the dynamics defects at `(xs, us)` (with the initial-state embedding
 /// `x̂_0 − x_0`), without derivatives (line search); each interval's defect into `defects`.
+/// With general constraints, the cost has the soft sides' penalties and the norm the hard
+/// sides' violations (`constraints`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cost_and_defects<
     M,
@@ -378,6 +380,11 @@ where
     }
     let rn = to_vector(&M::terminal_output(&to_array(&xs[n]), &to_array(&ocp.p[n]))) - ocp.y_ref_n;
     cost += 0.5 * rn.dot(&(ocp.w_n * rn));
+    if ocp.has_constraints() {
+        let (penalty, violation) = ocp.constraint_terms(xs, us);
+        cost += penalty;
+        l1 += violation;
+    }
     (cost, l1)
 }
 

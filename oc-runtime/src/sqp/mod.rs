@@ -25,6 +25,7 @@
 //! The algorithm, its settings and statuses are in `docs/solver.md`. [`Solver`] owns all memory,
 //! sized at construction; solve, prepare, feedback, shift and the setters do not allocate.
 
+mod constraints;
 mod core;
 mod full;
 mod linearise;
@@ -39,6 +40,7 @@ pub(crate) mod termination;
 mod test_problem;
 
 pub use crate::kkt::{KktResiduals, KktTolerances};
+pub use constraints::{ConstraintSet, LinearConstraint, SoftViolation};
 pub use ocp::Ocp;
 pub use settings::{
     ConvexFallbackSettings, Convexification, FilterSettings, Globalisation, Hessian,
@@ -111,6 +113,28 @@ pub enum SqpError {
     /// An SQP setting that cannot work (tolerance not positive, no iterations, …).
     #[error("invalid setting: {0}")]
     Setting(&'static str),
+    /// A general constraint that cannot be meant: non-finite coefficients, NaN or inconsistent
+    /// bounds, a negative slack penalty, input coefficients in a terminal constraint, an empty
+    /// or repeated name.
+    #[error("{set} constraint {index}: {reason}")]
+    InvalidConstraint {
+        /// `"path"` or `"terminal"`.
+        set: &'static str,
+        /// The constraint's index in its set.
+        index: usize,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// A constraint index beyond its set.
+    #[error("{set} constraint {index} does not exist: the set has {count}")]
+    UnknownConstraint {
+        /// `"path"` or `"terminal"`.
+        set: &'static str,
+        /// The index given.
+        index: usize,
+        /// The number of constraints in the set.
+        count: usize,
+    },
     /// The QP back end rejected its data.
     #[error("QP: {0}")]
     Qp(#[from] QpError),

@@ -25,6 +25,13 @@ pub struct Ocp<const NX: usize, const NU: usize, const NP: usize, const NY: usiz
     pub(crate) x_ub: Vec<SVector<f64, NX>>,
     /// Parameters per stage 0..=N (the terminal cost uses stage N).
     pub(crate) p: Vec<SVector<f64, NP>>,
+    /// The general constraints per stage 0..=N (`constraints`): the path set's rows at
+    /// 0..N-1, the terminal set's at N.
+    pub(crate) rows: Vec<Vec<crate::qp::QpRow<NX, NU>>>,
+    /// The names of the path set's constraints.
+    pub(crate) path_names: Vec<String>,
+    /// The names of the terminal set's constraints.
+    pub(crate) terminal_names: Vec<String>,
 }
 
 fn finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
@@ -58,7 +65,7 @@ fn check_weight<const D: usize>(w: &SMatrix<f64, D, D>, stage: usize) -> Result<
 
 /// A bound of magnitude at least this is no bound (IPOPT's `nlp_upper_bound_inf`, 1e19): users
 /// write 1e20 for "none", and an interior-point QP cannot scale against such a bound.
-const NO_BOUND: f64 = 1e19;
+pub(crate) const NO_BOUND: f64 = 1e19;
 
 /// `(lb, ub)` with every bound of magnitude at least [`NO_BOUND`] made infinite.
 fn effective<const D: usize>(
@@ -116,6 +123,9 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
             x_lb: vec![SVector::from_element(f64::NEG_INFINITY); n + 1],
             x_ub: vec![SVector::from_element(f64::INFINITY); n + 1],
             p: vec![p; n + 1],
+            rows: vec![Vec::new(); n + 1],
+            path_names: Vec::new(),
+            terminal_names: Vec::new(),
         }
     }
 

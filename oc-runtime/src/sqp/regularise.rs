@@ -66,6 +66,17 @@ pub(crate) struct InertiaCorrection<const NX: usize, const NU: usize> {
     r_diag: Vec<SVector<f64, NU>>,
     /// Per stage and input: at a bound and held there by its multiplier (shifted in phase 1).
     pins: Vec<[bool; NU]>,
+    /// Per stage 0..=N and general constraint: a hard side at its bound and held there, the
+    /// rows' counterpart of `pins` (phase 1 adds `δ [c; d][c; d]'`).
+    row_pins: Vec<Vec<bool>>,
+    /// The blocks `(Q_k, S_k, R_k)` before phase 1 shifted a stage with a pinned row, and
+    /// `Q_N`.
+    saved: Vec<(
+        SMatrix<f64, NX, NX>,
+        SMatrix<f64, NU, NX>,
+        SMatrix<f64, NU, NU>,
+    )>,
+    saved_qn: SMatrix<f64, NX, NX>,
 }
 
 impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
@@ -76,6 +87,9 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             last: 0.0,
             r_diag: vec![SVector::zeros(); n],
             pins: vec![[false; NU]; n],
+            row_pins: vec![Vec::new(); n + 1],
+            saved: vec![(SMatrix::zeros(), SMatrix::zeros(), SMatrix::zeros()); n],
+            saved_qn: SMatrix::zeros(),
         }
     }
 
@@ -128,7 +142,22 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                 any_held |= *held_i;
             }
         }
-        if any_held {
+        let rows_held = qp.has_rows() && pin_rows(&mut self.row_pins, qp, mult, pins, settings);
+        if rows_held {
+            for (sv, st) in self.saved.iter_mut().zip(&qp.stages) {
+                *sv = (st.q, st.s, st.r);
+            }
+            self.saved_qn = qp.terminal.q;
+        }
+        let set_pinned =
+            |qp: &mut OcpQp<NX, NU>, d: f64, r_diag: &[SVector<f64, NU>], pins: &[[bool; NU]]| {
+                if rows_held {
+                    set_pinned_rows(qp, d, &self.saved, &self.saved_qn, pins, &self.row_pins);
+                } else {
+                    set_pinned(qp, d, r_diag, pins);
+                }
+            };
+        if any_held || rows_held {
             // Phase 1: the inputs at their bounds only. The shift adds a positive semidefinite
             // term, so whether the reduced Hessian is positive definite is monotone in it: the
             // largest shift is tested first (if it fails, so do the smaller ones and no shift at
@@ -258,6 +287,67 @@ fn held(lb: f64, ub: f64, lam_lb: f64, lam_ub: f64, pins: Pins, s: &InertiaSetti
             (lb >= -tol && lam_lb > tol_lam) || (ub <= tol && lam_ub > tol_lam)
         }
         Pins::Held => lam_lb > tol_lam || lam_ub > tol_lam,
+    }
+}
+
+/// Sets `row_pins` to the hard sides of the general constraints that [`held`] would pin were
+/// they inputs (the shifted bound and the multiplier of the side); whether any is. A hard
+/// equality is not pinned: the back end's Newton systems always hold its weight, and the test
+/// has it.
+fn pin_rows<const NX: usize, const NU: usize>(
+    row_pins: &mut [Vec<bool>],
+    qp: &OcpQp<NX, NU>,
+    mult: &QpSolution<NX, NU>,
+    pins: Pins,
+    s: &InertiaSettings,
+) -> bool {
+    {
+        let mut any = false;
+        for (k, (p, rows)) in row_pins.iter_mut().zip(&qp.rows).enumerate() {
+            p.clear();
+            let lam = mult.rows.get(k).map_or(&[][..], Vec::as_slice);
+            for (i, row) in rows.iter().enumerate() {
+                let l = lam.get(i).copied().unwrap_or_default();
+                let hard = row.soft_lb.is_none() && row.soft_ub.is_none() && row.lb < row.ub;
+                let pinned = hard && held(row.lb, row.ub, l.lam_lb, l.lam_ub, pins, s);
+                any |= pinned;
+                p.push(pinned);
+            }
+        }
+        any
+    }
+}
+
+/// Phase 1's shift with pinned rows: every block restored from `saved`, then
+/// `d Σ [c; d][c; d]'` over the stage's pinned rows and `d` on the diagonal of `R_k` at the
+/// pinned inputs.
+fn set_pinned_rows<const NX: usize, const NU: usize>(
+    qp: &mut OcpQp<NX, NU>,
+    d: f64,
+    saved: &[(
+        SMatrix<f64, NX, NX>,
+        SMatrix<f64, NU, NX>,
+        SMatrix<f64, NU, NU>,
+    )],
+    saved_qn: &SMatrix<f64, NX, NX>,
+    pins: &[[bool; NU]],
+    row_pins: &[Vec<bool>],
+) {
+    let n = qp.horizon();
+    for (k, (st, sv)) in qp.stages.iter_mut().zip(saved).enumerate() {
+        (st.q, st.s, st.r) = *sv;
+        for (row, _) in qp.rows[k].iter().zip(&row_pins[k]).filter(|(_, &p)| p) {
+            st.q.ger(d, &row.c, &row.c, 1.0);
+            st.s.ger(d, &row.d, &row.c, 1.0);
+            st.r.ger(d, &row.d, &row.d, 1.0);
+        }
+        for (i, _) in pins[k].iter().enumerate().filter(|(_, &p)| p) {
+            st.r[(i, i)] += d;
+        }
+    }
+    qp.terminal.q = *saved_qn;
+    for (row, _) in qp.rows[n].iter().zip(&row_pins[n]).filter(|(_, &p)| p) {
+        qp.terminal.q.ger(d, &row.c, &row.c, 1.0);
     }
 }
 

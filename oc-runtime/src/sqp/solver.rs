@@ -63,7 +63,16 @@ where
     pub fn solve(&mut self) -> SolveStats {
         self.rti.invalidate();
         self.stats = self.sqp.solve(&mut self.core);
+        self.report_constraints();
         self.stats
+    }
+
+    /// The constraints' report in the statistics of the last call.
+    fn report_constraints(&mut self) {
+        if self.core.ocp.has_constraints() {
+            let c = &self.core;
+            self.stats.soft_violation = c.ocp.worst_soft_violation(&c.xs, &c.us);
+        }
     }
 
     /// RTI preparation: linearise and build the QP at the current (shifted) guess with
@@ -80,7 +89,72 @@ where
     pub fn feedback(&mut self, x0: &SVector<f64, NX>) -> Result<SolveStats, SqpError> {
         let stats = self.rti.feedback(&mut self.core, x0)?;
         self.stats = stats;
-        Ok(stats)
+        self.report_constraints();
+        Ok(self.stats)
+    }
+
+    // ----- general constraints ---------------------------------------------------------------
+
+    /// Replaces the general linear constraints of `set` (`lb ≤ c'x_k + d'u_k ≤ ub`, named,
+    /// hard or soft; see [`super::LinearConstraint`] and docs/constraints.md): the path set
+    /// applies at stages 0..N-1, the terminal set (no input coefficients) at N. Each row's
+    /// bounds and softness are the default of every stage of its set. A configuration call: it
+    /// allocates, and it forgets the multipliers. On `Err` nothing changes.
+    pub fn set_constraints(
+        &mut self,
+        set: super::ConstraintSet,
+        constraints: &[super::LinearConstraint<NX, NU>],
+    ) -> Result<(), SqpError> {
+        let accepted = self.core.ocp.set_constraints(set, constraints);
+        if accepted.is_ok() {
+            self.core.shape_constraints();
+        }
+        self.changed(accepted)
+    }
+
+    /// The bounds of constraint `index` of `set` at `stage` (`None`: at every stage of the set;
+    /// ±inf, or a magnitude of at least 1e19, for none; `lb = ub` for an equality).
+    pub fn set_constraint_bounds(
+        &mut self,
+        set: super::ConstraintSet,
+        stage: Option<usize>,
+        index: usize,
+        lb: f64,
+        ub: f64,
+    ) -> Result<(), SqpError> {
+        let accepted = self
+            .core
+            .ocp
+            .set_constraint_bounds(set, stage, index, lb, ub);
+        self.changed(accepted)
+    }
+
+    /// Which sides of constraint `index` of `set` are soft at `stage` (`None`: at every stage
+    /// of the set), with their slack penalties; `None` makes a side hard.
+    pub fn set_constraint_softness(
+        &mut self,
+        set: super::ConstraintSet,
+        stage: Option<usize>,
+        index: usize,
+        soft_lb: Option<crate::qp::SlackPenalty>,
+        soft_ub: Option<crate::qp::SlackPenalty>,
+    ) -> Result<(), SqpError> {
+        let accepted = self
+            .core
+            .ocp
+            .set_constraint_softness(set, stage, index, soft_lb, soft_ub);
+        self.changed(accepted)
+    }
+
+    /// The name of constraint `index` of `set`.
+    pub fn constraint_name(&self, set: super::ConstraintSet, index: usize) -> Option<&str> {
+        self.core.ocp.constraint_name(set, index)
+    }
+
+    /// The multipliers and slacks of the general constraints at the iterate (stages 0..=N,
+    /// one entry per row of the stage; the slack of a soft side is its violation).
+    pub fn constraint_multipliers(&self) -> &[Vec<crate::qp::RowSolution>] {
+        &self.core.mult.rows
     }
 
     // ----- setters (validate, then write; a rejected call changes nothing) -------------------

@@ -166,6 +166,9 @@ pub struct SolveStats {
     pub time_qp: f64,
     /// Total time of the call (s).
     pub time_total: f64,
+    /// The soft constraint violated most at the returned iterate (`None`: none violated, or
+    /// no soft constraint).
+    pub soft_violation: Option<super::SoftViolation>,
 }
 
 impl Default for SolveStats {
@@ -189,6 +192,7 @@ impl Default for SolveStats {
             time_linearise: 0.0,
             time_qp: 0.0,
             time_total: 0.0,
+            soft_violation: None,
         }
     }
 }

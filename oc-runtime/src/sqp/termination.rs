@@ -84,12 +84,21 @@ pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
             n_lam += 1;
         }
     };
+    let rows = qp.has_rows();
     for k in 0..n {
         let st = &qp.stages[k];
         res.eq = nan_max(res.eq, amax(&st.c));
         let btpi = st.b.tr_mul(&m.pi[k]);
         let lam_u = m.lam_u_ub[k] - m.lam_u_lb[k];
-        let gu = st.rv + btpi + lam_u;
+        let mut gu = st.rv + btpi + lam_u;
+        let (fx, fu) = if rows {
+            row_forces(qp, m, k)
+        } else {
+            (SVector::zeros(), SVector::zeros())
+        };
+        if rows {
+            gu += fu;
+        }
         res.stat = nan_max(res.stat, amax(&gu));
         sum_pi += m.pi[k].lp_norm(1);
         for i in 0..NU {
@@ -104,7 +113,10 @@ pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
         if k > 0 {
             let atpi = st.a.tr_mul(&m.pi[k]);
             let lam_x = m.lam_x_ub[k] - m.lam_x_lb[k];
-            let gx = st.qv + atpi - m.pi[k - 1] + lam_x;
+            let mut gx = st.qv + atpi - m.pi[k - 1] + lam_x;
+            if rows {
+                gx += fx;
+            }
             res.stat = nan_max(res.stat, amax(&gx));
             for i in 0..NX {
                 bound(
@@ -120,7 +132,10 @@ pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
     let t = &qp.terminal;
     let prev = if n > 0 { m.pi[n - 1] } else { SVector::zeros() };
     let lam_x = m.lam_x_ub[n] - m.lam_x_lb[n];
-    let gx = t.qv - prev + lam_x;
+    let mut gx = t.qv - prev + lam_x;
+    if rows {
+        gx += row_forces(qp, m, n).0;
+    }
     res.stat = nan_max(res.stat, amax(&gx));
     if n > 0 {
         for i in 0..NX {
@@ -132,6 +147,11 @@ pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
                 &mut res,
             );
         }
+    }
+    if rows {
+        let (s, c) = row_residuals(qp, m, &mut res);
+        sum_lam += s;
+        n_lam += c;
     }
     // NaN sums propagate through the divisions below (`f64::max` would drop them).
     let mean = |sum: f64, count: usize| if count == 0 { 0.0 } else { sum / count as f64 };
@@ -151,6 +171,67 @@ pub(crate) fn kkt_residuals<const NX: usize, const NU: usize>(
         comp: res.comp / s_c,
     };
     Residuals { raw: res, scaled }
+}
+
+/// The general constraints' forces `Σ (λ_ub − λ_lb)[c; d]` at stage `k` (multipliers missing
+/// from `m` count as zero).
+fn row_forces<const NX: usize, const NU: usize>(
+    qp: &OcpQp<NX, NU>,
+    m: &QpSolution<NX, NU>,
+    k: usize,
+) -> (SVector<f64, NX>, SVector<f64, NU>) {
+    let (mut fx, mut fu) = (SVector::zeros(), SVector::zeros());
+    let lam = m.rows.get(k).map_or(&[][..], Vec::as_slice);
+    for (row, l) in qp.rows[k].iter().zip(lam) {
+        let f = l.lam_ub - l.lam_lb;
+        fx += row.c * f;
+        fu += row.d * f;
+    }
+    (fx, fu)
+}
+
+/// The general constraints' bound violation, complementarity and (for a soft side, whose slack
+/// is its violation `σ̄`) the penalty's stationarity `λ ≤ l1 + l2 σ̄`, into `res`, from the
+/// shifted bounds of `qp`; returns the sum and the count of their multipliers (for the scales).
+fn row_residuals<const NX: usize, const NU: usize>(
+    qp: &OcpQp<NX, NU>,
+    m: &QpSolution<NX, NU>,
+    res: &mut KktResiduals,
+) -> (f64, usize) {
+    let (mut sum, mut count) = (0.0, 0);
+    for (k, rows) in qp.rows.iter().enumerate() {
+        let lam = m.rows.get(k).map_or(&[][..], Vec::as_slice);
+        for (i, row) in rows.iter().enumerate() {
+            let l = lam.get(i).copied().unwrap_or_default();
+            // Shifted bounds: `viol = lb − g(z̄)` (lower), `g(z̄) − ub` (upper).
+            let sides = [
+                (row.lb, row.soft_lb, l.lam_lb),
+                (-row.ub, row.soft_ub, l.lam_ub),
+            ];
+            for (viol, soft, lam) in sides {
+                if viol == f64::NEG_INFINITY {
+                    continue;
+                }
+                sum += lam.abs();
+                count += 1;
+                match soft {
+                    None => {
+                        res.ineq = nan_max(res.ineq, viol);
+                        res.comp = nan_max(res.comp, (lam * viol).abs());
+                    }
+                    Some(p) => {
+                        let sigma = viol.max(0.0);
+                        // The gap with the slack, `g − lb + σ̄`, is `σ̄ − viol`.
+                        res.comp = nan_max(res.comp, (lam * (sigma - viol)).abs());
+                        let room = p.l1 + p.l2 * sigma - lam;
+                        res.comp = nan_max(res.comp, (room * sigma).abs());
+                        res.stat = nan_max(res.stat, (-room).max(0.0));
+                    }
+                }
+            }
+        }
+    }
+    (sum, count)
 }
 
 /// The wall-clock budget of one solve. An iteration is started only if one more of the length

@@ -32,6 +32,7 @@ mod qp_unconstrained;
 mod qp_warm_start;
 mod rk4;
 mod sqp_behaviour;
+mod sqp_constraints;
 mod sqp_reference;
 mod sqp_robust;
 mod sqp_surface_vessel;

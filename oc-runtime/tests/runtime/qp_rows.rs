@@ -473,3 +473,62 @@ fn bad_rows_are_rejected_and_leave_the_solution_alone() {
         assert_eq!(e.to_string(), err.to_string());
     }
 }
+
+#[test]
+fn a_terminal_state_pinned_in_every_component_solves() {
+    // Six equalities on x_N with input boxes and rows along the way: as two inequalities each,
+    // the weights grow without bound and the recursion's cost-to-go loses itself to
+    // cancellation; as regularised equalities they solve to the tolerance.
+    for seed in 0..20 {
+        let g = RowGen {
+            soft: None,
+            state_rows: false,
+        };
+        let mut qp = with_rows(30, 500 + seed, g);
+        let n = qp.horizon();
+        for i in 0..6 {
+            let mut c = SVector::<f64, 6>::zeros();
+            c[i] = 1.0;
+            let v = 0.05 * i as f64;
+            qp.rows[n].push(QpRow::new(c, SVector::zeros(), v, v));
+        }
+        let s = check_agree(&qp, &format!("seed {seed}"));
+        for i in 0..6 {
+            assert!(
+                (s.x[n][i] - 0.05 * i as f64).abs() < 1e-9,
+                "seed {seed}: x_N[{i}]"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_unreachable_terminal_equality_is_primal_infeasible() {
+    for seed in 0..10 {
+        let g = RowGen {
+            soft: None,
+            state_rows: false,
+        };
+        let mut qp = with_rows(10, 600 + seed, g);
+        let n = qp.horizon();
+        for i in 0..6 {
+            let mut c = SVector::<f64, 6>::zeros();
+            c[i] = 1.0;
+            let v = if i == 0 { 100.0 } else { 0.0 };
+            qp.rows[n].push(QpRow::new(c, SVector::zeros(), v, v));
+        }
+        let mut sol = QpSolution::new(n);
+        let info = riccati(n).solve(&qp, &mut sol).expect("valid QP");
+        assert_eq!(
+            info.status,
+            QpStatus::PrimalInfeasible,
+            "seed {seed}: riccati {info:?}"
+        );
+        let info = clarabel(n).solve(&qp, &mut sol).expect("valid QP");
+        assert_eq!(
+            info.status,
+            QpStatus::PrimalInfeasible,
+            "seed {seed}: clarabel {info:?}"
+        );
+    }
+}

@@ -12,7 +12,7 @@ use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::Dynamics;
 use oc_runtime::sqp::{Hessian, SolverConfig, SqpStatus};
 
-use crate::common::data::{data_file, floats};
+use crate::common::data::{data_file, floats, trajectory};
 
 use crate::common::stays_put::{converges_and_stays_put, max_diff};
 
@@ -85,22 +85,8 @@ fn the_sqp_reproduces_the_ipopt_solution_with_the_exact_and_auto_hessians() {
     let (problem, json) = example_problem();
     let reference = &json["reference"];
     let cost = reference["optimal_cost"].as_f64().unwrap();
-    let rows = |key: &str| -> Vec<Vec<f64>> {
-        reference[key]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(floats)
-            .collect()
-    };
-    let u_ref: Vec<SVector<f64, NU>> = rows("U")
-        .iter()
-        .map(|r| SVector::from_column_slice(r))
-        .collect();
-    let x_ref: Vec<SVector<f64, NX>> = rows("X")
-        .iter()
-        .map(|r| SVector::from_column_slice(r))
-        .collect();
+    let u_ref = trajectory::<NU>(&reference["U"]);
+    let x_ref = trajectory::<NX>(&reference["X"]);
     assert_eq!((u_ref.len(), x_ref.len()), (problem.n, problem.n + 1));
     for hessian in [Hessian::Exact, Hessian::Auto] {
         let mut s = problem.solver(hessian);

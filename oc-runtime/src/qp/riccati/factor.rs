@@ -20,7 +20,7 @@ use super::kernels::{
     chol_in_place, gemm, gemm_acc, gemm_acc_congruence, gemm_nt_sub, gemm_sub, gemv_t_acc,
     symmetrise, trsm_right_lt, trsv_l, trsv_lt,
 };
-use super::rows::Rows;
+use super::rows::add_hessian;
 use crate::qp::OcpQp;
 
 /// Transposes of one stage's data, formed once per solve so that every product in the
@@ -187,8 +187,8 @@ impl<const NX: usize, const NU: usize> StageFactor<NX, NU> {
 /// Backward Riccati factorisation. `reg` is added to the diagonal of every `R + B'PB`; if a
 /// Cholesky factorisation still fails, the regularisation is raised (×100 per retry, at most
 /// five retries) up to `reg_max_rel · (1 + max diag)`. With `fixed`, the inputs it marks are
-/// held at its values ([`FixedInputs`]); with `rows`, the general constraints' condensed weights
-/// are added ([`Rows::add_hessian`]). Returns the largest regularisation used, or `Err(k)`
+/// held at its values ([`FixedInputs`]); with `rows`, the general constraints with these weights
+/// (per stage, per row) are added ([`add_hessian`]). Returns the largest regularisation used, or `Err(k)`
 /// with the stage where the reduced Hessian is not positive definite or not finite (a pivot
 /// that overflowed from finite data never loops: it fails at once).
 ///
@@ -207,19 +207,19 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
     reg: f64,
     reg_max_rel: f64,
     fixed: Option<&[FixedInputs<NU>]>,
-    rows: Option<&Rows>,
+    rows: Option<&[Vec<f64>]>,
     fac: &mut [StageFactor<NX, NU>],
     changed: usize,
 ) -> Result<f64, usize> {
     let n = qp.horizon();
-    let rows_at = |k: usize| rows.filter(|_| !qp.rows[k].is_empty());
+    let rows_at = |k: usize| rows.map(|w| &w[k][..]).filter(|_| !qp.rows[k].is_empty());
     if changed >= n {
         let mut pn = qp.terminal.q;
         for i in 0..NX {
             pn[(i, i)] += rhs[n].dx[i];
         }
-        if let Some(r) = rows_at(n) {
-            r.add_hessian(n, &qp.rows[n], None, None, Some(&mut pn));
+        if let Some(w) = rows_at(n) {
+            add_hessian(&qp.rows[n], w, None, None, Some(&mut pn));
         }
         symmetrise(&mut pn);
         fac[n].p = pn;
@@ -238,8 +238,8 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         gemm_acc(&mut huu, &d.bt, &pb);
         let mut lxu = d.st;
         gemm_acc(&mut lxu, &d.at, &pb);
-        if let Some(r) = rows_at(k) {
-            r.add_hessian(k, &qp.rows[k], Some(&mut huu), Some(&mut lxu), None);
+        if let Some(w) = rows_at(k) {
+            add_hessian(&qp.rows[k], w, Some(&mut huu), Some(&mut lxu), None);
         }
         cur.fixed = false;
         if let Some(f) = fixed.map(|f| &f[k]).filter(|f| f.any) {
@@ -274,8 +274,8 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
             for i in 0..NX {
                 pk[(i, i)] += rhs[k].dx[i];
             }
-            if let Some(r) = rows_at(k) {
-                r.add_hessian(k, &qp.rows[k], None, None, Some(pk));
+            if let Some(w) = rows_at(k) {
+                add_hessian(&qp.rows[k], w, None, None, Some(pk));
             }
             gemm_acc_congruence(pk, &d.at, p, &st.a);
             gemm_nt_sub(pk, &lxu, &lxu);

@@ -5,7 +5,11 @@
 //! variables, and the QP's Hessian reduced to them is positive definite exactly when every
 //! pivot `R_k + B_k'P_{k+1}B_k` of the backward Riccati recursion is (the recursion is a block
 //! `LDLᵀ` factorisation of the reduced Hessian). The bounds are left out: the test is that the
-//! QP is strictly convex whatever its active set, which the interior-point back end needs.
+//! QP is strictly convex whatever its active set, which the interior-point back end needs. Of
+//! the general constraints, what every Newton system of the back end holds is in: the weight
+//! `1/δ` of a hard equality (with the default [`super::RiccatiSettings::equality_reg`]; any
+//! large weight tests the curvature on the equality's null space) and the curvature `l2` of a
+//! soft side violated where the QP was built (`rows::test_weights`).
 
 use super::factor::{self, NewtonStage, StageData, StageFactor};
 use crate::qp::OcpQp;
@@ -18,6 +22,8 @@ pub struct ReducedHessianCheck<const NX: usize, const NU: usize> {
     fac: Vec<StageFactor<NX, NU>>,
     /// Relative regularisation the test tolerates in a pivot (rounding, not curvature).
     pivot_tol: f64,
+    /// The rows' curvature of the last test.
+    row_w: Vec<Vec<f64>>,
 }
 
 impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
@@ -28,6 +34,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             rhs: vec![NewtonStage::zeros(); n + 1],
             fac: vec![StageFactor::new(); n + 1],
             pivot_tol: 1e-12,
+            row_w: vec![Vec::new(); n + 1],
         }
     }
 
@@ -55,6 +62,13 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
     }
 
     fn factorise(&mut self, qp: &OcpQp<NX, NU>) -> bool {
+        let rows = if qp.has_rows() && qp.rows.len() == self.row_w.len() {
+            let eq_reg = super::RiccatiSettings::default().equality_reg;
+            super::rows::test_weights(qp, eq_reg, &mut self.row_w);
+            Some(&self.row_w[..])
+        } else {
+            None
+        };
         factor::factorize(
             qp,
             &self.data,
@@ -62,7 +76,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
             0.0,
             self.pivot_tol,
             None,
-            None,
+            rows,
             &mut self.fac,
             factor::ALL,
         )

@@ -103,6 +103,10 @@ pub struct RiccatiSettings {
     /// corrections) before the interior-point method takes over; each costs one
     /// factorisation. Fitted on the BlueROV2 (the full SQP's QPs from far starts).
     pub guess_rounds: usize,
+    /// The dual regularisation `δ` of the hard equality rows (`lb = ub`): their Newton rows
+    /// get the weight `1/δ`, and each step leaves a residual of `δ` times the multiplier's
+    /// step (the module `rows`).
+    pub equality_reg: f64,
 }
 
 impl Default for RiccatiSettings {
@@ -126,6 +130,7 @@ impl Default for RiccatiSettings {
             unbounded_iterate: 1e12,
             active_multiplier: 1e-6,
             guess_rounds: 12,
+            equality_reg: 1e-9,
         }
     }
 }
@@ -158,6 +163,9 @@ impl RiccatiSettings {
         }
         if !(positive(self.infeasible_multiplier) && positive(self.unbounded_iterate)) {
             return Err("infeasible_multiplier and unbounded_iterate must be positive");
+        }
+        if !(positive(self.equality_reg) && self.equality_reg <= 1e-3) {
+            return Err("equality_reg must lie in (0, 1e-3]");
         }
         if !(non_negative(self.active_multiplier) && self.guess_rounds >= 1) {
             return Err("active_multiplier must be non-negative and guess_rounds at least 1");
@@ -326,7 +334,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.bu[k] = BoxData::none();
             }
         }
-        m += self.rows.setup(qp);
+        m += self.rows.setup(qp, self.settings.equality_reg);
         self.scale = None;
         m
     }
@@ -608,11 +616,15 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.settings.reg.max(self.settings.newton_prox),
                 self.settings.max_reg,
                 None,
-                Some(&self.rows).filter(|r| r.any),
+                Some(self.rows.weights()).filter(|_| self.rows.any),
                 &mut self.fac,
                 factor::ALL,
             ) {
                 Ok(r) => last_reg = last_reg.max(r),
+                // With general constraints, multipliers that grew until the Newton matrix broke
+                // down are the sign of an infeasible QP as often as of a numerical failure: the
+                // certificate decides. (Box-only QPs keep their documented behaviour.)
+                Err(_) if self.rows.any_hard() => break (self.infeasible_or_failed(qp), nr),
                 Err(_) => break (QpStatus::NumericalFailure, nr),
             }
             let alpha = if m == 0 {

@@ -23,6 +23,14 @@
 //!
 //! added to the Newton system as `w·[c;d][c;d]'` and `γ·[c;d]`. The steps of `t`, `λ` and `ν`
 //! follow from `dg = c'dx + d'du` and `dσ`.
+//!
+//! A hard equality (`lb = ub = b`) has no slack: its multiplier `ν` is free and its Newton row
+//! `c'dx + d'du − δ dν = −(g − b)` carries a small dual regularisation `δ`
+//! ([`RiccatiSettings::equality_reg`](super::RiccatiSettings::equality_reg)), which gives the
+//! fixed weight `w = 1/δ` and `γ = (g − b)/δ`. As two inequalities its weight would grow
+//! without bound as both slacks vanish, and a Riccati recursion through a terminal state
+//! pinned in every component loses its cost-to-go Hessian to cancellation; with `δ` the
+//! residual after a step is `δ dν`, so a few steps meet it to rounding.
 
 // The two sides `j` index the sides, iterates, steps and residuals together.
 #![allow(clippy::needless_range_loop)]
@@ -50,6 +58,8 @@ struct Side {
     l1: f64,
     /// Quadratic slack weight.
     l2: f64,
+    /// A hard equality (set on side 0, with the bound `b`; side 1 is off).
+    eq: bool,
 }
 
 /// The iterate (or step) of one side: `t`, `λ`, and for a soft side `σ`, `ν`.
@@ -96,6 +106,8 @@ pub(crate) struct Rows {
     res: Vec<Vec<[SideRes; 2]>>,
     /// The condensed weight `w` of each row in the last assembly.
     w: Vec<Vec<f64>>,
+    /// The dual regularisation `δ` of the equalities.
+    eq_reg: f64,
 }
 
 /// `(W, a, a + β − r_σ, D)` of a side for the complementarity residuals `rc`, `rcs` (the last
@@ -125,15 +137,21 @@ impl Rows {
             step: vec![Vec::new(); n + 1],
             res: vec![Vec::new(); n + 1],
             w: vec![Vec::new(); n + 1],
+            eq_reg: 1e-9,
         }
     }
 
     /// Takes the rows of `qp` (validated, of this horizon); returns the number of
     /// complementarity pairs they add (one per hard finite side, two per soft one). Allocates
     /// only where a stage has more rows than before.
-    pub fn setup<const NX: usize, const NU: usize>(&mut self, qp: &OcpQp<NX, NU>) -> usize {
+    pub fn setup<const NX: usize, const NU: usize>(
+        &mut self,
+        qp: &OcpQp<NX, NU>,
+        eq_reg: f64,
+    ) -> usize {
         let mut m = 0;
         self.any = false;
+        self.eq_reg = eq_reg;
         for (k, rows) in qp.rows.iter().enumerate() {
             let len = rows.len();
             self.any |= len > 0;
@@ -148,9 +166,20 @@ impl Rows {
                         bound: if on { bound } else { 0.0 },
                         l1: p.map_or(0.0, |p| p.l1),
                         l2: p.map_or(0.0, |p| p.l2),
+                        eq: false,
                     }
                 };
-                let sd = [side(row.lb, row.soft_lb), side(row.ub, row.soft_ub)];
+                let hard = row.soft_lb.is_none() && row.soft_ub.is_none();
+                let sd = if hard && row.lb == row.ub {
+                    let eq = Side {
+                        bound: row.lb,
+                        eq: true,
+                        ..Side::default()
+                    };
+                    [eq, Side::default()]
+                } else {
+                    [side(row.lb, row.soft_lb), side(row.ub, row.soft_ub)]
+                };
                 for s in &sd {
                     m += usize::from(s.on) + usize::from(s.soft);
                 }
@@ -167,7 +196,13 @@ impl Rows {
 
     /// The sizes of the rows' bounds and penalties, into the data scale.
     pub fn scale(&self, d: &mut DataScale) {
-        for sd in self.sides.iter().flatten().flatten().filter(|s| s.on) {
+        for sd in self
+            .sides
+            .iter()
+            .flatten()
+            .flatten()
+            .filter(|s| s.on || s.eq)
+        {
             d.bound = d.bound.max(sd.bound.abs());
             d.grad = d.grad.max(sd.l1);
             d.hess = d.hess.max(sd.l2);
@@ -202,6 +237,25 @@ impl Rows {
                     (guess.lam_lb, guess.slack_lb),
                     (guess.lam_ub, guess.slack_ub),
                 ];
+                if self.sides[k][i][0].eq {
+                    let nu = if warm {
+                        guess.lam_ub - guess.lam_lb
+                    } else {
+                        0.0
+                    };
+                    self.it[k][i] = [
+                        SideVars {
+                            t: 1.0,
+                            lam: nu,
+                            ..SideVars::default()
+                        },
+                        SideVars {
+                            t: 1.0,
+                            ..SideVars::default()
+                        },
+                    ];
+                    continue;
+                }
                 for j in 0..2 {
                     let sd = &self.sides[k][i][j];
                     let v = &mut self.it[k][i][j];
@@ -262,7 +316,15 @@ impl Rows {
         for (i, row) in rows.iter().enumerate() {
             let g = row.value(&v.x, &v.u);
             let mut force = 0.0;
-            for j in 0..2 {
+            if self.sides[k][i][0].eq {
+                let nu = self.it[k][i][0].lam;
+                let r = g - self.sides[k][i][0].bound;
+                self.res[k][i] = [SideRes { r, rs: 0.0 }, SideRes::default()];
+                force = nu;
+                nr.ineq = nr.ineq.max(r.abs());
+                nr.lam_max = nr.lam_max.max(nu.abs());
+            }
+            for j in (0..2).filter(|_| !self.sides[k][i][0].eq) {
                 let sd = &self.sides[k][i][j];
                 let rv = &self.it[k][i][j];
                 let r = &mut self.res[k][i][j];
@@ -326,6 +388,10 @@ impl Rows {
     ) {
         for (i, row) in rows.iter().enumerate() {
             let (mut w, mut gamma) = (0.0, 0.0);
+            if self.sides[k][i][0].eq {
+                w = 1.0 / self.eq_reg;
+                gamma = self.res[k][i][0].r / self.eq_reg;
+            }
             for j in 0..2 {
                 let sd = self.sides[k][i][j];
                 if !sd.on {
@@ -348,17 +414,23 @@ impl Rows {
         }
     }
 
-    /// Adds stage `k`'s condensed rows `Σ w [c; d][c; d]'` to the Riccati stage Hessian:
-    /// `huu += w d d'`, `hxu += w c d'`, and `hxx += w c c'` where given.
-    pub fn add_hessian<const NX: usize, const NU: usize>(
-        &self,
-        k: usize,
-        rows: &[QpRow<NX, NU>],
-        huu: Option<&mut SMatrix<f64, NU, NU>>,
-        hxu: Option<&mut SMatrix<f64, NX, NU>>,
-        hxx: Option<&mut SMatrix<f64, NX, NX>>,
-    ) {
-        let w = &self.w[k];
+    /// The condensed weights of the last assembly (stages 0..=N, one per row), for
+    /// [`add_hessian`].
+    pub fn weights(&self) -> &[Vec<f64>] {
+        &self.w
+    }
+}
+
+/// Adds a stage's rows with weights `w`, `Σ w [c; d][c; d]'`, to the Riccati stage Hessian:
+/// `huu += w d d'`, `hxu += w c d'`, and `hxx += w c c'` where given.
+pub(crate) fn add_hessian<const NX: usize, const NU: usize>(
+    rows: &[QpRow<NX, NU>],
+    w: &[f64],
+    huu: Option<&mut SMatrix<f64, NU, NU>>,
+    hxu: Option<&mut SMatrix<f64, NX, NU>>,
+    hxx: Option<&mut SMatrix<f64, NX, NX>>,
+) {
+    {
         if let Some(huu) = huu {
             for (row, &w) in rows.iter().zip(w) {
                 huu.ger(w, &row.d, &row.d, 1.0);
@@ -375,7 +447,37 @@ impl Rows {
             }
         }
     }
+}
 
+/// The curvature the rows of `qp` add to its Hessian wherever the interior-point method is, for
+/// the convexity test ([`super::ReducedHessianCheck`]), into `w`: `1/δ` for a hard equality
+/// (its fixed weight in every Newton system, with `δ = eq_reg`), `l2` for a soft side violated
+/// at the point the QP was built at (the curvature of its penalty there), 0 otherwise (an
+/// inequality that may leave its bound).
+pub(crate) fn test_weights<const NX: usize, const NU: usize>(
+    qp: &OcpQp<NX, NU>,
+    eq_reg: f64,
+    w: &mut [Vec<f64>],
+) {
+    for (w, rows) in w.iter_mut().zip(&qp.rows) {
+        w.clear();
+        for row in rows {
+            let hard = row.soft_lb.is_none() && row.soft_ub.is_none();
+            let v = if hard && row.lb == row.ub {
+                1.0 / eq_reg
+            } else {
+                // Shifted bounds: the lower side is violated where `lb > 0`, the upper where
+                // `ub < 0`.
+                let lo = row.soft_lb.filter(|_| row.lb > 0.0).map_or(0.0, |p| p.l2);
+                let up = row.soft_ub.filter(|_| row.ub < 0.0).map_or(0.0, |p| p.l2);
+                lo + up
+            };
+            w.push(v);
+        }
+    }
+}
+
+impl Rows {
     /// The steps of stage `k`'s slacks and multipliers from the primal step `(dx, du)` (into
     /// the affine step, or the combined one if `corrector`); returns the largest step length
     /// `≤ alpha` that keeps them non-negative.
@@ -392,6 +494,20 @@ impl Rows {
     ) -> f64 {
         for (i, row) in rows.iter().enumerate() {
             let dg = row.value(dx, du);
+            if self.sides[k][i][0].eq {
+                // Free: no step length limit.
+                let st = SideVars {
+                    lam: (dg + self.res[k][i][0].r) / self.eq_reg,
+                    ..SideVars::default()
+                };
+                let out = if corrector {
+                    &mut self.step[k][i]
+                } else {
+                    &mut self.aff[k][i]
+                };
+                *out = [st, SideVars::default()];
+                continue;
+            }
             for j in 0..2 {
                 let sd = self.sides[k][i][j];
                 if !sd.on {
@@ -487,13 +603,21 @@ impl Rows {
 
     /// The multipliers and slacks into `sol` (shaped for the QP).
     pub fn write<const NX: usize, const NU: usize>(&self, sol: &mut QpSolution<NX, NU>) {
-        for (out, it) in sol.rows.iter_mut().zip(&self.it) {
-            for (o, v) in out.iter_mut().zip(it) {
-                *o = RowSolution {
-                    lam_lb: v[0].lam,
-                    lam_ub: v[1].lam,
-                    slack_lb: v[0].sig,
-                    slack_ub: v[1].sig,
+        for ((out, it), sides) in sol.rows.iter_mut().zip(&self.it).zip(&self.sides) {
+            for ((o, v), sd) in out.iter_mut().zip(it).zip(sides) {
+                *o = if sd[0].eq {
+                    RowSolution {
+                        lam_lb: (-v[0].lam).max(0.0),
+                        lam_ub: v[0].lam.max(0.0),
+                        ..RowSolution::default()
+                    }
+                } else {
+                    RowSolution {
+                        lam_lb: v[0].lam,
+                        lam_ub: v[1].lam,
+                        slack_lb: v[0].sig,
+                        slack_ub: v[1].sig,
+                    }
                 };
             }
         }
@@ -551,11 +675,16 @@ impl Rows {
 
     /// Slacks and multipliers clamped at 0 from below.
     pub fn clamp_nonnegative(&mut self) {
-        for v in self.it.iter_mut().flatten().flatten() {
-            v.t = v.t.max(0.0);
-            v.lam = v.lam.max(0.0);
-            v.sig = v.sig.max(0.0);
-            v.nu = v.nu.max(0.0);
+        for (it, sides) in self.it.iter_mut().zip(&self.sides) {
+            for (v, sd) in it.iter_mut().zip(sides).filter(|(_, sd)| !sd[0].eq) {
+                for v in v.iter_mut() {
+                    v.t = v.t.max(0.0);
+                    v.lam = v.lam.max(0.0);
+                    v.sig = v.sig.max(0.0);
+                    v.nu = v.nu.max(0.0);
+                }
+                let _ = sd;
+            }
         }
     }
 
@@ -567,7 +696,7 @@ impl Rows {
                 .iter()
                 .flatten()
                 .flatten()
-                .any(|s| s.on && !s.soft)
+                .any(|s| (s.on && !s.soft) || s.eq)
     }
 
     /// For a Farkas certificate at stage `k`: the rows' forces `Σ (λ_ub − λ_lb)[c; d]`, their
@@ -582,6 +711,12 @@ impl Rows {
         let (mut value, mut soft_max, mut lam_max) = (0.0, 0.0_f64, 0.0_f64);
         for (i, row) in rows.iter().enumerate() {
             let mut force = 0.0;
+            if self.sides[k][i][0].eq {
+                let (b, nu) = (self.sides[k][i][0].bound, self.it[k][i][0].lam);
+                force = nu;
+                value -= nu * b;
+                lam_max = lam_max.max(nu.abs());
+            }
             for j in 0..2 {
                 let (sd, v) = (&self.sides[k][i][j], &self.it[k][i][j]);
                 if !sd.on {

@@ -2,8 +2,8 @@
 //! IPOPT, Wächter & Biegler 2006, §2.3–2.4, without the barrier) on the pair
 //!
 //! ```text
-//! θ(z) = ‖x̂_0 − x_0‖₁ + Σ_k ‖F(x_k, u_k) − x_{k+1}‖₁      (infeasibility; the bounds hold exactly)
-//! f(z) = the cost
+//! θ(z) = ‖x̂_0 − x_0‖₁ + Σ_k ‖F(x_k, u_k) − x_{k+1}‖₁ + Σ hard violations of the rows
+//! f(z) = the cost + Σ penalties of the soft rows' violations
 //! ```
 //!
 //! A trial point `z + α d` along the QP step `d` is acceptable when it is not dominated by an
@@ -29,6 +29,7 @@
 
 use nalgebra::SVector;
 
+use super::super::constraints::qp_constraint_terms;
 use super::super::core::Core;
 use super::super::linearise::cost_and_defects;
 use super::super::settings::FilterSettings;
@@ -51,6 +52,11 @@ pub(crate) fn directional_terms<const NX: usize, const NU: usize>(
     }
     let n = qp.stages.len();
     grad_d += qp.terminal.qv.dot(&d.x[n]);
+    if qp.has_rows() {
+        let (violation, penalty_slope) = qp_constraint_terms(qp, Some(d));
+        grad_d += penalty_slope;
+        defects += violation;
+    }
     (grad_d, defects)
 }
 
@@ -60,6 +66,9 @@ pub(crate) fn infeasibility<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>
     let mut defects = qp.x0.lp_norm(1);
     for st in &qp.stages {
         defects += st.c.lp_norm(1);
+    }
+    if qp.has_rows() {
+        defects += qp_constraint_terms(qp, None).0;
     }
     defects
 }

@@ -1,0 +1,269 @@
+//! The full SQP with general linear constraints, on the surface vessel against IPOPT
+//! (`tests/data/surface_vessel_docking.json`, `surface_vessel_unreachable_pose.json`, written by
+//! `tests/data/constrained_reference.py`): a docking manoeuvre with thruster-like input rows, a
+//! speed limit and a terminal pose as equalities; an unreachable pose whose hard version is
+//! infeasible and whose soft version reproduces IPOPT's penalised solution; and the setters'
+//! validation.
+
+use generated::surface_vessel::{Model, Solver, NP, NU, NX};
+use nalgebra::{SMatrix, SVector};
+use oc_runtime::model::Dynamics;
+use oc_runtime::qp::{QpRow, QpStatus, SlackPenalty};
+use oc_runtime::sqp::{
+    ConstraintSet, Hessian, LinearConstraint, SolverConfig, SqpError, SqpStatus,
+};
+
+use crate::common::data::{data_file, floats, trajectory};
+use crate::common::stays_put::max_diff;
+
+fn number(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or(f64::INFINITY)
+}
+
+/// The constraints of a problem file's set `key` (`"path"` or `"terminal"`).
+fn constraints(pb: &serde_json::Value, key: &str) -> Vec<LinearConstraint<NX, NU>> {
+    let Some(rows) = pb["constraints"][key].as_array() else {
+        return Vec::new();
+    };
+    rows.iter()
+        .map(|r| {
+            let c = r
+                .get("x")
+                .map_or(SVector::zeros(), |v| SVector::from_column_slice(&floats(v)));
+            let d = r
+                .get("u")
+                .map_or(SVector::zeros(), |v| SVector::from_column_slice(&floats(v)));
+            let lb = r.get("lower").map_or(f64::NEG_INFINITY, |v| {
+                v.as_f64().unwrap_or(f64::NEG_INFINITY)
+            });
+            let ub = r.get("upper").map_or(f64::INFINITY, number);
+            let mut row = QpRow::new(c, d, lb, ub);
+            if let Some(s) = r.get("soft") {
+                row = row.soft(SlackPenalty::new(number(&s["l1"]), number(&s["l2"])));
+            }
+            LinearConstraint::new(r["name"].as_str().unwrap(), row)
+        })
+        .collect()
+}
+
+/// The solver of a problem file, KKT tolerance 1e-10, cold.
+fn solver(json: &serde_json::Value, hessian: Hessian) -> Solver {
+    solver_with(json, |c| c.sqp.hessian = hessian)
+}
+
+/// [`solver`] with the configuration edited by `edit`.
+fn solver_with(json: &serde_json::Value, edit: impl FnOnce(&mut SolverConfig)) -> Solver {
+    let pb = &json["problem"];
+    let n = pb["N"].as_u64().unwrap() as usize;
+    let mut config = SolverConfig::new(n, pb["dt_s"].as_f64().unwrap());
+    config.sqp = config.sqp.with_tol(1e-10);
+    config.sqp.max_iter = 200;
+    edit(&mut config);
+    let mut s = Solver::new(config).unwrap();
+    let vec = |key: &str| floats(&pb[key]);
+    s.set_x0(&SVector::from_column_slice(&vec("x0"))).unwrap();
+    s.set_weight_all(&SMatrix::from_diagonal(&SVector::from_column_slice(&vec(
+        "W_diag",
+    ))))
+    .unwrap();
+    s.set_terminal_weight(&SMatrix::from_diagonal(&SVector::from_column_slice(&vec(
+        "W_N_diag",
+    ))))
+    .unwrap();
+    s.set_reference_all(&SVector::from_column_slice(&vec("y_ref")))
+        .unwrap();
+    s.set_terminal_reference(&SVector::from_column_slice(&vec("x_ref_terminal")))
+        .unwrap();
+    let mut p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    for (name, v) in pb["params"].as_object().unwrap() {
+        let i = Model::PARAM_NAMES.iter().position(|n| n == name).unwrap();
+        p[i] = v.as_f64().unwrap();
+    }
+    s.set_params_all(&p).unwrap();
+    s.set_constraints(ConstraintSet::Path, &constraints(pb, "path"))
+        .unwrap();
+    s.set_constraints(ConstraintSet::Terminal, &constraints(pb, "terminal"))
+        .unwrap();
+    s.cold_start();
+    s
+}
+
+/// Converges, reproduces IPOPT's cost to 1e-8 relative and its trajectory to 1e-6.
+fn reproduces_ipopt(file: &str) -> Solver {
+    let json = data_file(file);
+    let reference = &json["reference"];
+    let cost = reference["optimal_cost"].as_f64().unwrap();
+    let (u_ref, x_ref) = (
+        trajectory::<NU>(&reference["U"]),
+        trajectory::<NX>(&reference["X"]),
+    );
+    let mut last = None;
+    for hessian in [Hessian::Exact, Hessian::Auto] {
+        let mut s = solver(&json, hessian);
+        let stats = s.solve();
+        assert_eq!(
+            stats.status,
+            SqpStatus::Converged,
+            "{file}, {hessian:?}: {stats:?}"
+        );
+        let rel = (stats.cost - cost).abs() / cost;
+        assert!(
+            rel < 1e-8,
+            "{file}, {hessian:?}: cost {} vs IPOPT {cost}",
+            stats.cost
+        );
+        let (du, dx) = (max_diff(s.controls(), &u_ref), max_diff(s.states(), &x_ref));
+        assert!(
+            du < 1e-6 && dx < 1e-6,
+            "{file}, {hessian:?}: du {du:e}, dx {dx:e}"
+        );
+        last = Some(s);
+    }
+    last.unwrap()
+}
+
+#[test]
+fn the_docking_manoeuvre_reproduces_ipopt_with_its_rows_held() {
+    let s = reproduces_ipopt("surface_vessel_docking.json");
+    let n = s.horizon();
+    // The rows IPOPT found active are active here: the input combinations, the speed limit and
+    // the terminal pose (equalities) all hold forces.
+    let m = s.constraint_multipliers();
+    let force = |k: usize, i: usize| m[k][i].lam_ub - m[k][i].lam_lb;
+    for (i, name) in ["surge_sway_thrust", "surge_yaw_mix", "surge_speed"]
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(s.constraint_name(ConstraintSet::Path, i), Some(*name));
+        assert!(
+            (0..n).any(|k| force(k, i).abs() > 1e-3),
+            "{name} never active"
+        );
+    }
+    let xn = s.states()[n];
+    assert!((xn[0] - 0.5).abs() < 1e-9 && (xn[1] - 0.2).abs() < 1e-9 && xn[3].abs() < 1e-9);
+    assert!(s.states().iter().all(|x| x[3] <= 0.12 + 1e-9));
+    assert_eq!(s.stats().soft_violation, None);
+}
+
+#[test]
+fn an_unreachable_pose_is_infeasible_hard_and_ipopts_penalised_solution_soft() {
+    let s = reproduces_ipopt("surface_vessel_unreachable_pose.json");
+    let json = data_file("surface_vessel_unreachable_pose.json");
+    let reference = &json["reference"];
+    assert_eq!(reference["hard_status"], "Infeasible_Problem_Detected");
+    let n = s.horizon();
+    // The slacks are the violations, and the worst is reported by name and stage.
+    let mut worst = (String::new(), 0.0_f64);
+    for sl in reference["slacks"].as_array().unwrap() {
+        let v = sl["value"].as_f64().unwrap();
+        if v > worst.1 {
+            worst = (sl["name"].as_str().unwrap().to_string(), v);
+        }
+    }
+    let report = s.stats().soft_violation.expect("a soft row is violated");
+    assert_eq!(report.set, ConstraintSet::Terminal);
+    assert_eq!(report.stage, n);
+    assert_eq!(
+        s.constraint_name(ConstraintSet::Terminal, report.index),
+        Some(worst.0.as_str())
+    );
+    assert!(
+        (report.amount - worst.1).abs() < 1e-6,
+        "{report:?} vs {worst:?}"
+    );
+
+    // Hard, the QP at the first iterate already has no feasible point: it says so.
+    let mut hard = solver(&json, Hessian::Auto);
+    for i in 0..6 {
+        hard.set_constraint_softness(ConstraintSet::Terminal, None, i, None, None)
+            .unwrap();
+    }
+    let stats = hard.solve();
+    assert_eq!(
+        stats.status,
+        SqpStatus::QpFailure(QpStatus::PrimalInfeasible),
+        "{stats:?}"
+    );
+}
+
+#[test]
+fn constraint_setters_reject_bad_input_and_change_nothing() {
+    let json = data_file("surface_vessel_docking.json");
+    let mut s = solver(&json, Hessian::Auto);
+    let n = s.horizon();
+    let before = |s: &Solver| {
+        (0..=n)
+            .flat_map(|k| {
+                (0..3).filter_map(move |i| {
+                    let set = if k == n {
+                        ConstraintSet::Terminal
+                    } else {
+                        ConstraintSet::Path
+                    };
+                    s.ocp().constraint(set, i, k).copied()
+                })
+            })
+            .collect::<Vec<_>>()
+    };
+    let start = before(&s);
+    let path = ConstraintSet::Path;
+    let cases: Vec<(&str, Result<(), SqpError>)> = vec![
+        (
+            "lb > ub",
+            s.set_constraint_bounds(path, Some(3), 0, 1.0, 0.0),
+        ),
+        (
+            "NaN bound",
+            s.set_constraint_bounds(path, None, 1, f64::NAN, 0.0),
+        ),
+        (
+            "unknown row",
+            s.set_constraint_bounds(path, None, 7, 0.0, 1.0),
+        ),
+        (
+            "stage N in the path set",
+            s.set_constraint_bounds(path, Some(n), 0, 0.0, 1.0),
+        ),
+        (
+            "negative penalty",
+            s.set_constraint_softness(path, None, 0, Some(SlackPenalty::new(-1.0, 0.0)), None),
+        ),
+        (
+            "input coefficients at the terminal stage",
+            s.set_constraints(
+                ConstraintSet::Terminal,
+                &[LinearConstraint::new(
+                    "bad",
+                    QpRow::new(SVector::zeros(), SVector::repeat(1.0), 0.0, 1.0),
+                )],
+            ),
+        ),
+        (
+            "a name twice",
+            s.set_constraints(
+                path,
+                &[
+                    LinearConstraint::new(
+                        "a",
+                        QpRow::new(SVector::zeros(), SVector::repeat(1.0), 0.0, 1.0),
+                    ),
+                    LinearConstraint::new(
+                        "a",
+                        QpRow::new(SVector::zeros(), SVector::repeat(1.0), 0.0, 1.0),
+                    ),
+                ],
+            ),
+        ),
+    ];
+    for (what, r) in cases {
+        assert!(r.is_err(), "{what} accepted");
+    }
+    assert_eq!(before(&s), start, "a rejected call changed the constraints");
+    // Accepted: a bound at one stage only, 1e20 as no bound.
+    s.set_constraint_bounds(path, Some(4), 2, -1e20, 0.1)
+        .unwrap();
+    let row = s.ocp().constraint(path, 2, 4).unwrap();
+    assert_eq!((row.lb, row.ub), (f64::NEG_INFINITY, 0.1));
+    assert_eq!(s.ocp().constraint(path, 2, 5).unwrap().ub, 0.12);
+}
