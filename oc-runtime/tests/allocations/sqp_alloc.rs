@@ -64,3 +64,69 @@ fn hot_path(hessian: Hessian) {
         "allocations in the solver's hot path ({hessian})"
     );
 }
+
+/// With general constraints (hard input rows, soft depth rows, a terminal row): after one pass
+/// of the loop has shaped the memory, neither the loop nor the constraint setters allocate.
+#[test]
+fn the_hot_path_does_not_allocate_with_constraints() {
+    use generated::bluerov2::{Solver, NU, NX, NY};
+    use oc_runtime::qp::{QpRow, SlackPenalty};
+    use oc_runtime::sqp::{ConstraintSet, LinearConstraint};
+    let mut s = Solver::new(SolverConfig::new(20, 0.05)).unwrap();
+    let unit_u = |i: usize| SVector::<f64, NU>::from_fn(|j, _| f64::from(u8::from(i == j)));
+    let unit_x = |i: usize| SVector::<f64, NX>::from_fn(|j, _| f64::from(u8::from(i == j)));
+    let soft = SlackPenalty::new(100.0, 1000.0);
+    let path = [
+        LinearConstraint::new(
+            "surge_sway",
+            QpRow::new(SVector::zeros(), unit_u(0) + unit_u(1), -50.0, 50.0),
+        ),
+        LinearConstraint::new(
+            "depth",
+            QpRow::new(unit_x(2), SVector::zeros(), -0.5, 0.5).soft(soft),
+        ),
+    ];
+    let terminal = [LinearConstraint::new(
+        "final_depth",
+        QpRow::new(unit_x(2), SVector::zeros(), -0.2, 0.2).soft(soft),
+    )];
+    s.set_constraints(ConstraintSet::Path, &path).unwrap();
+    s.set_constraints(ConstraintSet::Terminal, &terminal)
+        .unwrap();
+    let w = SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_element(10.0));
+    s.set_weight_all(&w).unwrap();
+    let mut y = SVector::<f64, NY>::zeros();
+    let mut x = SVector::<f64, NX>::zeros();
+    let mut step = |s: &mut Solver, i: usize, x: &mut SVector<f64, NX>| {
+        y[0] = 3.0 + 0.1 * i as f64;
+        y[2] = if i % 2 == 0 { 1.0 } else { -1.0 };
+        s.set_reference_all(&y).unwrap();
+        s.set_constraint_bounds(ConstraintSet::Path, None, 1, -0.5 - 0.01 * i as f64, 0.5)
+            .unwrap();
+        s.set_constraint_softness(ConstraintSet::Path, Some(3), 1, Some(soft), None)
+            .unwrap();
+        let _ = s.set_constraint_bounds(ConstraintSet::Path, None, 9, 0.0, 1.0); // rejected
+        s.set_x0(x).unwrap();
+        s.solve();
+        s.shift();
+        s.prepare();
+        s.feedback(x).unwrap();
+        *x = s.states()[1];
+        assert!(s.first_control().iter().all(|v| v.is_finite()));
+        assert!(s
+            .stats()
+            .soft_violation
+            .is_none_or(|v| v.amount.is_finite()));
+    };
+    step(&mut s, 0, &mut x); // shapes the memory, outside the count
+    let before = allocations();
+    for i in 1..15 {
+        step(&mut s, i, &mut x);
+    }
+    let after = allocations();
+    assert_eq!(
+        after - before,
+        0,
+        "allocations in the hot path with constraints"
+    );
+}

@@ -267,3 +267,33 @@ fn constraint_setters_reject_bad_input_and_change_nothing() {
     assert_eq!((row.lb, row.ub), (f64::NEG_INFINITY, 0.1));
     assert_eq!(s.ocp().constraint(path, 2, 5).unwrap().ub, 0.12);
 }
+
+#[test]
+fn rti_iterations_at_a_fixed_state_reach_the_constrained_sqp_solution() {
+    // Preparation and feedback with the rows (the constraints' shift goes into the
+    // preparation), repeated at the same x̂_0: the RTI is then an SQP with full steps. The
+    // docking problem is ill-conditioned (inputs saturated on the way to a pinned terminal
+    // state): a QP tolerance of 1e-8 leaves the controls 1e-4 from the optimum, so the RTI's QPs
+    // get the tolerance the full SQP tightens its own to.
+    let json = data_file("surface_vessel_docking.json");
+    let mut sqp = solver(&json, Hessian::Auto);
+    assert_eq!(sqp.solve().status, SqpStatus::Converged);
+    let mut rti = solver_with(&json, |c| {
+        *c = c.with_qp_tol(oc_runtime::qp::KktTolerances::uniform(1e-12));
+    });
+    let mut r = *rti.rti_settings();
+    r.hessian = Hessian::Exact;
+    rti.set_rti_settings(r).unwrap();
+    let x0 = *rti.x0();
+    for _ in 0..20 {
+        rti.prepare();
+        let stats = rti.feedback(&x0).unwrap();
+        assert!(stats.status.is_usable(), "{stats:?}");
+    }
+    let (du, dx) = (
+        max_diff(rti.controls(), sqp.controls()),
+        max_diff(rti.states(), sqp.states()),
+    );
+    assert!(du < 1e-6 && dx < 1e-7, "du {du:e}, dx {dx:e}");
+    assert!((rti.cost() - sqp.cost()).abs() < 1e-10 * sqp.cost());
+}
