@@ -99,7 +99,7 @@ fn the_hot_path_does_not_allocate_with_constraints() {
     let mut x = SVector::<f64, NX>::zeros();
     let mut step = |s: &mut Solver, i: usize, x: &mut SVector<f64, NX>| {
         y[0] = 3.0 + 0.1 * i as f64;
-        y[2] = if i % 2 == 0 { 1.0 } else { -1.0 };
+        y[2] = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
         s.set_reference_all(&y).unwrap();
         s.set_constraint_bounds(ConstraintSet::Path, None, 1, -0.5 - 0.01 * i as f64, 0.5)
             .unwrap();
