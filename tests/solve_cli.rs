@@ -472,7 +472,8 @@ fn constraints_are_read_reported_and_checked() {
         )
     );
 
-    let cases: [(&str, &dyn Fn(&mut Value), &str); 3] = [
+    type Edit<'a> = &'a dyn Fn(&mut Value);
+    let cases: [(&str, Edit, &str); 3] = [
         (
             "terminal-input",
             &|p| p["constraints"]["terminal"][0]["u"] = serde_json::json!([1.0, 0.0, 0.0]),

@@ -37,6 +37,7 @@ pub use generated::bluerov2;
 pub use generated::bluerov2_plant;
 
 pub mod closed_loop;
+pub mod constraints;
 pub mod controller;
 pub mod disturbance;
 pub mod fallback;

@@ -349,6 +349,13 @@ impl Allocator {
         })
     }
 
+    /// The linear map from the four-DOF wrench `[X, Y, Z, N]` to the minimum-norm thrusts
+    /// `t* = B_c⁺ τ_c` of step 1 (roll and pitch moments zero where commanded): the thrusts the
+    /// allocator gives whenever they are within the limits.
+    pub fn thrust_map4(&self) -> SMatrix<f64, N_THRUSTERS, 4> {
+        SMatrix::from_fn(|i, j| self.pinv[(i, [0, 1, 2, 5][j])])
+    }
+
     /// Thrusts for the four-DOF wrench `[X, Y, Z, N]` (roll moment zero in `Dof5` and `Dof6`,
     /// pitch moment zero in `Dof6`).
     pub fn allocate4(&self, tau: &[f64; 4]) -> Result<Allocation, SimError> {

@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""Writes the independent reference solutions of the constrained surface-vessel problems.
+"""Writes the independent reference solutions of the constrained example problems.
 
-``surface_vessel_docking.json`` and ``surface_vessel_unreachable_pose.json`` are ``oc solve``
-problems with general linear constraints (docs/problem-format.md, ``constraints``). This script
-transcribes them as ``surface_vessel_reference.py`` does the unconstrained one (the vessel
-re-implemented in CasADi from its equations; one RK4 step per interval, multiple shooting, the
-cost ``sum dt/2 |y - y_ref|_W^2 + 1/2 |x_N - x_ref|_{W_N}^2``), adds the constraints as
-docs/constraints.md defines them, and solves by IPOPT (exact Hessian, ``tol`` 1e-12,
-``bound_relax_factor`` 0):
+``surface_vessel_docking.json``, ``surface_vessel_unreachable_pose.json`` and
+``bluerov2_thruster_limits.json`` are ``oc solve`` problems with general linear constraints
+(docs/problem-format.md, ``constraints``). This script transcribes them as
+``surface_vessel_reference.py`` and ``benches/robustness_casadi.py`` do the unconstrained ones
+(each model re-implemented in CasADi from its equations; one RK4 step per interval, multiple
+shooting, the cost ``sum dt/2 |y - y_ref|_W^2 + 1/2 |x_N - x_ref|_{W_N}^2``), adds the
+constraints as docs/constraints.md defines them, and solves by IPOPT (exact Hessian, ``tol``
+1e-12, ``bound_relax_factor`` 0):
 
 - a path row ``lower <= c'x_k + d'u_k <= upper`` at stages 0..N-1, except a row without input
   coefficients at stage 0 (``x_0`` is fixed); a terminal row on ``x_N``;
@@ -22,13 +23,35 @@ for the unreachable pose, IPOPT's verdict on the hard version too. Not run by th
 
 import json
 import pathlib
+import sys
 
 import casadi as ca
 
-from surface_vessel_reference import DEFAULTS, LOWER, SLOTS, UPPER, rk4
+import surface_vessel_reference as vessel
 
 HERE = pathlib.Path(__file__).parent
-FILES = ["surface_vessel_docking.json", "surface_vessel_unreachable_pose.json"]
+sys.path.insert(0, str(HERE.parent.parent / "benches"))
+import robustness_casadi as rov  # noqa: E402  (the BlueROV2 of the robustness benchmark)
+
+FILES = ["surface_vessel_docking.json", "surface_vessel_unreachable_pose.json",
+         "bluerov2_thruster_limits.json"]
+
+
+def rov_rk4(x, u, p, dt):
+    k1 = rov.dynamics(x, u, p)
+    k2 = rov.dynamics(x + dt / 2 * k1, u, p)
+    k3 = rov.dynamics(x + dt / 2 * k2, u, p)
+    k4 = rov.dynamics(x + dt * k3, u, p)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+# Per model: sizes, slot names and defaults, control box, one RK4 step.
+MODELS = {
+    "surface_vessel": (6, 3, vessel.SLOTS, vessel.DEFAULTS, vessel.LOWER, vessel.UPPER,
+                       vessel.rk4),
+    "bluerov2": (rov.NX, rov.NU, rov.PARAM_NAMES, [d for _, d in rov.PARAM_DEFAULTS],
+                 rov.U_LOWER, rov.U_UPPER, rov_rk4),
+}
 OPTIONS = {"ipopt.tol": 1e-12, "ipopt.bound_relax_factor": 0.0, "ipopt.print_level": 0,
            "ipopt.max_iter": 3000, "print_time": False}
 
@@ -40,18 +63,22 @@ def bound(v):
 def solve(pb, hard=False):
     """IPOPT on the problem; with ``hard`` every soft row made hard."""
     n, dt = pb["N"], pb["dt_s"]
-    params = [pb.get("params", {}).get(s, d) for s, d in zip(SLOTS, DEFAULTS)]
+    nx, nu, slots, defaults, lower, upper, rk4 = MODELS[pb["model"]]
+    if "control_bounds" in pb:
+        lower = [-ca.inf if b is None else b for b in pb["control_bounds"]["lower"]]
+        upper = [ca.inf if b is None else b for b in pb["control_bounds"]["upper"]]
+    params = [pb.get("params", {}).get(s, d) for s, d in zip(slots, defaults)]
     w, wn = ca.diag(pb["W_diag"]), ca.diag(pb["W_N_diag"])
     y_ref, x_ref = ca.DM(pb["y_ref"]), ca.DM(pb["x_ref_terminal"])
-    xs = [ca.SX.sym(f"x{k}", 6) for k in range(n + 1)]
-    us = [ca.SX.sym(f"u{k}", 3) for k in range(n)]
-    cost, g, lbg, ubg = 0, [xs[0] - ca.DM(pb["x0"])], [0.0] * 6, [0.0] * 6
+    xs = [ca.SX.sym(f"x{k}", nx) for k in range(n + 1)]
+    us = [ca.SX.sym(f"u{k}", nu) for k in range(n)]
+    cost, g, lbg, ubg = 0, [xs[0] - ca.DM(pb["x0"])], [0.0] * nx, [0.0] * nx
     for k in range(n):
         e = ca.vertcat(xs[k], us[k]) - y_ref
         cost += dt * 0.5 * e.T @ w @ e
         g.append(xs[k + 1] - rk4(xs[k], us[k], params, dt))
-        lbg += [0.0] * 6
-        ubg += [0.0] * 6
+        lbg += [0.0] * nx
+        ubg += [0.0] * nx
     e = xs[n] - x_ref
     cost += 0.5 * e.T @ wn @ e
     slacks, slack_of = [], []
@@ -59,18 +86,18 @@ def solve(pb, hard=False):
     imposed = []
     for k in range(n):
         for r in rows.get("path", []):
-            if k == 0 and not any(r.get("u", [0.0] * 3)):
+            if k == 0 and not any(r.get("u", [0.0] * nu)):
                 continue
             imposed.append((k, r, xs[k], us[k]))
     for r in rows.get("terminal", []):
         imposed.append((n, r, xs[n], None))
     for k, r, x, u in imposed:
-        val = ca.dot(ca.DM(r.get("x", [0.0] * 6)), x)
+        val = ca.dot(ca.DM(r.get("x", [0.0] * nx)), x)
         if u is not None:
-            val += ca.dot(ca.DM(r.get("u", [0.0] * 3)), u)
+            val += ca.dot(ca.DM(r.get("u", [0.0] * nu)), u)
         lo, up = r.get("lower"), r.get("upper")
-        soft = None if hard else r.get("soft")
         for side, b in (("lower", lo), ("upper", up)):
+            soft = None if hard else r.get(f"soft_{side}", r.get("soft"))
             if b is None:
                 continue
             if soft is None:
@@ -86,16 +113,18 @@ def solve(pb, hard=False):
             lbg.append(b if side == "lower" else -ca.inf)
             ubg.append(b if side == "upper" else ca.inf)
     z = ca.vertcat(*[v for k in range(n) for v in (xs[k], us[k])], xs[n], *slacks)
-    lbz = ([-ca.inf] * 6 + LOWER) * n + [-ca.inf] * 6 + [0.0] * len(slacks)
-    ubz = ([ca.inf] * 6 + UPPER) * n + [ca.inf] * 6 + [ca.inf] * len(slacks)
-    z0 = (pb["x0"] + [0.0] * 3) * n + pb["x0"] + [0.0] * len(slacks)
+    lbz = ([-ca.inf] * nx + lower) * n + [-ca.inf] * nx + [0.0] * len(slacks)
+    ubz = ([ca.inf] * nx + upper) * n + [ca.inf] * nx + [ca.inf] * len(slacks)
+    u0 = [min(max(0.0, lo), up) for lo, up in zip(lower, upper)]
+    z0 = (pb["x0"] + u0) * n + pb["x0"] + [0.0] * len(slacks)
     solver = ca.nlpsol("ipopt", "ipopt", {"x": z, "f": cost, "g": ca.vertcat(*g)}, OPTIONS)
     sol = solver(x0=z0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
     stats = solver.stats()
     zs = sol["x"].full().ravel().tolist()
-    X = [zs[9 * k:9 * k + 6] for k in range(n)] + [zs[9 * n:9 * n + 6]]
-    U = [zs[9 * k + 6:9 * k + 9] for k in range(n)]
-    s = zs[9 * n + 6:]
+    w = nx + nu
+    X = [zs[w * k:w * k + nx] for k in range(n)] + [zs[w * n:w * n + nx]]
+    U = [zs[w * k + nx:w * (k + 1)] for k in range(n)]
+    s = zs[w * n + nx:]
     return stats["return_status"], stats["iter_count"], float(sol["f"]), U, X, list(zip(slack_of, s))
 
 

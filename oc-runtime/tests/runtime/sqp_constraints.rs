@@ -1,13 +1,13 @@
-//! The full SQP with general linear constraints, on the surface vessel against IPOPT
-//! (`tests/data/surface_vessel_docking.json`, `surface_vessel_unreachable_pose.json`, written by
-//! `tests/data/constrained_reference.py`): a docking manoeuvre with thruster-like input rows, a
-//! speed limit and a terminal pose as equalities; an unreachable pose whose hard version is
-//! infeasible and whose soft version reproduces IPOPT's penalised solution; and the setters'
-//! validation.
+//! The full SQP with general linear constraints against IPOPT (`tests/data/*.json` with
+//! `constraints`, written by `tests/data/constrained_reference.py`): on the surface vessel a
+//! docking manoeuvre with input rows, a speed limit and a terminal pose as equalities, and an
+//! unreachable pose whose hard version is infeasible and whose soft version reproduces IPOPT's
+//! penalised solution; on the BlueROV2 the per-thruster limits and a soft depth band; the RTI
+//! with rows; and the setters' validation.
 
-use generated::surface_vessel::{Model, Solver, NP, NU, NX};
+use generated::surface_vessel::{Model, Solver, NP, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
-use oc_runtime::model::Dynamics;
+use oc_runtime::model::LeastSquares;
 use oc_runtime::qp::{QpRow, QpStatus, SlackPenalty};
 use oc_runtime::sqp::{
     ConstraintSet, Hessian, LinearConstraint, SolverConfig, SqpError, SqpStatus,
@@ -21,7 +21,10 @@ fn number(v: &serde_json::Value) -> f64 {
 }
 
 /// The constraints of a problem file's set `key` (`"path"` or `"terminal"`).
-fn constraints(pb: &serde_json::Value, key: &str) -> Vec<LinearConstraint<NX, NU>> {
+fn constraints<const NX: usize, const NU: usize>(
+    pb: &serde_json::Value,
+    key: &str,
+) -> Vec<LinearConstraint<NX, NU>> {
     let Some(rows) = pb["constraints"][key].as_array() else {
         return Vec::new();
     };
@@ -46,22 +49,39 @@ fn constraints(pb: &serde_json::Value, key: &str) -> Vec<LinearConstraint<NX, NU
         .collect()
 }
 
-/// The solver of a problem file, KKT tolerance 1e-10, cold.
-fn solver(json: &serde_json::Value, hessian: Hessian) -> Solver {
-    solver_with(json, |c| c.sqp.hessian = hessian)
-}
-
-/// [`solver`] with the configuration edited by `edit`.
-fn solver_with(json: &serde_json::Value, edit: impl FnOnce(&mut SolverConfig)) -> Solver {
+/// The solver of model `M` for a problem file, KKT tolerance 1e-10, cold, with the
+/// configuration edited by `edit`.
+fn solver_of<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    json: &serde_json::Value,
+    edit: impl FnOnce(&mut SolverConfig),
+) -> oc_runtime::sqp::Solver<M, NX, NU, NP, NY, NYN>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let pb = &json["problem"];
     let n = pb["N"].as_u64().unwrap() as usize;
     let mut config = SolverConfig::new(n, pb["dt_s"].as_f64().unwrap());
     config.sqp = config.sqp.with_tol(1e-10);
     config.sqp.max_iter = 200;
     edit(&mut config);
-    let mut s = Solver::new(config).unwrap();
+    let mut s = oc_runtime::sqp::Solver::<M, NX, NU, NP, NY, NYN>::new(config).unwrap();
     let vec = |key: &str| floats(&pb[key]);
     s.set_x0(&SVector::from_column_slice(&vec("x0"))).unwrap();
+    if let Some(b) = pb.get("control_bounds") {
+        let (lb, ub) = (floats(&b["lower"]), floats(&b["upper"]));
+        s.set_control_bounds_all(
+            &SVector::from_column_slice(&lb),
+            &SVector::from_column_slice(&ub),
+        )
+        .unwrap();
+    }
     s.set_weight_all(&SMatrix::from_diagonal(&SVector::from_column_slice(&vec(
         "W_diag",
     ))))
@@ -74,9 +94,9 @@ fn solver_with(json: &serde_json::Value, edit: impl FnOnce(&mut SolverConfig)) -
         .unwrap();
     s.set_terminal_reference(&SVector::from_column_slice(&vec("x_ref_terminal")))
         .unwrap();
-    let mut p = SVector::<f64, NP>::from_column_slice(&Model::PARAM_DEFAULTS);
+    let mut p = SVector::<f64, NP>::from_column_slice(&M::PARAM_DEFAULTS);
     for (name, v) in pb["params"].as_object().unwrap() {
-        let i = Model::PARAM_NAMES.iter().position(|n| n == name).unwrap();
+        let i = M::PARAM_NAMES.iter().position(|n| n == name).unwrap();
         p[i] = v.as_f64().unwrap();
     }
     s.set_params_all(&p).unwrap();
@@ -88,8 +108,31 @@ fn solver_with(json: &serde_json::Value, edit: impl FnOnce(&mut SolverConfig)) -
     s
 }
 
-/// Converges, reproduces IPOPT's cost to 1e-8 relative and its trajectory to 1e-6.
-fn reproduces_ipopt(file: &str) -> Solver {
+/// The surface vessel's solver of a problem file with `hessian`.
+fn solver(json: &serde_json::Value, hessian: Hessian) -> Solver {
+    solver_with(json, |c| c.sqp.hessian = hessian)
+}
+
+/// The surface vessel's solver of a problem file with the configuration edited by `edit`.
+fn solver_with(json: &serde_json::Value, edit: impl FnOnce(&mut SolverConfig)) -> Solver {
+    solver_of::<Model, NX, NU, NP, NY, NYN>(json, edit)
+}
+
+/// Converges with the exact and the automatic Hessian, reproduces IPOPT's cost to 1e-8
+/// relative and its trajectory to 1e-6; returns the last solver.
+fn reproduces_ipopt_with<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    file: &str,
+) -> oc_runtime::sqp::Solver<M, NX, NU, NP, NY, NYN>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let json = data_file(file);
     let reference = &json["reference"];
     let cost = reference["optimal_cost"].as_f64().unwrap();
@@ -99,7 +142,7 @@ fn reproduces_ipopt(file: &str) -> Solver {
     );
     let mut last = None;
     for hessian in [Hessian::Exact, Hessian::Auto] {
-        let mut s = solver(&json, hessian);
+        let mut s = solver_of::<M, NX, NU, NP, NY, NYN>(&json, |c| c.sqp.hessian = hessian);
         let stats = s.solve();
         assert_eq!(
             stats.status,
@@ -120,6 +163,55 @@ fn reproduces_ipopt(file: &str) -> Solver {
         last = Some(s);
     }
     last.unwrap()
+}
+
+fn reproduces_ipopt(file: &str) -> Solver {
+    reproduces_ipopt_with::<Model, NX, NU, NP, NY, NYN>(file)
+}
+
+#[test]
+fn the_bluerov2_with_per_thruster_limits_and_a_soft_depth_band_reproduces_ipopt() {
+    use generated::bluerov2 as rov;
+    let file = "bluerov2_thruster_limits.json";
+    let s = reproduces_ipopt_with::<
+        rov::Model,
+        { rov::NX },
+        { rov::NU },
+        { rov::NP },
+        { rov::NY },
+        { rov::NYN },
+    >(file);
+    let json = data_file(file);
+    // Both thrust limits bind somewhere, and the depth band's violation is IPOPT's slack.
+    let rows = constraints::<{ rov::NX }, { rov::NU }>(&json["problem"], "path");
+    let (mut hi, mut lo) = (false, false);
+    for u in s.controls() {
+        for r in &rows[..6] {
+            let t = r.row.value(&SVector::zeros(), u);
+            hi |= (t - r.row.ub).abs() < 1e-6;
+            lo |= (t - r.row.lb).abs() < 1e-6;
+            assert!(t <= r.row.ub + 1e-9 && t >= r.row.lb - 1e-9);
+        }
+    }
+    assert!(hi && lo, "the thrust limits never bind");
+    let worst = json["reference"]["slacks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s["stage"].as_u64().unwrap() as usize,
+                s["value"].as_f64().unwrap(),
+            )
+        })
+        .fold((0, 0.0), |m, s| if s.1 > m.1 { s } else { m });
+    let v = s
+        .stats()
+        .soft_violation
+        .expect("the depth band is violated");
+    assert_eq!(s.constraint_name(v.set, v.index), Some("depth"));
+    assert_eq!(v.stage, worst.0);
+    assert!((v.amount - worst.1).abs() < 1e-6, "{v:?} vs {worst:?}");
 }
 
 #[test]
