@@ -433,8 +433,8 @@ fn an_unwritable_json_path_fails_before_the_campaign() {
 }
 
 /// The constraints of the problem format reach the solver: the unreachable soft pose is solved
-/// to IPOPT's cost with its worst violation named; its hard version is a `qp_failure` that says
-/// `primal_infeasible`; a terminal row with input coefficients, a misspelt member of a row and
+/// to IPOPT's cost with its worst violation named; its hard version is `infeasible` and names a
+/// pose row; a terminal row with input coefficients, a misspelt member of a row and
 /// a row of the wrong length are bad input.
 #[test]
 fn constraints_are_read_reported_and_checked() {
@@ -464,12 +464,14 @@ fn constraints_are_read_reported_and_checked() {
     let out = solve(&[hard.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(
-        (&v["status"], &v["qp_status"]),
-        (
-            &Value::from("qp_failure"),
-            &Value::from("primal_infeasible")
-        )
+    assert_eq!(v["status"], "infeasible", "{v}");
+    assert_eq!(v["infeasible"]["stage"], 60, "{v}");
+    assert!(
+        v["infeasible"]["constraint"]
+            .as_str()
+            .unwrap()
+            .starts_with("dock_"),
+        "{v}"
     );
 
     type Edit<'a> = &'a dyn Fn(&mut Value);
@@ -496,4 +498,26 @@ fn constraints_are_read_reported_and_checked() {
         assert_eq!(out.status.code(), Some(2), "{name}: {err}");
         assert!(err.contains(expected), "{name}: {err}");
     }
+}
+
+/// `--verbose` prints one line per iterate to standard error, and the JSON on standard output
+/// is the one without it.
+#[test]
+fn verbose_prints_the_iterations_to_standard_error() {
+    let quiet = converged(&solve(&[reference().to_str().unwrap()]));
+    let out = solve(&[reference().to_str().unwrap(), "--verbose"]);
+    let loud = converged(&out);
+    assert_eq!(
+        (&quiet["cost"], &quiet["iterations"], &quiet["U"]),
+        (&loud["cost"], &loud["iterations"], &loud["U"])
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = err.lines().collect();
+    assert!(
+        lines[0].starts_with("iter") && lines[0].ends_with("policy"),
+        "{err}"
+    );
+    let iterations = loud["iterations"].as_u64().unwrap() as usize;
+    assert_eq!(lines.len(), iterations + 2, "{err}");
+    assert!(lines.last().unwrap().ends_with("stop"), "{err}");
 }

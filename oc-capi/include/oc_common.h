@@ -55,6 +55,9 @@ extern "C" {
 #define OC_STATUS_HESSIAN_NOT_CONVEX 10
 /** A status of a newer solver that this header does not name. */
 #define OC_STATUS_OTHER 11
+/** The linearised constraints have no feasible point (a QP failure whose cause is known: the
+ *  constraint missed most is in the solver's report). */
+#define OC_STATUS_INFEASIBLE 12
 
 /** Whether a status code means the solution can be used (converged, acceptable, RTI step). */
 static inline int oc_status_is_usable(int32_t status) {
@@ -139,7 +142,25 @@ typedef struct oc_stats {
     double time_linearise;       /**< time linearising and building QPs (s) */
     double time_qp;              /**< time in the QP back end (s) */
     double time_total;           /**< total time of the call (s) */
+    int32_t soft_set;            /**< the soft constraint violated most: OC_CONSTRAINTS_*, -1 none */
+    uint32_t soft_index;         /**< its index in the set */
+    uint32_t soft_stage;         /**< its stage */
+    double soft_amount;          /**< its violation */
+    int32_t infeasible_kind;     /**< with OC_STATUS_INFEASIBLE: OC_INFEASIBLE_*, else -1 */
+    uint32_t infeasible_index;   /**< the constraint's index (in its set, or the state's) */
+    uint32_t infeasible_stage;   /**< its stage */
+    double infeasible_amount;    /**< its least violation */
 } oc_stats;
+
+/* ---- General constraints (docs/constraints.md) ------------------------------------------- */
+
+#define OC_CONSTRAINTS_PATH 0
+#define OC_CONSTRAINTS_TERMINAL 1
+/** What OC_STATUS_INFEASIBLE names (oc_stats.infeasible_kind). */
+#define OC_INFEASIBLE_PATH 0
+#define OC_INFEASIBLE_TERMINAL 1
+#define OC_INFEASIBLE_STATE_LOWER 2
+#define OC_INFEASIBLE_STATE_UPPER 3
 
 #ifdef __cplusplus
 }

@@ -158,6 +158,22 @@ int32_t oc_surface_vessel_set_state_bounds(oc_surface_vessel_solver *solver, siz
                            const double *upper, size_t len);
 int32_t oc_surface_vessel_set_state_bounds_all(oc_surface_vessel_solver *solver, const double *lower, const double *upper,
                                size_t len);
+/** General linear constraints (docs/constraints.md) of `set` (OC_CONSTRAINTS_PATH: stages
+ *  0..N-1, OC_CONSTRAINTS_TERMINAL: stage N): `count` rows, row i being
+ *  lower[i] <= c[i*OC_SURFACE_VESSEL_NX..]'x + d[i*OC_SURFACE_VESSEL_NU..]'u <= upper[i] (c, d row-major, NULL for zero; NULL d
+ *  for the terminal set; +-INFINITY for no bound, lower = upper for an equality), named names[i]
+ *  (NULL names: row_<i>). Hard until softened. A configuration call: it allocates. */
+int32_t oc_surface_vessel_set_constraints(oc_surface_vessel_solver *solver, int32_t set, size_t count, const double *c,
+                          const double *d, const double *lower, const double *upper,
+                          const char *const *names);
+/** The bounds of constraint `index` of `set` at `stage` (-1: every stage of the set). */
+int32_t oc_surface_vessel_set_constraint_bounds(oc_surface_vessel_solver *solver, int32_t set, int64_t stage, size_t index,
+                                double lower, double upper);
+/** Which sides of constraint `index` are soft (non-zero soft_lower / soft_upper) at `stage` (-1:
+ *  every stage), with the L1 and L2 weights of their slacks (l1 s + l2 s^2 / 2). */
+int32_t oc_surface_vessel_set_constraint_softness(oc_surface_vessel_solver *solver, int32_t set, int64_t stage, size_t index,
+                                  int32_t soft_lower, double l1_lower, double l2_lower,
+                                  int32_t soft_upper, double l1_upper, double l2_upper);
 /** Parameter slots (OC_SURFACE_VESSEL_NP values; OC_SURFACE_VESSEL_PARAM_DEFAULTS, indices OC_SURFACE_VESSEL_P_*) of stage 0..N, or all. */
 int32_t oc_surface_vessel_set_params(oc_surface_vessel_solver *solver, size_t stage, const double *p, size_t len);
 int32_t oc_surface_vessel_set_params_all(oc_surface_vessel_solver *solver, const double *p, size_t len);

@@ -80,6 +80,23 @@ fn thread_error(code: i32, args: std::fmt::Arguments<'_>) -> i32 {
 }
 
 /// The code of a solver error.
+/// `OC_CONSTRAINTS_PATH` (0) or `OC_CONSTRAINTS_TERMINAL` (1).
+fn constraint_set(set: i32) -> Option<oc_runtime::sqp::ConstraintSet> {
+    match set {
+        0 => Some(oc_runtime::sqp::ConstraintSet::Path),
+        1 => Some(oc_runtime::sqp::ConstraintSet::Terminal),
+        _ => None,
+    }
+}
+
+/// A C stage argument: −1 for every stage, else the stage.
+fn stage_of(stage: i64) -> Option<Option<usize>> {
+    match stage {
+        -1 => Some(None),
+        k => usize::try_from(k).ok().map(Some),
+    }
+}
+
 fn code_of(e: &SqpError) -> i32 {
     match e {
         SqpError::NonFinite { .. } => OC_ERROR_NON_FINITE,
@@ -190,6 +207,21 @@ where
 
     fn error(&mut self, e: &SqpError) -> i32 {
         self.fail(code_of(e), format_args!("{e}"))
+    }
+
+    /// The set and stage of a constraint setter's C arguments, or the rejection's code.
+    fn addressed(
+        &mut self,
+        set: i32,
+        stage: i64,
+    ) -> Result<(oc_runtime::sqp::ConstraintSet, Option<usize>), i32> {
+        match (constraint_set(set), stage_of(stage)) {
+            (Some(set), Some(stage)) => Ok((set, stage)),
+            _ => Err(self.fail(
+                OC_ERROR_INVALID,
+                format_args!("unknown constraint set {set} or stage {stage}"),
+            )),
+        }
     }
 
     fn result(&mut self, r: Result<(), SqpError>) -> i32 {
@@ -604,6 +636,159 @@ where
         unsafe {
             Self::set(h, "params", p, len, NP, |s, v| {
                 s.set_params_all(&SVector::from_column_slice(v))
+            })
+        }
+    }
+
+    /// `P_set_constraints`: `count` rows of `set` (`OC_CONSTRAINTS_PATH` or
+    /// `OC_CONSTRAINTS_TERMINAL`), row `i` being `lower[i] ≤ c[i·NX..]'x + d[i·NU..]'u ≤
+    /// upper[i]` (`c`, `d` row-major, null for zero; the terminal set takes no `d`), named by
+    /// `names[i]` (null for `row_<i>`). Hard; `P_set_constraint_softness` softens a row. A
+    /// configuration call: it allocates.
+    ///
+    /// # Safety
+    /// `h` as in [`Handle`]; `c` null or `count·NX` readable values, `d` null or `count·NU`,
+    /// `lower` and `upper` `count` each; `names` null or `count` pointers to NUL-terminated
+    /// strings.
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn set_constraints(
+        h: *mut Self,
+        set: i32,
+        count: usize,
+        c: *const f64,
+        d: *const f64,
+        lower: *const f64,
+        upper: *const f64,
+        names: *const *const c_char,
+    ) -> i32 {
+        // SAFETY: the caller's contract.
+        unsafe {
+            Self::with(h, |s| {
+                let Some(set) = constraint_set(set) else {
+                    return s.fail(
+                        OC_ERROR_INVALID,
+                        format_args!("unknown constraint set {set}"),
+                    );
+                };
+                let (Some(nc), Some(nd)) = (count.checked_mul(NX), count.checked_mul(NU)) else {
+                    return s.fail(
+                        OC_ERROR_INVALID,
+                        format_args!("{count} constraints: too many"),
+                    );
+                };
+                let optional = |p: *const f64, n: usize| -> Result<Option<&[f64]>, Bad> {
+                    if p.is_null() {
+                        Ok(None)
+                    } else {
+                        input(p, n, n).map(Some)
+                    }
+                };
+                let c = match optional(c, nc) {
+                    Ok(v) => v,
+                    Err(b) => return s.bad("c", b),
+                };
+                let d = match optional(d, nd) {
+                    Ok(v) => v,
+                    Err(b) => return s.bad("d", b),
+                };
+                let lb = match input(lower, count, count) {
+                    Ok(v) => v,
+                    Err(b) if count > 0 => return s.bad("lower", b),
+                    Err(_) => &[],
+                };
+                let ub = match input(upper, count, count) {
+                    Ok(v) => v,
+                    Err(b) if count > 0 => return s.bad("upper", b),
+                    Err(_) => &[],
+                };
+                let mut rows = Vec::with_capacity(count);
+                for i in 0..count {
+                    let name = if names.is_null() {
+                        format!("row_{i}")
+                    } else {
+                        let p = *names.add(i);
+                        if p.is_null() {
+                            return s.fail(OC_ERROR_NULL, format_args!("names[{i}]: null pointer"));
+                        }
+                        std::ffi::CStr::from_ptr(p).to_string_lossy().into_owned()
+                    };
+                    let cv = c.map_or(SVector::zeros(), |c| {
+                        SVector::from_column_slice(&c[i * NX..(i + 1) * NX])
+                    });
+                    let dv = d.map_or(SVector::zeros(), |d| {
+                        SVector::from_column_slice(&d[i * NU..(i + 1) * NU])
+                    });
+                    let row = oc_runtime::qp::QpRow::new(cv, dv, lb[i], ub[i]);
+                    rows.push(oc_runtime::sqp::LinearConstraint::new(name, row));
+                }
+                let r = s.solver.set_constraints(set, &rows);
+                s.result(r)
+            })
+        }
+    }
+
+    /// `P_set_constraint_bounds` (`stage` −1: every stage of the set).
+    ///
+    /// # Safety
+    /// `h` as in [`Handle`].
+    pub unsafe fn set_constraint_bounds(
+        h: *mut Self,
+        set: i32,
+        stage: i64,
+        index: usize,
+        lower: f64,
+        upper: f64,
+    ) -> i32 {
+        // SAFETY: the caller's contract.
+        unsafe {
+            Self::with(h, |s| {
+                let (set, stage) = match s.addressed(set, stage) {
+                    Ok(a) => a,
+                    Err(code) => return code,
+                };
+                let r = s
+                    .solver
+                    .set_constraint_bounds(set, stage, index, lower, upper);
+                s.result(r)
+            })
+        }
+    }
+
+    /// `P_set_constraint_softness`: which sides of a row are soft (`soft_lower`, `soft_upper`
+    /// non-zero) with their L1 and L2 slack weights (`stage` −1: every stage of the set).
+    ///
+    /// # Safety
+    /// `h` as in [`Handle`].
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn set_constraint_softness(
+        h: *mut Self,
+        set: i32,
+        stage: i64,
+        index: usize,
+        soft_lower: i32,
+        l1_lower: f64,
+        l2_lower: f64,
+        soft_upper: i32,
+        l1_upper: f64,
+        l2_upper: f64,
+    ) -> i32 {
+        // SAFETY: the caller's contract.
+        unsafe {
+            Self::with(h, |s| {
+                let (set, stage) = match s.addressed(set, stage) {
+                    Ok(a) => a,
+                    Err(code) => return code,
+                };
+                let pen =
+                    |on: i32, l1, l2| (on != 0).then(|| oc_runtime::qp::SlackPenalty::new(l1, l2));
+                let r = s.solver.set_constraint_softness(
+                    set,
+                    stage,
+                    index,
+                    pen(soft_lower, l1_lower, l2_lower),
+                    pen(soft_upper, l1_upper, l2_upper),
+                );
+                s.result(r)
             })
         }
     }

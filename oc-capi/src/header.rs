@@ -56,6 +56,9 @@ const COMMON: &str = r#"/* ---- Return codes (every function but *_free and *_ho
 #define OC_STATUS_HESSIAN_NOT_CONVEX 10
 /** A status of a newer solver that this header does not name. */
 #define OC_STATUS_OTHER 11
+/** The linearised constraints have no feasible point (a QP failure whose cause is known: the
+ *  constraint missed most is in the solver's report). */
+#define OC_STATUS_INFEASIBLE 12
 
 /** Whether a status code means the solution can be used (converged, acceptable, RTI step). */
 static inline int oc_status_is_usable(int32_t status) {
@@ -140,7 +143,25 @@ typedef struct oc_stats {
     double time_linearise;       /**< time linearising and building QPs (s) */
     double time_qp;              /**< time in the QP back end (s) */
     double time_total;           /**< total time of the call (s) */
+    int32_t soft_set;            /**< the soft constraint violated most: OC_CONSTRAINTS_*, -1 none */
+    uint32_t soft_index;         /**< its index in the set */
+    uint32_t soft_stage;         /**< its stage */
+    double soft_amount;          /**< its violation */
+    int32_t infeasible_kind;     /**< with OC_STATUS_INFEASIBLE: OC_INFEASIBLE_*, else -1 */
+    uint32_t infeasible_index;   /**< the constraint's index (in its set, or the state's) */
+    uint32_t infeasible_stage;   /**< its stage */
+    double infeasible_amount;    /**< its least violation */
 } oc_stats;
+
+/* ---- General constraints (docs/constraints.md) ------------------------------------------- */
+
+#define OC_CONSTRAINTS_PATH 0
+#define OC_CONSTRAINTS_TERMINAL 1
+/** What OC_STATUS_INFEASIBLE names (oc_stats.infeasible_kind). */
+#define OC_INFEASIBLE_PATH 0
+#define OC_INFEASIBLE_TERMINAL 1
+#define OC_INFEASIBLE_STATE_LOWER 2
+#define OC_INFEASIBLE_STATE_UPPER 3
 "#;
 
 /// `oc_common.h`: the return codes, statuses, enum codes and structs of every model's C ABI,
@@ -214,6 +235,22 @@ int32_t $P_set_state_bounds($P_solver *solver, size_t stage, const double *lower
                            const double *upper, size_t len);
 int32_t $P_set_state_bounds_all($P_solver *solver, const double *lower, const double *upper,
                                size_t len);
+/** General linear constraints (docs/constraints.md) of `set` (OC_CONSTRAINTS_PATH: stages
+ *  0..N-1, OC_CONSTRAINTS_TERMINAL: stage N): `count` rows, row i being
+ *  lower[i] <= c[i*$M_NX..]'x + d[i*$M_NU..]'u <= upper[i] (c, d row-major, NULL for zero; NULL d
+ *  for the terminal set; +-INFINITY for no bound, lower = upper for an equality), named names[i]
+ *  (NULL names: row_<i>). Hard until softened. A configuration call: it allocates. */
+int32_t $P_set_constraints($P_solver *solver, int32_t set, size_t count, const double *c,
+                          const double *d, const double *lower, const double *upper,
+                          const char *const *names);
+/** The bounds of constraint `index` of `set` at `stage` (-1: every stage of the set). */
+int32_t $P_set_constraint_bounds($P_solver *solver, int32_t set, int64_t stage, size_t index,
+                                double lower, double upper);
+/** Which sides of constraint `index` are soft (non-zero soft_lower / soft_upper) at `stage` (-1:
+ *  every stage), with the L1 and L2 weights of their slacks (l1 s + l2 s^2 / 2). */
+int32_t $P_set_constraint_softness($P_solver *solver, int32_t set, int64_t stage, size_t index,
+                                  int32_t soft_lower, double l1_lower, double l2_lower,
+                                  int32_t soft_upper, double l1_upper, double l2_upper);
 /** Parameter slots ($M_NP values; $M_PARAM_DEFAULTS, indices $M_P_*) of stage 0..N, or all. */
 int32_t $P_set_params($P_solver *solver, size_t stage, const double *p, size_t len);
 int32_t $P_set_params_all($P_solver *solver, const double *p, size_t len);

@@ -196,6 +196,52 @@ macro_rules! c_api {
             ) -> i32 {
                 unsafe { Solver::set_control_bounds_all(h, lower, upper, len) }
             }
+            #[export_name = concat!("oc_", stringify!($name), "_set_constraints")]
+            #[allow(clippy::too_many_arguments)]
+            pub unsafe extern "C" fn set_constraints(
+                h: *mut Solver,
+                set: i32,
+                count: usize,
+                c: *const f64,
+                d: *const f64,
+                lower: *const f64,
+                upper: *const f64,
+                names: *const *const c_char,
+            ) -> i32 {
+                unsafe { Solver::set_constraints(h, set, count, c, d, lower, upper, names) }
+            }
+            #[export_name = concat!("oc_", stringify!($name), "_set_constraint_bounds")]
+            pub unsafe extern "C" fn set_constraint_bounds(
+                h: *mut Solver,
+                set: i32,
+                stage: i64,
+                index: usize,
+                lower: f64,
+                upper: f64,
+            ) -> i32 {
+                unsafe { Solver::set_constraint_bounds(h, set, stage, index, lower, upper) }
+            }
+            #[export_name = concat!("oc_", stringify!($name), "_set_constraint_softness")]
+            #[allow(clippy::too_many_arguments)]
+            pub unsafe extern "C" fn set_constraint_softness(
+                h: *mut Solver,
+                set: i32,
+                stage: i64,
+                index: usize,
+                soft_lower: i32,
+                l1_lower: f64,
+                l2_lower: f64,
+                soft_upper: i32,
+                l1_upper: f64,
+                l2_upper: f64,
+            ) -> i32 {
+                unsafe {
+                    Solver::set_constraint_softness(
+                        h, set, stage, index, soft_lower, l1_lower, l2_lower, soft_upper, l1_upper,
+                        l2_upper,
+                    )
+                }
+            }
             #[export_name = concat!("oc_", stringify!($name), "_set_state_bounds")]
             pub unsafe extern "C" fn set_state_bounds(
                 h: *mut Solver,

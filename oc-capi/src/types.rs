@@ -35,6 +35,7 @@ pub fn status_code(s: SqpStatus) -> i32 {
         SqpStatus::Unsolved => 8,
         SqpStatus::QpRejected(_) => 9,
         SqpStatus::HessianNotConvex => 10,
+        SqpStatus::Infeasible => 12,
         // `OC_STATUS_OTHER`: a status of a newer runtime that this crate does not name yet.
         _ => 11,
     }
@@ -315,6 +316,22 @@ pub struct OcStats {
     pub time_qp: f64,
     /// Total time of the call (s).
     pub time_total: f64,
+    /// The soft constraint violated most: `OC_CONSTRAINTS_*`, −1 for none.
+    pub soft_set: i32,
+    /// Its index in the set.
+    pub soft_index: u32,
+    /// Its stage.
+    pub soft_stage: u32,
+    /// Its violation.
+    pub soft_amount: f64,
+    /// With `OC_STATUS_INFEASIBLE`: `OC_INFEASIBLE_*`, else −1.
+    pub infeasible_kind: i32,
+    /// The constraint's index (in its set, or the state component).
+    pub infeasible_index: u32,
+    /// Its stage.
+    pub infeasible_stage: u32,
+    /// Its least violation.
+    pub infeasible_amount: f64,
 }
 
 impl From<&SolveStats> for OcStats {
@@ -341,6 +358,36 @@ impl From<&SolveStats> for OcStats {
             time_linearise: s.time_linearise,
             time_qp: s.time_qp,
             time_total: s.time_total,
+            soft_set: s.soft_violation.map_or(-1, |v| set_code(v.set)),
+            soft_index: s.soft_violation.map_or(0, |v| count(v.index)),
+            soft_stage: s.soft_violation.map_or(0, |v| count(v.stage)),
+            soft_amount: s.soft_violation.map_or(0.0, |v| v.amount),
+            infeasible_kind: s
+                .infeasibility
+                .map_or(-1, |i| infeasible_code(i.constraint).0),
+            infeasible_index: s
+                .infeasibility
+                .map_or(0, |i| count(infeasible_code(i.constraint).1)),
+            infeasible_stage: s.infeasibility.map_or(0, |i| count(i.stage)),
+            infeasible_amount: s.infeasibility.map_or(0.0, |i| i.amount),
         }
+    }
+}
+
+/// `OC_CONSTRAINTS_*` of a set.
+fn set_code(set: oc_runtime::sqp::ConstraintSet) -> i32 {
+    match set {
+        oc_runtime::sqp::ConstraintSet::Path => 0,
+        oc_runtime::sqp::ConstraintSet::Terminal => 1,
+    }
+}
+
+/// `(OC_INFEASIBLE_*, index)` of the constraint an infeasibility names.
+fn infeasible_code(c: oc_runtime::sqp::ConstraintRef) -> (i32, usize) {
+    use oc_runtime::sqp::ConstraintRef;
+    match c {
+        ConstraintRef::Row { set, index } => (set_code(set), index),
+        ConstraintRef::StateLower { index } => (2, index),
+        ConstraintRef::StateUpper { index } => (3, index),
     }
 }

@@ -426,3 +426,218 @@ fn rk4_step_is_the_models_rk4_map_and_checks_its_arrays() {
         );
     }
 }
+
+/// Per-thruster-like limits on the inputs and a soft terminal depth row through the C ABI: bad
+/// calls are rejected with their code and change nothing, the solve equals the Rust solver's
+/// with the same constraints bit for bit, a violated soft row and an infeasible hard one are
+/// reported in `oc_stats`.
+#[test]
+fn constraints_through_the_c_abi_are_the_rust_solvers() {
+    use oc_runtime::qp::{QpRow, SlackPenalty};
+    use oc_runtime::sqp::{ConstraintSet, LinearConstraint};
+    // Rows: X + Y ≤ 15 and X − Y ≥ −15 on the inputs; terminal depth within 1 cm (soft).
+    let d = [1.0, 1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0];
+    let (lower, upper) = ([f64::NEG_INFINITY, -15.0], [15.0, f64::INFINITY]);
+    let names = [c"sum".as_ptr(), c"difference".as_ptr()];
+    let mut depth = [0.0; NX];
+    depth[2] = 1.0;
+    let depth_name = [c"final_depth".as_ptr()];
+    let h = create();
+    load(h);
+    // SAFETY: live handle; every pointer is null or valid for the length the call is told.
+    unsafe {
+        let (path, terminal) = (0, 1);
+        assert_eq!(
+            c::set_constraints(
+                h,
+                7,
+                2,
+                null(),
+                d.as_ptr(),
+                lower.as_ptr(),
+                upper.as_ptr(),
+                null()
+            ),
+            OC_ERROR_INVALID
+        );
+        assert_eq!(
+            c::set_constraints(
+                h,
+                path,
+                2,
+                null(),
+                d.as_ptr(),
+                null(),
+                upper.as_ptr(),
+                null()
+            ),
+            OC_ERROR_NULL
+        );
+        let bad_names = [c"sum".as_ptr(), null()];
+        assert_eq!(
+            c::set_constraints(
+                h,
+                path,
+                2,
+                null(),
+                d.as_ptr(),
+                lower.as_ptr(),
+                upper.as_ptr(),
+                bad_names.as_ptr()
+            ),
+            OC_ERROR_NULL
+        );
+        assert_eq!(
+            c::set_constraints(
+                h,
+                terminal,
+                1,
+                depth.as_ptr(),
+                d.as_ptr(),
+                [-0.2].as_ptr(),
+                [0.2].as_ptr(),
+                null()
+            ),
+            OC_ERROR_INVALID
+        );
+        assert!(message(h).contains("terminal"), "{}", message(h));
+        assert_eq!(
+            c::set_constraints(
+                h,
+                path,
+                2,
+                null(),
+                d.as_ptr(),
+                lower.as_ptr(),
+                upper.as_ptr(),
+                names.as_ptr()
+            ),
+            OC_OK
+        );
+        assert_eq!(
+            c::set_constraints(
+                h,
+                terminal,
+                1,
+                depth.as_ptr(),
+                null(),
+                [-0.01].as_ptr(),
+                [0.01].as_ptr(),
+                depth_name.as_ptr()
+            ),
+            OC_OK
+        );
+        assert_eq!(
+            c::set_constraint_bounds(h, path, 3, 0, 1.0, 0.0),
+            OC_ERROR_INVALID
+        );
+        assert_eq!(
+            c::set_constraint_bounds(h, path, -2, 0, 0.0, 1.0),
+            OC_ERROR_INVALID
+        );
+        assert_eq!(
+            c::set_constraint_bounds(h, path, -1, 5, 0.0, 1.0),
+            OC_ERROR_INVALID
+        );
+        assert_eq!(
+            c::set_constraint_softness(h, terminal, -1, 0, 1, -1.0, 0.0, 1, 1.0, 1.0),
+            OC_ERROR_INVALID
+        );
+        assert_eq!(
+            c::set_constraint_softness(h, terminal, -1, 0, 1, 0.01, 0.1, 1, 0.01, 0.1),
+            OC_OK
+        );
+    }
+    let (status, u, _) = solve_and_controls(h);
+    assert_eq!(status, 0, "{}", message(h));
+
+    let mut s = generated::bluerov2::Solver::new({
+        let mut cfg = oc_runtime::sqp::SolverConfig::new(N as usize, 0.05);
+        cfg.sqp = cfg.sqp.with_tol(1e-8);
+        cfg
+    })
+    .unwrap();
+    {
+        let mut x0 = nalgebra::SVector::<f64, NX>::zeros();
+        (x0[0], x0[1], x0[5]) = (2.0, -1.5, 1.0);
+        let mut y = nalgebra::SVector::<f64, NY>::zeros();
+        y[2] = 1.0;
+        let w = nalgebra::SMatrix::<f64, NY, NY>::from_fn(|i, j| match (i == j, i < NX) {
+            (false, _) => 0.0,
+            (true, true) => 10.0,
+            (true, false) => 0.01,
+        });
+        s.set_x0(&x0).unwrap();
+        s.set_reference_all(&y).unwrap();
+        s.set_weight_all(&w).unwrap();
+    }
+    let dv = |i: usize| nalgebra::SVector::<f64, NU>::from_column_slice(&d[i * NU..(i + 1) * NU]);
+    let rows = [
+        LinearConstraint::new(
+            "sum",
+            QpRow::new(nalgebra::SVector::zeros(), dv(0), lower[0], upper[0]),
+        ),
+        LinearConstraint::new(
+            "difference",
+            QpRow::new(nalgebra::SVector::zeros(), dv(1), lower[1], upper[1]),
+        ),
+    ];
+    s.set_constraints(ConstraintSet::Path, &rows).unwrap();
+    let depth_row = QpRow::new(
+        nalgebra::SVector::from_column_slice(&depth),
+        nalgebra::SVector::zeros(),
+        -0.01,
+        0.01,
+    )
+    .soft(SlackPenalty::new(0.01, 0.1));
+    s.set_constraints(
+        ConstraintSet::Terminal,
+        &[LinearConstraint::new("final_depth", depth_row)],
+    )
+    .unwrap();
+    s.solve();
+    let rust: Vec<f64> = s
+        .controls()
+        .iter()
+        .flat_map(|u| u.iter().copied())
+        .collect();
+    assert_eq!(u, rust, "the C solver differs from the Rust one");
+    let mut stats = OcStats::default();
+    // SAFETY: live handle, valid out pointer.
+    assert_eq!(unsafe { c::get_stats(h, &mut stats) }, OC_OK);
+    // The reference asks for 1 m of depth and the slack is cheap: the soft terminal row gives
+    // way, and says so.
+    assert_eq!(
+        (stats.soft_set, stats.soft_index, stats.soft_stage),
+        (1, 0, N),
+        "{stats:?}"
+    );
+    let want = s.stats().soft_violation.unwrap().amount;
+    assert_eq!(stats.soft_amount, want);
+    assert_eq!(stats.infeasible_kind, -1);
+
+    // Hard, the terminal row cannot hold against an initial depth it cannot leave in time.
+    // SAFETY: live handle.
+    unsafe {
+        assert_eq!(
+            c::set_constraint_softness(h, 1, -1, 0, 0, 0.0, 0.0, 0, 0.0, 0.0),
+            OC_OK
+        );
+        let mut x0 = [0.0; NX];
+        x0[2] = 5.0;
+        assert_eq!(c::set_x0(h, x0.as_ptr(), NX), OC_OK);
+        assert_eq!(c::solve(h), 12, "OC_STATUS_INFEASIBLE: {}", message(h));
+        assert_eq!(c::get_stats(h, &mut stats), OC_OK);
+        c::free(h);
+    }
+    assert_eq!(
+        (
+            stats.infeasible_kind,
+            stats.infeasible_index,
+            stats.infeasible_stage
+        ),
+        (1, 0, N),
+        "{stats:?}"
+    );
+    assert!(stats.infeasible_amount > 1.0, "{stats:?}");
+}

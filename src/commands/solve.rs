@@ -38,6 +38,11 @@ pub struct Args {
     /// ends with status `time_limit` and the best iterate.
     #[arg(long, value_parser = positive_finite)]
     pub max_time: Option<f64>,
+    /// Print the SQP's iterations to standard error, one line each (as IPOPT does): the
+    /// iteration, the cost, the four KKT residuals (scaled), the step length, the QP iterations,
+    /// the Hessian (`E` exact, `G` Gauss–Newton), the regularisation and what acted.
+    #[arg(long)]
+    pub verbose: bool,
 }
 
 /// A finite, positive number (clap value parser).
@@ -167,10 +172,22 @@ struct Output {
     /// The soft constraint violated most at the solution (absent: none violated).
     #[serde(skip_serializing_if = "Option::is_none")]
     soft_violation: Option<SoftReport>,
+    /// With `status` `infeasible`: the constraint the linearised problem cannot meet.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    infeasible: Option<InfeasibleReport>,
     #[serde(rename = "U")]
     u: Vec<Vec<Num>>,
     #[serde(rename = "X")]
     x: Vec<Vec<Num>>,
+}
+
+/// The constraint an infeasible problem cannot meet, by name (`x_lb[i]`, `x_ub[i]` for a state
+/// bound).
+#[derive(Serialize)]
+struct InfeasibleReport {
+    constraint: String,
+    stage: usize,
+    amount: Num,
 }
 
 /// A soft constraint's violation, by name.
@@ -238,6 +255,7 @@ where
     config.sqp.max_iter = usize::try_from(args.max_iter).unwrap_or(usize::MAX);
     config.sqp.hessian = args.hessian;
     config.sqp.max_time = args.max_time.unwrap_or(f64::INFINITY);
+    config.sqp.log_iterations = args.verbose;
     let mut s = Solver::<M, NX, NU, NP, NY, NYN>::new(config)?;
     let with_path = |source| SolveError::Problem {
         path: args.problem.clone(),
@@ -246,6 +264,9 @@ where
     pb.apply(&mut s).map_err(with_path)?;
     pb.apply_guess(&mut s).map_err(with_path)?;
     let stats: SolveStats = s.solve();
+    if args.verbose {
+        print_log(s.iteration_log());
+    }
     let nums = |v: &[f64]| v.iter().map(|&x| Num(x)).collect::<Vec<_>>();
     Ok(Output {
         model: M::NAME,
@@ -282,7 +303,45 @@ where
             stage: v.stage,
             amount: Num(v.amount),
         }),
+        infeasible: stats.infeasibility.map(|i| InfeasibleReport {
+            constraint: s.constraint_label(i.constraint),
+            stage: i.stage,
+            amount: Num(i.amount),
+        }),
         u: s.controls().iter().map(|u| nums(u.as_slice())).collect(),
         x: s.states().iter().map(|x| nums(x.as_slice())).collect(),
     })
+}
+
+/// The iteration log as a table on standard error (a closed stderr is not an error).
+fn print_log(log: &[oc_runtime::sqp::IterationRecord]) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(
+        err,
+        "{:>4} {:>15} {:>9} {:>9} {:>9} {:>9} {:>9} {:>5} H {:>8} policy",
+        "iter", "cost", "stat", "eq", "ineq", "comp", "step", "qp_it", "reg"
+    );
+    for r in log {
+        let k = r.kkt_scaled;
+        let _ = writeln!(
+            err,
+            "{:>4} {:>15.8e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>5} {} {:>8.1e} {}",
+            r.iteration,
+            r.cost,
+            k.stat,
+            k.eq,
+            k.ineq,
+            k.comp,
+            r.step,
+            r.qp_iterations,
+            match (r.policy, r.exact_hessian) {
+                (oc_runtime::sqp::Policy::Stop, _) => '-',
+                (_, true) => 'E',
+                (_, false) => 'G',
+            },
+            r.regularisation,
+            r.policy.name()
+        );
+    }
 }

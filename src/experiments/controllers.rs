@@ -395,7 +395,7 @@ pub struct Records {
 
 /// The status names counted (`SqpStatus::name`), and `error` for a solver call that returned
 /// an error: a fixed table, so that counting never allocates.
-const STATUS_NAMES: [&str; 12] = [
+const STATUS_NAMES: [&str; 13] = [
     "unsolved",
     "converged",
     "acceptable",
@@ -405,6 +405,7 @@ const STATUS_NAMES: [&str; 12] = [
     "qp_failure",
     "qp_rejected",
     "hessian_not_convex",
+    "infeasible",
     "line_search_failed",
     "non_finite_iterate",
     "error",

@@ -8,6 +8,7 @@ use std::time::Instant;
 use nalgebra::SVector;
 
 use super::constraints::fill_qp_rows;
+use super::diagnosis::{Elastic, Infeasibility};
 use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
 use super::settings::{Hessian, SolverConfig};
@@ -52,6 +53,8 @@ pub(crate) struct Core<
     /// The intervals' last linearisations (reused where the iterate recurs exactly) and the
     /// second-order tape.
     pub lin: LinearisationMemory<NX, NU, NP>,
+    /// The elastic QP of an infeasibility diagnosis.
+    elastic: Elastic<NX, NU>,
     _model: PhantomData<M>,
 }
 
@@ -85,6 +88,7 @@ where
             backend: AnyQpSolver::new(config.qp, n, config.riccati, config.clarabel),
             qp_tol: config.qp_tol(),
             lin: LinearisationMemory::new::<M>(n, config.dt, substeps),
+            elastic: Elastic::new(n),
             _model: PhantomData,
         };
         core.cold_start();
@@ -189,6 +193,16 @@ where
         let cost = self.build(hessian);
         stats.time_linearise += t.elapsed().as_secs_f64();
         cost
+    }
+
+    /// The constraint the last built QP (found infeasible) misses most, if it has constraints
+    /// and the elastic QP confirms the infeasibility (`diagnosis`). Allocates the elastic QP's
+    /// rows the first time.
+    pub fn diagnose_infeasibility(&mut self) -> Option<Infeasibility> {
+        if !Elastic::applies(&self.qp) {
+            return None;
+        }
+        self.elastic.diagnose(&self.qp, &mut self.backend)
     }
 
     /// KKT residuals at the iterate (the QP must be built there).

@@ -27,8 +27,10 @@
 
 mod constraints;
 mod core;
+mod diagnosis;
 mod full;
 mod linearise;
+mod log;
 mod ocp;
 pub(crate) mod regularise;
 mod rti;
@@ -41,6 +43,8 @@ mod test_problem;
 
 pub use crate::kkt::{KktResiduals, KktTolerances};
 pub use constraints::{ConstraintSet, LinearConstraint, SoftViolation};
+pub use diagnosis::{ConstraintRef, Infeasibility};
+pub use log::{IterationRecord, Policy};
 pub use ocp::Ocp;
 pub use settings::{
     ConvexFallbackSettings, Convexification, FilterSettings, Globalisation, Hessian,

@@ -374,6 +374,9 @@ pub struct SqpSettings {
     /// The QP back end solves to at most this fraction of `tol` (the SQP iterate inherits the
     /// QP solution's residuals, so a QP tolerance above the SQP's is out of reach). In `(0, 1]`.
     pub qp_tol_fraction: f64,
+    /// Keep a record of every iteration of the next solves ([`super::Solver::iteration_log`],
+    /// `oc solve --verbose`); its memory is taken when this is set.
+    pub log_iterations: bool,
 }
 
 impl Default for SqpSettings {
@@ -401,6 +404,7 @@ impl Default for SqpSettings {
             qp_warm_start: true,
             qp_active_set_guess: true,
             qp_tol_fraction: 0.1,
+            log_iterations: false,
         }
     }
 }

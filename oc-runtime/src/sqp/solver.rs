@@ -11,7 +11,7 @@ use super::full::FullSqp;
 use super::ocp::Ocp;
 use super::rti::Rti;
 use super::settings::{RtiSettings, SolverConfig, SqpSettings};
-use super::statistics::SolveStats;
+use super::statistics::{SolveStats, SqpStatus};
 use super::SqpError;
 use crate::model::LeastSquares;
 use crate::qp::QpBackend;
@@ -67,11 +67,33 @@ where
         self.stats
     }
 
-    /// The constraints' report in the statistics of the last call.
+    /// The constraints' report in the statistics of the last call: the worst soft violation,
+    /// and after a QP failure the constraint the QP cannot meet ([`SqpStatus::Infeasible`]) if
+    /// the elastic QP finds one.
     fn report_constraints(&mut self) {
         if self.core.ocp.has_constraints() {
             let c = &self.core;
             self.stats.soft_violation = c.ocp.worst_soft_violation(&c.xs, &c.us);
+        }
+        // Any QP failure: an interior point on an infeasible QP ends as often in a numerical
+        // failure or its iteration limit as with a certificate, and the elastic QP tells.
+        if matches!(self.stats.status, SqpStatus::QpFailure(_)) {
+            if let Some(inf) = self.core.diagnose_infeasibility() {
+                self.stats.status = SqpStatus::Infeasible;
+                self.stats.infeasibility = Some(inf);
+            }
+        }
+    }
+
+    /// The name of the constraint a report refers to: a general constraint's name, or
+    /// `x_lb[i]` / `x_ub[i]` for a state bound.
+    pub fn constraint_label(&self, c: super::ConstraintRef) -> String {
+        match c {
+            super::ConstraintRef::Row { set, index } => {
+                self.constraint_name(set, index).unwrap_or("?").to_string()
+            }
+            super::ConstraintRef::StateLower { index } => format!("x_lb[{index}]"),
+            super::ConstraintRef::StateUpper { index } => format!("x_ub[{index}]"),
         }
     }
 
@@ -144,6 +166,12 @@ where
             .ocp
             .set_constraint_softness(set, stage, index, soft_lb, soft_ub);
         self.changed(accepted)
+    }
+
+    /// The iterations of the last full SQP, if [`SqpSettings::log_iterations`] was set (empty
+    /// otherwise).
+    pub fn iteration_log(&self) -> &[super::IterationRecord] {
+        self.sqp.log.records()
     }
 
     /// The name of constraint `index` of `set`.
@@ -325,7 +353,7 @@ where
     /// [`SqpSettings::validate`] fails.
     pub fn set_settings(&mut self, settings: SqpSettings) -> Result<(), SqpError> {
         settings.validate()?;
-        self.sqp.settings = settings;
+        self.sqp.set_settings(settings);
         Ok(())
     }
 

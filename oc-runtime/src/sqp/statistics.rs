@@ -36,6 +36,10 @@ pub enum SqpStatus {
     /// The exact Hessian of the RTI preparation is not convex within the inertia correction's
     /// largest shift ([`super::InertiaSettings::max_shift`]); no step was taken.
     HessianNotConvex,
+    /// The QP at the iterate failed and the elastic QP (`sqp::diagnosis`) finds that its
+    /// constraints have no feasible point, naming the constraint missed most
+    /// ([`SolveStats::infeasibility`]): a QP failure whose cause is known.
+    Infeasible,
     /// No step length gave sufficient progress; the step was not taken.
     LineSearchFailed,
     /// A model evaluation, a residual or an iterate was not finite; the last finite iterate is
@@ -94,6 +98,7 @@ impl SqpStatus {
             SqpStatus::QpFailure(_) => "qp_failure",
             SqpStatus::QpRejected(_) => "qp_rejected",
             SqpStatus::HessianNotConvex => "hessian_not_convex",
+            SqpStatus::Infeasible => "infeasible",
             SqpStatus::LineSearchFailed => "line_search_failed",
             SqpStatus::NonFiniteIterate => "non_finite_iterate",
         }
@@ -169,6 +174,9 @@ pub struct SolveStats {
     /// The soft constraint violated most at the returned iterate (`None`: none violated, or
     /// no soft constraint).
     pub soft_violation: Option<super::SoftViolation>,
+    /// With [`SqpStatus::Infeasible`]: the constraint the linearised problem cannot meet, its
+    /// stage and the least violation.
+    pub infeasibility: Option<super::Infeasibility>,
 }
 
 impl Default for SolveStats {
@@ -193,6 +201,7 @@ impl Default for SolveStats {
             time_qp: 0.0,
             time_total: 0.0,
             soft_violation: None,
+            infeasibility: None,
         }
     }
 }

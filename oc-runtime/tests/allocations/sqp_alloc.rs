@@ -65,8 +65,9 @@ fn hot_path(hessian: Hessian) {
     );
 }
 
-/// With general constraints (hard input rows, soft depth rows, a terminal row): after one pass
-/// of the loop has shaped the memory, neither the loop nor the constraint setters allocate.
+/// With general constraints (hard input rows, soft depth rows, a terminal row) and the
+/// iteration log on: after one pass of the loop has shaped the memory, neither the loop nor the
+/// constraint setters allocate.
 #[test]
 fn the_hot_path_does_not_allocate_with_constraints() {
     use generated::bluerov2::{Solver, NU, NX, NY};
@@ -93,6 +94,9 @@ fn the_hot_path_does_not_allocate_with_constraints() {
     s.set_constraints(ConstraintSet::Path, &path).unwrap();
     s.set_constraints(ConstraintSet::Terminal, &terminal)
         .unwrap();
+    let mut settings = *s.settings();
+    settings.log_iterations = true;
+    s.set_settings(settings).unwrap();
     let w = SMatrix::<f64, NY, NY>::from_diagonal(&SVector::from_element(10.0));
     s.set_weight_all(&w).unwrap();
     let mut y = SVector::<f64, NY>::zeros();
@@ -129,4 +133,5 @@ fn the_hot_path_does_not_allocate_with_constraints() {
         0,
         "allocations in the hot path with constraints"
     );
+    assert!(!s.iteration_log().is_empty());
 }

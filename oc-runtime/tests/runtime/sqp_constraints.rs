@@ -8,7 +8,7 @@
 use generated::surface_vessel::{Model, Solver, NP, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
 use oc_runtime::model::LeastSquares;
-use oc_runtime::qp::{QpRow, QpStatus, SlackPenalty};
+use oc_runtime::qp::{QpRow, SlackPenalty};
 use oc_runtime::sqp::{
     ConstraintSet, Hessian, LinearConstraint, SolverConfig, SqpError, SqpStatus,
 };
@@ -265,18 +265,24 @@ fn an_unreachable_pose_is_infeasible_hard_and_ipopts_penalised_solution_soft() {
         "{report:?} vs {worst:?}"
     );
 
-    // Hard, the QP at the first iterate already has no feasible point: it says so.
+    // Hard, the QP at the first iterate already has no feasible point: the status says so and
+    // names the row.
     let mut hard = solver(&json, Hessian::Auto);
     for i in 0..6 {
         hard.set_constraint_softness(ConstraintSet::Terminal, None, i, None, None)
             .unwrap();
     }
     let stats = hard.solve();
-    assert_eq!(
-        stats.status,
-        SqpStatus::QpFailure(QpStatus::PrimalInfeasible),
-        "{stats:?}"
+    assert_eq!(stats.status, SqpStatus::Infeasible, "{stats:?}");
+    // The elastic QP misses the pose by what the vessel cannot cover: metres, in x or y.
+    let inf = stats.infeasibility.expect("the constraint is named");
+    assert_eq!(inf.stage, n);
+    let name = hard.constraint_label(inf.constraint);
+    assert!(
+        matches!(name.as_str(), "dock_x" | "dock_y"),
+        "{inf:?}: {name}"
     );
+    assert!(inf.amount > 1.0, "{inf:?}");
 }
 
 #[test]
@@ -388,4 +394,25 @@ fn rti_iterations_at_a_fixed_state_reach_the_constrained_sqp_solution() {
     );
     assert!(du < 1e-6 && dx < 1e-7, "du {du:e}, dx {dx:e}");
     assert!((rti.cost() - sqp.cost()).abs() < 1e-10 * sqp.cost());
+}
+
+#[test]
+fn an_unreachable_state_bound_is_named_with_its_stage() {
+    // Surge at most −0.1 m/s after one interval of 0.1 s from rest: −1 m/s², 25 N where the
+    // box allows 2 N. The elastic QP gives way there and nowhere else.
+    let json = data_file("surface_vessel_docking.json");
+    let mut s = solver(&json, Hessian::Auto);
+    let mut ub = SVector::<f64, NX>::repeat(f64::INFINITY);
+    ub[3] = -0.1;
+    s.set_state_bounds(1, &SVector::repeat(f64::NEG_INFINITY), &ub)
+        .unwrap();
+    let stats = s.solve();
+    assert_eq!(stats.status, SqpStatus::Infeasible, "{stats:?}");
+    let inf = stats.infeasibility.unwrap();
+    assert_eq!(
+        (s.constraint_label(inf.constraint).as_str(), inf.stage),
+        ("x_ub[3]", 1),
+        "{inf:?}"
+    );
+    assert!(inf.amount > 0.05 && inf.amount < 0.1, "{inf:?}");
 }

@@ -21,6 +21,7 @@ use self::globalisation::{infeasibility, LineSearch, Search};
 use self::hessian::HessianPolicy;
 use self::recovery::Recovery;
 use super::core::Core;
+use super::log::{Counters, IterationLog, IterationRecord, Policy};
 use super::settings::{Globalisation, Hessian, SqpSettings};
 use super::statistics::{SolveStats, SqpStatus};
 use super::termination::{Clock, Residuals};
@@ -41,6 +42,8 @@ pub(crate) struct FullSqp<const NX: usize, const NU: usize> {
     convexify: Convexify<NX, NU>,
     search: LineSearch<NX, NU>,
     recovery: Recovery<NX, NU>,
+    /// The iterations of the last solve, if [`SqpSettings::log_iterations`].
+    pub log: IterationLog,
 }
 
 impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
@@ -51,7 +54,19 @@ impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
             convexify: Convexify::new(n),
             search: LineSearch::new(n),
             recovery: Recovery::new(n),
+            log: IterationLog::new(settings.log_iterations, settings.max_iter),
         }
+    }
+
+    /// New settings, with the log's memory for them.
+    pub fn set_settings(&mut self, settings: SqpSettings) {
+        if (settings.log_iterations, settings.max_iter)
+            != (self.settings.log_iterations, self.settings.max_iter)
+        {
+            self.log
+                .configure(settings.log_iterations, settings.max_iter);
+        }
+        self.settings = settings;
     }
 
     /// Forgets what the last problem taught (its last convexifying shift).
@@ -87,6 +102,7 @@ impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
         let mut hessian = HessianPolicy::start(s.hessian, s.hessian_policy, s.tol);
         self.convexify.start();
         self.recovery.start();
+        self.log.clear();
         let status = loop {
             let build = hessian.next_build();
             let cost = core.build_timed(build.first(), &mut stats);
@@ -95,9 +111,22 @@ impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
             if stats.iterations == 0 {
                 self.search.filter.reset(infeasibility(&core.qp), &s.filter);
             }
+            let mut record = IterationRecord {
+                iteration: stats.iterations,
+                cost,
+                kkt: res.raw,
+                kkt_scaled: res.scaled,
+                step: 0.0,
+                qp_iterations: 0,
+                exact_hessian: false,
+                regularisation: stats.regularisation,
+                policy: Policy::Stop,
+            };
             if let Some(status) = self.terminated(cost, &res, &stats, &mut clock) {
+                self.log.push(record);
                 break status;
             }
+            let counters = Counters::of(&stats);
             hessian.complete(core, build, &res, &mut stats);
             if hessian.is_exact() {
                 let c = ConvexifySettings {
@@ -114,6 +143,24 @@ impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
                 }
                 Err(status) => self.recover_from_qp(core, status, &mut stats),
             };
+            if self.log.enabled() {
+                let (qp_iterations, policy) = counters.since(&stats);
+                record.qp_iterations = qp_iterations;
+                record.exact_hessian = hessian.is_exact();
+                record.regularisation = stats.regularisation;
+                record.policy = if matches!(next, Next::Stop(_)) {
+                    Policy::Stop
+                } else {
+                    policy
+                };
+                if matches!(
+                    policy,
+                    Policy::Step | Policy::CorrectedStep | Policy::GaussNewton
+                ) {
+                    record.step = stats.step;
+                }
+                self.log.push(record);
+            }
             if let Next::Stop(status) = next {
                 break status;
             }
@@ -400,5 +447,42 @@ mod tests {
         let stats = sqp.solve(&mut c);
         assert_eq!(stats.status, SqpStatus::MaxIterations);
         assert_eq!(stats.iterations, 1);
+    }
+
+    #[test]
+    fn the_log_has_one_record_per_iterate_and_says_what_acted() {
+        let run = |log: bool| {
+            let mut c = core();
+            let mut settings = config().sqp;
+            settings.hessian = Hessian::Exact;
+            settings.max_iter = 200;
+            settings.log_iterations = log;
+            let mut sqp = FullSqp::new(c.horizon(), settings);
+            let stats = sqp.solve(&mut c);
+            (stats, sqp.log.records().to_vec())
+        };
+        let (quiet, none) = run(false);
+        assert!(none.is_empty());
+        let (stats, log) = run(true);
+        // Logging changes nothing of the solve.
+        assert_eq!(
+            (stats.status, stats.iterations, stats.cost),
+            (quiet.status, quiet.iterations, quiet.cost)
+        );
+        assert_eq!(log.len(), stats.iterations + 1);
+        for (i, r) in log.iter().enumerate() {
+            assert_eq!(r.iteration, i);
+        }
+        let last = log.last().unwrap();
+        assert_eq!(last.policy, Policy::Stop);
+        assert_eq!((last.cost, last.kkt_scaled), (stats.cost, stats.kkt_scaled));
+        // The QP iterations of the records are the solve's, and every step taken is in (0, 1].
+        let qp: usize = log.iter().map(|r| r.qp_iterations).sum();
+        assert_eq!(qp, stats.qp_iterations);
+        assert!(log[..log.len() - 1]
+            .iter()
+            .all(|r| r.policy != Policy::Step || (r.step > 0.0 && r.step <= 1.0)));
+        // The first iterate is the guess, off the solution.
+        assert!(log[0].kkt_scaled.stat > log[log.len() - 1].kkt_scaled.stat);
     }
 }
