@@ -96,6 +96,11 @@ pub struct Args {
     /// Time the RTI alone: no full-SQP solver runs beside it in the loop (its columns are NaN,
     /// null in JSON). This is the loop of the C example (oc-capi/examples/c/rti_figure_eight.c),
     /// whose step times are compared with it (docs/embedding.md).
+    /// Add the vehicle's real limits as general constraints (docs/constraints.md): one row per
+    /// thruster (its thrust under the minimum-norm allocation within −39.9…51.5 N) and a soft
+    /// depth band 0.5…1.5 m (L1 100, L2 1000) on every stage; the ±40 N box stays.
+    #[arg(long)]
+    pub constraints: bool,
     #[arg(long)]
     pub rti_only: bool,
     /// Print the results as JSON on standard output.
@@ -130,6 +135,8 @@ struct Run {
     qp: String,
     qp_warm_start: bool,
     qp_active_set_guess: bool,
+    /// Whether the thruster rows and the depth band were on (`--constraints`).
+    constraints: bool,
     steps: usize,
     rti_ms_median: f64,
     rti_ms_p99: f64,
@@ -179,6 +186,7 @@ pub fn run(args: &Args) -> Result<(), SqpError> {
                 !args.qp_cold_start,
                 !args.no_active_set_guess,
                 args.rti_only,
+                args.constraints,
             )?);
         }
     }
@@ -228,6 +236,7 @@ fn closed_loop(
     qp_warm_start: bool,
     qp_active_set_guess: bool,
     rti_only: bool,
+    constraints: bool,
 ) -> Result<Run, SqpError> {
     use generated::bluerov2::{Model, Solver, NP, NX, NY};
     let dt = BENCH_PROBLEM.dt;
@@ -241,6 +250,15 @@ fn closed_loop(
         config.rti.qp_active_set_guess = qp_active_set_guess;
         let mut s = Solver::new(config)?;
         BENCH_PROBLEM.cost.apply(&mut s)?;
+        if constraints {
+            let mut rows = oc_bluerov2::constraints::thruster_limits(
+                &oc_bluerov2::Allocator::bluerov2(),
+                None,
+            );
+            let depth = oc_runtime::qp::SlackPenalty::new(100.0, 1000.0);
+            rows.push(oc_bluerov2::constraints::depth_band(0.5, 1.5, depth));
+            s.set_constraints(oc_runtime::sqp::ConstraintSet::Path, &rows)?;
+        }
         Ok(s)
     };
     let (mut rti, mut sqp) = (make()?, make()?);
@@ -331,6 +349,7 @@ fn closed_loop(
         qp: qp.to_string(),
         qp_warm_start,
         qp_active_set_guess: qp_warm_start && qp_active_set_guess,
+        constraints,
         steps,
         rti_ms_median: percentile(&mut t_rti.clone(), 0.5),
         rti_ms_p99: percentile(&mut t_rti, 0.99),
