@@ -18,7 +18,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let n = self.n;
         let threshold = self.settings.active_multiplier;
         let active = |l: f64| l > threshold;
-        if !self.rows.inactive_in(sol, threshold) {
+        self.rows_declined = !self.rows.inactive_in(sol, threshold);
+        if self.rows_declined {
             return false;
         }
         for k in 1..=n {

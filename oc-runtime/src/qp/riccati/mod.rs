@@ -62,7 +62,8 @@ pub struct RiccatiSettings {
     /// the active set instead, and if that does not hold the interior point starts cold.
     pub warm_start: bool,
     /// Try the active set of the guess in the solution first (see the module docs); a guess
-    /// with an active state bound is not tried.
+    /// with an active state bound is not tried, and one with an active general constraint
+    /// neither (the interior point then starts from the warm start).
     pub active_set_guess: bool,
     /// Regularisation added to the diagonal of every reduced input Hessian `R + B'PB` (in the
     /// interior-point iterations at least [`RiccatiSettings::newton_prox`]); raised
@@ -190,6 +191,9 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     fixed: Vec<FixedInputs<NU>>,
     /// The general constraints and their slacks and multipliers.
     rows: Rows,
+    /// Whether the last active-set guess was declined because a row is active in the warm
+    /// start (then the interior point starts from the warm start).
+    rows_declined: bool,
     last_reg: f64,
     /// The sizes of the QP's data that scale the tolerances (reset with the bounds, computed
     /// when first needed).
@@ -224,6 +228,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             data: vec![StageData::zeros(); n],
             fixed: vec![FixedInputs::none(); n],
             rows: Rows::new(n),
+            rows_declined: false,
             last_reg: 0.0,
             scale: None,
             prepared: None,
@@ -257,6 +262,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     ) -> Result<(), QpError> {
         self.prepared = None;
         self.check(qp, sol)?;
+        self.rows_declined = false;
         let m = self.setup_bounds(qp);
         factor::setup(qp, &mut self.data);
         let factorised = if self.settings.active_set_guess && m > 0 && self.guess_active_set(sol) {
@@ -535,6 +541,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
 
     /// The interior-point loop, on validated data of the right horizon.
     fn run(&mut self, qp: &OcpQp<NX, NU>, sol: &mut QpSolution<NX, NU>) -> QpInfo {
+        self.rows_declined = false;
         let m = self.setup_bounds(qp);
         factor::setup(qp, &mut self.data);
         if self.settings.active_set_guess && m > 0 {
@@ -553,7 +560,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// interior-point iterations per SQP iteration instead of 11.4, at the same convergence; the
     /// closed loop of `oc bench`, whose QPs keep their active set, is unchanged.
     fn warm_interior_point(&self, m: usize) -> bool {
-        self.settings.warm_start && !(self.settings.active_set_guess && m > 0)
+        self.settings.warm_start
+            && (!(self.settings.active_set_guess && m > 0) || self.rows_declined)
     }
 
     /// The interior-point loop from the guess in `sol` (`warm`) or cold, after the setup.
