@@ -44,11 +44,7 @@ pub fn thruster_limits(
 /// `penalty`: a wave or a current that pushes the vehicle across is answered, not an
 /// infeasible QP.
 pub fn depth_band(surface: f64, seabed: f64, penalty: SlackPenalty) -> LinearConstraint<NX, NU> {
-    let c = SVector::<f64, NX>::from_fn(|i, _| f64::from(u8::from(i == DEPTH)));
-    LinearConstraint::new(
-        "depth",
-        QpRow::new(c, SVector::zeros(), surface, seabed).soft(penalty),
-    )
+    LinearConstraint::new("depth", QpRow::state(DEPTH, surface, seabed).soft(penalty))
 }
 
 #[cfg(test)]

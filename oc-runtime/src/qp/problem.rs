@@ -138,6 +138,20 @@ impl<const NX: usize, const NU: usize> QpRow<NX, NU> {
         }
     }
 
+    /// The bound `lb ≤ x_i ≤ ub` on one state as a row (soft with [`QpRow::soft`]: a soft state
+    /// bound, acados' `idxsbx`).
+    pub fn state(i: usize, lb: f64, ub: f64) -> Self {
+        let c = SVector::from_fn(|j, _| f64::from(u8::from(i == j)));
+        Self::new(c, SVector::zeros(), lb, ub)
+    }
+
+    /// The bound `lb ≤ u_i ≤ ub` on one input as a row (soft with [`QpRow::soft`]: acados'
+    /// `idxsbu`).
+    pub fn input(i: usize, lb: f64, ub: f64) -> Self {
+        let d = SVector::from_fn(|j, _| f64::from(u8::from(i == j)));
+        Self::new(SVector::zeros(), d, lb, ub)
+    }
+
     /// The row with both sides soft at `penalty`.
     pub fn soft(mut self, penalty: SlackPenalty) -> Self {
         self.soft_lb = Some(penalty);
