@@ -521,3 +521,23 @@ fn verbose_prints_the_iterations_to_standard_error() {
     assert_eq!(lines.len(), iterations + 2, "{err}");
     assert!(lines.last().unwrap().ends_with("stop"), "{err}");
 }
+
+/// An input larger than `--max-input-mb` (or endless) is refused up front, exit 2.
+#[test]
+fn an_endless_or_oversized_input_is_refused() {
+    let out = solve(&["/dev/zero"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("larger than 64 MB") && err.contains("--max-input-mb"),
+        "{err}"
+    );
+    // The limit is the user's: the reference problem (under 10 kB) fits 1 MB; 0 is not a limit.
+    converged(&solve(&[
+        reference().to_str().unwrap(),
+        "--max-input-mb",
+        "1",
+    ]));
+    let out = solve(&[reference().to_str().unwrap(), "--max-input-mb", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+}

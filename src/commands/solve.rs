@@ -43,6 +43,10 @@ pub struct Args {
     /// the Hessian (`E` exact, `G` Gauss–Newton), the regularisation and what acted.
     #[arg(long)]
     pub verbose: bool,
+    /// The largest problem file read, in MB (≥ 1): a bigger input (or an endless one such as
+    /// /dev/zero) is an error before it fills the memory.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
+    pub max_input_mb: u64,
 }
 
 /// A finite, positive number (clap value parser).
@@ -65,6 +69,14 @@ pub enum SolveError {
         path: PathBuf,
         /// Cause.
         source: std::io::Error,
+    },
+    /// The file is larger than `--max-input-mb`.
+    #[error("{path} is larger than {limit_mb} MB (--max-input-mb raises the limit)")]
+    TooLarge {
+        /// File.
+        path: PathBuf,
+        /// The limit (MB).
+        limit_mb: u64,
     },
     /// The file is not JSON.
     #[error("{path} is not JSON: {source}")]
@@ -199,12 +211,33 @@ struct SoftReport {
     amount: Num,
 }
 
+/// The text of `path`, at most `limit_mb` MB of it: read through a limit, so a device that
+/// never ends is refused as a file too large, not read until the memory runs out.
+fn read_limited(path: &std::path::Path, limit_mb: u64) -> Result<String, SolveError> {
+    use std::io::Read;
+    let read_error = |source| SolveError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    let limit = limit_mb.saturating_mul(1 << 20);
+    let file = std::fs::File::open(path).map_err(read_error)?;
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(read_error)?;
+    if bytes.len() as u64 > limit {
+        return Err(SolveError::TooLarge {
+            path: path.to_path_buf(),
+            limit_mb,
+        });
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| read_error(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
+}
+
 /// Runs `oc solve`: prints the solution and returns whether the solve converged.
 pub fn run(args: &Args) -> Result<bool, SolveError> {
-    let text = std::fs::read_to_string(&args.problem).map_err(|source| SolveError::Read {
-        path: args.problem.clone(),
-        source,
-    })?;
+    let text = read_limited(&args.problem, args.max_input_mb)?;
     let json: serde_json::Value =
         serde_json::from_str(&text).map_err(|source| SolveError::Json {
             path: args.problem.clone(),
