@@ -150,6 +150,7 @@ def parse_problem(raw, default_id=0):
         "W": np.array(_vector(raw["W_diag"], NY, "W_diag")),
         "W_N": np.array(_vector(raw["W_N_diag"], NX, "W_N_diag")),
         "guess": None,
+        "rows": _input_rows(raw.get("constraints")),
     }
     guess = raw.get("initial_guess")
     if isinstance(guess, dict) and "X" in guess and "U" in guess:
@@ -159,6 +160,22 @@ def parse_problem(raw, default_id=0):
             raise ValueError("initial_guess: expected N+1 states and N controls")
         problem["guess"] = (xs, us)
     return problem
+
+
+def _input_rows(constraints):
+    """The path constraints of a problem as (D, lower, upper): hard rows on the inputs only
+    (what ``oc bench robustness --constraints`` writes); anything else is refused."""
+    constraints = constraints or {}
+    if constraints.get("terminal"):
+        raise ValueError("terminal constraints are not supported here")
+    rows = constraints.get("path", [])
+    for r in rows:
+        if any(r.get("x", [])) or "soft" in r or "soft_lower" in r or "soft_upper" in r:
+            raise ValueError(f"constraint {r.get('name')!r}: only hard rows on the inputs")
+    d = np.array([_vector(r.get("u", [0.0] * NU), NU, "constraints.path[i].u") for r in rows])
+    lower = np.array([-np.inf if r.get("lower") is None else r["lower"] for r in rows])
+    upper = np.array([np.inf if r.get("upper") is None else r["upper"] for r in rows])
+    return d.reshape(len(rows), NU), lower, upper
 
 
 def load_problems(path):
@@ -252,10 +269,11 @@ class OcpSolver:
     ``[x0 (12), p (16), y_ref (N x 16, stage-major), x_ref_N (12), W (16), W_N (12)]``.
     """
 
-    def __init__(self, solver, n, dt, tol, max_iter, jit=False, extra=None, substeps=1):
+    def __init__(self, solver, n, dt, tol, max_iter, jit=False, extra=None, substeps=1, nrows=0):
         self.solver_name = solver
         self.n = n
         self.dt = dt
+        self.nrows = nrows
         self.rk4 = build_model(dt, substeps)
         f_map = self.rk4.map(n)  # all intervals at once, for the defect check
 
@@ -267,6 +285,8 @@ class OcpSolver:
         x_ref_n = ca.SX.sym("x_ref_N", NX)
         w_stage = ca.SX.sym("W", NY)
         w_term = ca.SX.sym("W_N", NX)
+        # General constraints on the inputs (docs/constraints.md): rows D u_k at every stage.
+        d_rows = ca.SX.sym("D", nrows, NU)
 
         w = []
         for k in range(n):
@@ -275,17 +295,23 @@ class OcpSolver:
 
         cost = 0
         g = []
+        equality = []
         for k in range(n):
             e = ca.vertcat(xs[k], us[k]) - y_ref[:, k]
             cost += dt * 0.5 * ca.dot(w_stage * e, e)
             # Gap-closing constraint in the form fatrop requires: x_{k+1} - F(x_k, u_k).
             g.append(xs[k + 1] - self.rk4(xs[k], us[k], p))
+            equality += [True] * NX
             if k == 0:
                 g.append(xs[0] - x0)  # initial condition: a path constraint of stage 0
+                equality += [True] * NX
+            if nrows:
+                g.append(d_rows @ us[k])
+                equality += [False] * nrows
         e = xs[n] - x_ref_n
         cost += 0.5 * ca.dot(w_term * e, e)
 
-        params = ca.vertcat(x0, p, ca.vec(y_ref), x_ref_n, w_stage, w_term)
+        params = ca.vertcat(x0, p, ca.vec(y_ref), x_ref_n, w_stage, w_term, ca.vec(d_rows))
         nlp = {"x": ca.vertcat(*w), "p": params, "f": cost, "g": ca.vertcat(*g)}
         self.nw = nlp["x"].numel()
         self.ng = nlp["g"].numel()
@@ -315,7 +341,7 @@ class OcpSolver:
             self.options[solver] = dict(self.options.get(solver, {}), **extra)
         nlpsol_options = dict(self.options)
         if solver == "fatrop":
-            nlpsol_options["equality"] = [True] * self.ng
+            nlpsol_options["equality"] = equality
         self.solver = ca.nlpsol("solver", solver, nlp, nlpsol_options)
 
         # Indices of the stage-wise layout, for unpacking and bounds.
@@ -334,8 +360,15 @@ class OcpSolver:
 
     def solve(self, prob):
         """Solve one problem; returns the per-problem record."""
+        d_rows, row_lb, row_ub = prob["rows"]
         params = np.concatenate([prob["x0"], prob["p"], prob["y_ref"].reshape(-1),
-                                 prob["x_ref_N"], prob["W"], prob["W_N"]])
+                                 prob["x_ref_N"], prob["W"], prob["W_N"],
+                                 d_rows.reshape(-1, order="F")])
+        # g per stage: the gap (NX), at stage 0 the initial condition (NX), then the rows.
+        lbg, ubg = [], []
+        for k in range(self.n):
+            lbg += [0.0] * (NX * (2 if k == 0 else 1)) + list(row_lb)
+            ubg += [0.0] * (NX * (2 if k == 0 else 1)) + list(row_ub)
         lbx = np.full(self.nw, -np.inf)
         ubx = np.full(self.nw, np.inf)
         lbx[self.iu] = prob["lower"]
@@ -349,7 +382,7 @@ class OcpSolver:
             w0[self.iu] = prob["guess"][1]
 
         t0 = time.perf_counter()
-        sol = self.solver(x0=w0, p=params, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        sol = self.solver(x0=w0, p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         solve_ms = 1e3 * (time.perf_counter() - t0)
         stats = self.solver.stats()
 
@@ -393,12 +426,13 @@ def solver_status(solver, stats):
     return str(flag), False
 
 
-def build_solver(cache, solver, n, dt, tol, max_iter, jit=False, extra=None, substeps=1):
-    """The OcpSolver of (solver, N, dt, substeps), built on first use."""
-    key = (solver, n, dt, substeps)
+def build_solver(cache, solver, n, dt, tol, max_iter, jit=False, extra=None, substeps=1,
+                 nrows=0):
+    """The OcpSolver of (solver, N, dt, substeps, rows), built on first use."""
+    key = (solver, n, dt, substeps, nrows)
     if key not in cache:
         t0 = time.perf_counter()
-        cache[key] = OcpSolver(solver, n, dt, tol, max_iter, jit, extra, substeps)
+        cache[key] = OcpSolver(solver, n, dt, tol, max_iter, jit, extra, substeps, nrows)
         print(f"[{solver}] built the NLP for N = {n}, dt = {dt} in "
               f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
     return cache[key]
@@ -407,7 +441,7 @@ def build_solver(cache, solver, n, dt, tol, max_iter, jit=False, extra=None, sub
 def solve_one(cache, solver, prob, tol, max_iter, jit=False, extra=None, substeps=1):
     """Solve one problem with one back end; an exception becomes a failed record."""
     ocp = build_solver(cache, solver, prob["N"], prob["dt"], tol, max_iter, jit, extra,
-                       substeps)
+                       substeps, len(prob["rows"][1]))
     try:
         return ocp.solve(prob)
     except RuntimeError as err:  # e.g. a back end that raises instead of returning a status
@@ -595,7 +629,7 @@ def main(argv=None):
             "formulation": f"multiple shooting, RK4 {args.substeps} step(s) per interval, "
                            "exact Hessian, cold start x_k = x0, u_k = clip(0, lower, upper)",
             "substeps": args.substeps,
-            "solvers": {s: ocp.options for (s, _, _, _), ocp in cache.items()},
+            "solvers": {key[0]: ocp.options for key, ocp in cache.items()},
         }
         with open(args.json, "w") as f:
             json.dump(_finite({"solver_settings": settings, "summary": summary,

@@ -93,6 +93,12 @@ pub struct Args {
     /// Write the summary and every result as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Give every problem the vehicle's per-thruster limits as general constraints
+    /// (docs/constraints.md), drawn at random per problem (forward 20–51.5 N, reverse
+    /// 15–39.9 N; from their own random stream, so the rest of each problem is the set without
+    /// them), and widen the wrench box to ±100 N / ±30 N m so that the rows bind.
+    #[arg(long)]
+    pub constraints: bool,
 }
 
 /// `--count`: a whole number from 1 to 1000000 (the set is held in memory, about 1 kB a problem).
@@ -136,7 +142,13 @@ struct ReferenceFile {
 
 /// The seeded problem set, with the reference problem's horizon and interval or `horizon`
 /// stages of `dt` seconds (the random draws depend on neither).
-pub fn problems(count: usize, seed: u64, horizon: Option<usize>, dt: Option<f64>) -> Vec<Problem> {
+pub fn problems(
+    count: usize,
+    seed: u64,
+    horizon: Option<usize>,
+    dt: Option<f64>,
+    constraints: bool,
+) -> Vec<Problem> {
     let base: ReferenceFile =
         serde_json::from_str(REFERENCE_FILE).expect("the reference problem parses");
     let mut base = base.problem;
@@ -147,6 +159,7 @@ pub fn problems(count: usize, seed: u64, horizon: Option<usize>, dt: Option<f64>
         base.dt_s = dt;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut limits = ChaCha8Rng::seed_from_u64(seed ^ 0x7468_7275_7374);
     let pi = std::f64::consts::PI;
     (0..count)
         .map(|_| {
@@ -185,7 +198,43 @@ pub fn problems(count: usize, seed: u64, horizon: Option<usize>, dt: Option<f64>
                 ..base.clone()
             }
         })
+        .map(|pb| {
+            if constraints {
+                with_thruster_limits(pb, &mut limits)
+            } else {
+                pb
+            }
+        })
         .collect()
+}
+
+/// `pb` with per-thruster limits drawn from `rng` as path constraints and a wrench box wide
+/// enough for them to bind (`--constraints`).
+fn with_thruster_limits(mut pb: Problem, rng: &mut ChaCha8Rng) -> Problem {
+    let forward = rng.random_range(20.0..51.5);
+    let reverse = rng.random_range(15.0..39.9);
+    let rows = oc_bluerov2::constraints::thruster_limits(&oc_bluerov2::Allocator::bluerov2(), None);
+    pb.control_bounds = Some(Bounds {
+        lower: vec![-100.0, -100.0, -100.0, -30.0],
+        upper: vec![100.0, 100.0, 100.0, 30.0],
+    });
+    pb.constraints = Some(crate::problem::Constraints {
+        path: rows
+            .iter()
+            .map(|r| crate::problem::Constraint {
+                name: r.name.clone(),
+                x: None,
+                u: Some(r.row.d.iter().copied().collect()),
+                lower: Some(-reverse),
+                upper: Some(forward),
+                soft: None,
+                soft_lower: None,
+                soft_upper: None,
+            })
+            .collect(),
+        terminal: Vec::new(),
+    });
+    pb
 }
 
 #[derive(Serialize)]
@@ -222,6 +271,10 @@ struct Outcome {
     gauss_newton_steps: usize,
     kkt_stat_scaled: f64,
     kkt_eq: f64,
+    /// With `--constraints`: the largest violation of a hard general constraint at the
+    /// returned iterate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    hard_violation: Option<f64>,
 }
 
 /// Figures of one configuration.
@@ -237,6 +290,9 @@ struct Summary {
     converged_fraction: f64,
     statuses: BTreeMap<String, usize>,
     false_infeasible: usize,
+    /// With `--constraints`: converged with a hard constraint violated by more than 1e-6.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    converged_violating: Option<usize>,
     past_max_time: usize,
     iterations_median: f64,
     iterations_p99: f64,
@@ -330,16 +386,22 @@ pub fn run(args: &Args) -> Result<(), RobustnessError> {
         args.seed,
         args.horizon.map(|n| n as usize),
         args.dt,
+        args.constraints,
     );
     if let Some(path) = &args.write_problems {
         let file = ProblemSet {
             generator: format!(
-                "oc bench robustness --seed {} --count {}{}{}",
+                "oc bench robustness --seed {} --count {}{}{}{}",
                 args.seed,
                 args.count,
                 args.horizon
                     .map_or(String::new(), |n| format!(" --horizon {n}")),
-                args.dt.map_or(String::new(), |dt| format!(" --dt {dt}"))
+                args.dt.map_or(String::new(), |dt| format!(" --dt {dt}")),
+                if args.constraints {
+                    " --constraints"
+                } else {
+                    ""
+                }
             ),
             seed: args.seed,
             model: Model::NAME,
@@ -526,12 +588,14 @@ fn solve_set(
             gauss_newton_steps: stats.gauss_newton_steps,
             kkt_stat_scaled: stats.kkt_scaled.stat,
             kkt_eq: stats.kkt.eq,
+            hard_violation: pb.constraints.as_ref().map(|_| hard_violation(&s)),
         });
         if matches!(
             stats.status,
-            SqpStatus::QpFailure(QpStatus::PrimalInfeasible)
+            SqpStatus::QpFailure(QpStatus::PrimalInfeasible) | SqpStatus::Infeasible
         ) {
-            // Input boxes only: every QP is feasible, so this is a false report.
+            // Input boxes and input rows that hold at zero only: every QP is feasible, so
+            // this is a false report.
             out.last_mut().expect("pushed").status = "false_infeasible".into();
         }
         if (id + 1) % 1000 == 0 {
@@ -544,6 +608,28 @@ fn solve_set(
         }
     }
     Ok(out)
+}
+
+/// The largest violation of a hard path constraint at the solver's iterate (its controls).
+fn hard_violation(s: &Solver) -> f64 {
+    use oc_runtime::sqp::ConstraintSet;
+    let mut worst = 0.0_f64;
+    for (k, u) in s.controls().iter().enumerate() {
+        let x = &s.states()[k];
+        for i in 0.. {
+            let Some(row) = s.ocp().constraint(ConstraintSet::Path, i, k) else {
+                break;
+            };
+            let g = row.value(x, u);
+            if row.soft_lb.is_none() {
+                worst = worst.max(row.lb - g);
+            }
+            if row.soft_ub.is_none() {
+                worst = worst.max(g - row.ub);
+            }
+        }
+    }
+    worst
 }
 
 /// The converged costs of `outcomes` against the reference costs `reference` (by problem id).
@@ -605,6 +691,12 @@ fn summarise(
         failed: outcomes.len() - converged - acceptable,
         converged_fraction: converged as f64 / outcomes.len().max(1) as f64,
         false_infeasible: count("false_infeasible"),
+        converged_violating: outcomes.first().and_then(|o| o.hard_violation).map(|_| {
+            outcomes
+                .iter()
+                .filter(|o| o.status == "converged" && o.hard_violation.is_some_and(|v| v > 1e-6))
+                .count()
+        }),
         past_max_time: outcomes
             .iter()
             .filter(|o| o.time_ms > max_time * 1e3)
@@ -672,6 +764,12 @@ fn print_summary(s: &Summary) {
     for (name, v) in &s.versus_each {
         print_versus(name, v);
     }
+    if let Some(v) = s.converged_violating {
+        outln!(
+            "{:>28} converged with a hard constraint violated (> 1e-6): {v}",
+            ""
+        );
+    }
 }
 
 /// One line of the cost comparison with `name`.
@@ -708,13 +806,31 @@ mod tests {
             gauss_newton_steps: 0,
             kkt_stat_scaled: 0.0,
             kkt_eq: 0.0,
+            hard_violation: None,
+        }
+    }
+
+    #[test]
+    fn the_thruster_limits_draw_from_their_own_stream() {
+        let base = problems(4, 12, None, None, false);
+        let limited = problems(4, 12, None, None, true);
+        for (a, b) in base.iter().zip(&limited) {
+            assert_eq!(
+                (&a.x0, &a.params, &a.x_ref_terminal),
+                (&b.x0, &b.params, &b.x_ref_terminal)
+            );
+            assert!(a.constraints.is_none());
+            let rows = &b.constraints.as_ref().unwrap().path;
+            assert_eq!(rows.len(), 6);
+            let (lo, hi) = (rows[0].lower.unwrap(), rows[0].upper.unwrap());
+            assert!((-39.9..=-15.0).contains(&lo) && (20.0..=51.5).contains(&hi));
         }
     }
 
     #[test]
     fn another_horizon_or_interval_keeps_the_random_draws() {
-        let base = problems(3, 12, None, None);
-        let long = problems(3, 12, Some(60), Some(0.1));
+        let base = problems(3, 12, None, None, false);
+        let long = problems(3, 12, Some(60), Some(0.1), false);
         for (a, b) in base.iter().zip(&long) {
             assert_eq!((a.N, b.N), (20, 60));
             assert_eq!((a.dt_s, b.dt_s), (0.05, 0.1));

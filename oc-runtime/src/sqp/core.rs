@@ -178,13 +178,13 @@ where
     }
 
     /// Shapes the QP, the multipliers and the step for the constraints of the OCP (after they
-    /// were configured; allocates), and forgets the multipliers.
+    /// were configured; allocates where a stage has more rows than before). The multipliers of
+    /// the rows that remain are kept (a warm start across problems of the same rows), new
+    /// rows' are zero.
     pub fn shape_constraints(&mut self) {
         fill_qp_rows(&self.ocp, &self.xs, &self.us, &mut self.qp);
         self.mult.fit_rows(&self.qp);
         self.qp_sol.fit_rows(&self.qp);
-        zero_solution(&mut self.mult);
-        zero_solution(&mut self.qp_sol);
     }
 
     /// [`Core::build`], timed into `stats.time_linearise`.

@@ -121,7 +121,8 @@ where
     /// hard or soft; see [`super::LinearConstraint`] and docs/constraints.md): the path set
     /// applies at stages 0..N-1, the terminal set (no input coefficients) at N. Each row's
     /// bounds and softness are the default of every stage of its set. A configuration call: it
-    /// allocates, and it forgets the multipliers. On `Err` nothing changes.
+    /// allocates (where a stage has more rows than before); the multipliers of the rows that
+    /// remain are kept as a warm start, new ones are zero. On `Err` nothing changes.
     pub fn set_constraints(
         &mut self,
         set: super::ConstraintSet,
