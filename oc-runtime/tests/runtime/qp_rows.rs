@@ -109,6 +109,8 @@ fn kkt(qp: &OcpQp<6, 3>, s: &QpSolution<6, 3>) -> f64 {
         su.iter().for_each(|&v| upd(v));
         if k > 0 {
             let sx = st.q * x + st.s.transpose() * u + st.qv + st.a.transpose() * pi - s.pi[k - 1]
+                + s.lam_x_ub[k]
+                - s.lam_x_lb[k]
                 + fs[k].0;
             sx.iter().for_each(|&v| upd(v));
         }
@@ -126,9 +128,34 @@ fn kkt(qp: &OcpQp<6, 3>, s: &QpSolution<6, 3>) -> f64 {
             .for_each(|&v| upd(v));
     }
     let t = &qp.terminal;
-    (t.q * s.x[n] + t.qv - s.pi[n - 1] + fs[n].0)
+    (t.q * s.x[n] + t.qv - s.pi[n - 1] + s.lam_x_ub[n] - s.lam_x_lb[n] + fs[n].0)
         .iter()
         .for_each(|&v| upd(v));
+    // The state boxes of stages 1..=N.
+    for k in 1..=n {
+        let (lb, ub) = if k < n {
+            (qp.stages[k].x_lb, qp.stages[k].x_ub)
+        } else {
+            (t.x_lb, t.x_ub)
+        };
+        for i in 0..6 {
+            let (x, l, u) = (s.x[k][i], s.lam_x_lb[k][i], s.lam_x_ub[k][i]);
+            upd((lb[i] - x).max(0.0));
+            upd((x - ub[i]).max(0.0));
+            upd(l.min(0.0));
+            upd(u.min(0.0));
+            upd(if lb[i].is_finite() {
+                l * (x - lb[i])
+            } else {
+                l
+            });
+            upd(if ub[i].is_finite() {
+                u * (ub[i] - x)
+            } else {
+                u
+            });
+        }
+    }
     for k in 0..=n {
         let u = if k < n { s.u[k] } else { SVector::zeros() };
         for (row, r) in qp.rows[k].iter().zip(&s.rows[k]) {
@@ -530,5 +557,46 @@ fn an_unreachable_terminal_equality_is_primal_infeasible() {
             QpStatus::PrimalInfeasible,
             "seed {seed}: clarabel {info:?}"
         );
+    }
+}
+
+#[test]
+fn a_terminal_box_pinned_in_every_component_solves() {
+    // `x_lb = x_ub` on every terminal state (a new user's way to ask for a pose): held as
+    // equality rows inside the back end, with the multipliers reported on the box.
+    for seed in 0..10 {
+        let g = RowGen {
+            soft: None,
+            state_rows: false,
+        };
+        let mut qp = with_rows(30, 700 + seed, g);
+        for i in 0..6 {
+            qp.terminal.x_lb[i] = 0.05 * i as f64;
+            qp.terminal.x_ub[i] = 0.05 * i as f64;
+        }
+        // And one input pinned by its box (left to the box, held exactly).
+        qp.stages[4].u_lb[1] = 0.2;
+        qp.stages[4].u_ub[1] = 0.2;
+        let n = qp.horizon();
+        let (sol_r, sol_c, fr, fc) = solve_both(&qp);
+        let k = kkt(&qp, &sol_r);
+        assert!(k < 1e-7, "seed {seed}: KKT {k:e}");
+        // (clarabel's primal is good to about 1e-6 with an input pinned by its box, while the
+        // Riccati solution meets the KKT conditions to 1e-7.)
+        let dp = primal_diff(&sol_r, &sol_c);
+        assert!(dp < 1e-5, "seed {seed}: primal {dp:e}");
+        assert!((fr - fc).abs() < 1e-7 * (1.0 + fr.abs()));
+        for i in 0..6 {
+            assert!((sol_r.x[n][i] - 0.05 * i as f64).abs() < 1e-9);
+            let (a, b) = (
+                sol_r.lam_x_ub[n][i] - sol_r.lam_x_lb[n][i],
+                sol_c.lam_x_ub[n][i] - sol_c.lam_x_lb[n][i],
+            );
+            assert!(
+                (a - b).abs() < 1e-5 * (1.0 + b.abs()),
+                "seed {seed}: multiplier {i}: {a} vs {b}"
+            );
+        }
+        assert!((sol_r.u[4][1] - 0.2).abs() < 1e-9);
     }
 }

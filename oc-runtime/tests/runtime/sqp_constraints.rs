@@ -416,3 +416,35 @@ fn an_unreachable_state_bound_is_named_with_its_stage() {
     );
     assert!(inf.amount > 0.05 && inf.amount < 0.1, "{inf:?}");
 }
+
+#[test]
+fn a_terminal_pose_as_a_state_box_with_equal_bounds_is_the_docking_solution() {
+    // What a new user writes first: `x_lb = x_ub` at stage N instead of terminal rows. The
+    // back end holds such pinned components as equalities: the same solution as IPOPT's with
+    // the rows.
+    let file = "surface_vessel_docking.json";
+    let json = data_file(file);
+    let reference = &json["reference"];
+    let cost = reference["optimal_cost"].as_f64().unwrap();
+    let (u_ref, x_ref) = (
+        trajectory::<NU>(&reference["U"]),
+        trajectory::<NX>(&reference["X"]),
+    );
+    for hessian in [Hessian::Exact, Hessian::Auto] {
+        let mut s = solver(&json, hessian);
+        s.set_constraints(ConstraintSet::Terminal, &[]).unwrap();
+        let n = s.horizon();
+        let pose = x_ref[n];
+        s.set_state_bounds(n, &pose, &pose).unwrap();
+        let stats = s.solve();
+        assert_eq!(stats.status, SqpStatus::Converged, "{hessian:?}: {stats:?}");
+        let rel = (stats.cost - cost).abs() / cost;
+        assert!(
+            rel < 1e-8,
+            "{hessian:?}: cost {} vs IPOPT {cost}",
+            stats.cost
+        );
+        let (du, dx) = (max_diff(s.controls(), &u_ref), max_diff(s.states(), &x_ref));
+        assert!(du < 1e-6 && dx < 1e-6, "{hessian:?}: du {du:e}, dx {dx:e}");
+    }
+}

@@ -21,7 +21,7 @@ use super::kernels::{
     symmetrise, trsm_right_lt, trsv_l, trsv_lt,
 };
 use super::rows::add_hessian;
-use crate::qp::OcpQp;
+use crate::qp::{OcpQp, QpRow};
 
 /// Transposes of one stage's data, formed once per solve so that every product in the
 /// recursion is a column `axpy` (see `kernels.rs`).
@@ -207,19 +207,22 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
     reg: f64,
     reg_max_rel: f64,
     fixed: Option<&[FixedInputs<NU>]>,
-    rows: Option<&[Vec<f64>]>,
+    rows: Option<RowsAndWeights<'_, NX, NU>>,
     fac: &mut [StageFactor<NX, NU>],
     changed: usize,
 ) -> Result<f64, usize> {
     let n = qp.horizon();
-    let rows_at = |k: usize| rows.map(|w| &w[k][..]).filter(|_| !qp.rows[k].is_empty());
+    let rows_at = |k: usize| {
+        rows.map(|(r, w)| (&r[k][..], &w[k][..]))
+            .filter(|(r, _)| !r.is_empty())
+    };
     if changed >= n {
         let mut pn = qp.terminal.q;
         for i in 0..NX {
             pn[(i, i)] += rhs[n].dx[i];
         }
-        if let Some(w) = rows_at(n) {
-            add_hessian(&qp.rows[n], w, None, None, Some(&mut pn));
+        if let Some((r, w)) = rows_at(n) {
+            add_hessian(r, w, None, None, Some(&mut pn));
         }
         symmetrise(&mut pn);
         fac[n].p = pn;
@@ -238,8 +241,8 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
         gemm_acc(&mut huu, &d.bt, &pb);
         let mut lxu = d.st;
         gemm_acc(&mut lxu, &d.at, &pb);
-        if let Some(w) = rows_at(k) {
-            add_hessian(&qp.rows[k], w, Some(&mut huu), Some(&mut lxu), None);
+        if let Some((r, w)) = rows_at(k) {
+            add_hessian(r, w, Some(&mut huu), Some(&mut lxu), None);
         }
         cur.fixed = false;
         if let Some(f) = fixed.map(|f| &f[k]).filter(|f| f.any) {
@@ -274,8 +277,8 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
             for i in 0..NX {
                 pk[(i, i)] += rhs[k].dx[i];
             }
-            if let Some(w) = rows_at(k) {
-                add_hessian(&qp.rows[k], w, None, None, Some(pk));
+            if let Some((r, w)) = rows_at(k) {
+                add_hessian(r, w, None, None, Some(pk));
             }
             gemm_acc_congruence(pk, &d.at, p, &st.a);
             gemm_nt_sub(pk, &lxu, &lxu);
@@ -287,6 +290,10 @@ pub(crate) fn factorize<const NX: usize, const NU: usize>(
     }
     Ok(fac[..n].iter().fold(reg, |m, f| m.max(f.reg)))
 }
+
+/// The general constraints of every stage and their condensed weights, for [`factorize`].
+pub(crate) type RowsAndWeights<'a, const NX: usize, const NU: usize> =
+    (&'a [Vec<QpRow<NX, NU>>], &'a [Vec<f64>]);
 
 /// [`factorize`]'s `changed` for a factorisation from scratch.
 pub(crate) const ALL: usize = usize::MAX;

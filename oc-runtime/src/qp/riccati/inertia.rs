@@ -65,7 +65,7 @@ impl<const NX: usize, const NU: usize> ReducedHessianCheck<NX, NU> {
         let rows = if qp.has_rows() && qp.rows.len() == self.row_w.len() {
             let eq_reg = super::RiccatiSettings::default().equality_reg;
             super::rows::test_weights(qp, eq_reg, &mut self.row_w);
-            Some(&self.row_w[..])
+            Some((&qp.rows[..], &self.row_w[..]))
         } else {
             None
         };

@@ -27,6 +27,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
     /// and their bounds' terms; a soft side cannot carry a ray (its penalty's stationarity with
     /// the penalty removed is `λ + ν = 0`). Boxes with `lb ≤ ub` on the inputs alone never admit
     /// one, so a QP whose only inequalities are input boxes is never reported infeasible.
+    #[allow(clippy::needless_range_loop)]
     pub(super) fn infeasible_or_failed(&self, qp: &OcpQp<NX, NU>) -> QpStatus {
         let n = self.n;
         if !self.may_be_infeasible() {
@@ -45,7 +46,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 scale = scale.max(x.abs());
             }
         }
-        for (k, rows) in qp.rows.iter().enumerate() {
+        let qrows = super::rows_of(qp, &self.local_rows, self.pinned);
+        for (k, rows) in qrows.iter().enumerate() {
             if !rows.is_empty() {
                 scale = scale.max(self.rows.farkas(k, rows).4);
             }
@@ -69,8 +71,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             let mut lam_x = v.bx.lam_ub.component_mul(&self.bx[k].m_ub)
                 - v.bx.lam_lb.component_mul(&self.bx[k].m_lb);
             let mut lam_g_u = nalgebra::SVector::<f64, NU>::zeros();
-            if !qp.rows[k].is_empty() {
-                let (fx, fu, rv, soft_max, _) = self.rows.farkas(k, &qp.rows[k]);
+            if !qrows[k].is_empty() {
+                let (fx, fu, rv, soft_max, _) = self.rows.farkas(k, &qrows[k]);
                 // At stage 0 the fixed `c'x_0` moves the bounds.
                 value += rv + if k == 0 { fx.dot(&qp.x0) } else { 0.0 };
                 lam_x += fx;

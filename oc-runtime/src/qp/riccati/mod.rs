@@ -42,8 +42,53 @@ use self::rows::Rows;
 use self::variables::{BoxData, StageVars};
 
 use super::{
-    Convexity, KktResiduals, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver, QpStatus,
+    Convexity, KktResiduals, KktTolerances, OcpQp, QpError, QpInfo, QpRow, QpSolution, QpSolver,
+    QpStatus,
 };
+
+/// The rows the interior point works with: the QP's, or with pinned box components the local
+/// copy that adds them.
+fn rows_of<'a, const NX: usize, const NU: usize>(
+    qp: &'a OcpQp<NX, NU>,
+    local: &'a [Vec<QpRow<NX, NU>>],
+    pinned: bool,
+) -> &'a [Vec<QpRow<NX, NU>>] {
+    if pinned {
+        local
+    } else {
+        &qp.rows
+    }
+}
+
+/// The state-box components of `qp` (stages 1..=N) with a finite `lb = ub`, per stage into
+/// `pins`; whether there is one. (An input pinned by its box is left to the box and the
+/// active-set guess, which holds it exactly: no recursion passes through it.) Allocates only
+/// the first time a stage has a pin.
+fn pins_of<const NX: usize, const NU: usize>(
+    qp: &OcpQp<NX, NU>,
+    pins: &mut [Vec<(bool, usize)>],
+) -> bool {
+    let n = qp.horizon();
+    let mut any = false;
+    for (k, p) in pins.iter_mut().enumerate() {
+        p.clear();
+        let pinned = |l: f64, u: f64| l == u && l.is_finite();
+        if k > 0 {
+            let (lb, ub) = if k < n {
+                (&qp.stages[k].x_lb, &qp.stages[k].x_ub)
+            } else {
+                (&qp.terminal.x_lb, &qp.terminal.x_ub)
+            };
+            for i in 0..NX {
+                if pinned(lb[i], ub[i]) {
+                    p.push((true, i));
+                }
+            }
+        }
+        any |= !p.is_empty();
+    }
+    any
+}
 
 /// Options of [`RiccatiSolver`]. The defaults of the interior-point parameters are what the
 /// random QPs of `oc-runtime/tests/` and the BlueROV2 problems were measured with
@@ -194,6 +239,13 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     /// Whether the last active-set guess was declined because a row is active in the warm
     /// start (then the interior point starts from the warm start).
     rows_declined: bool,
+    /// With a state-box component pinned (`lb = ub`): the QP's rows followed, per stage, by the
+    /// pinned components as unit equality rows (the box itself leaves them out), and which
+    /// component each of those is (`(true, i)`: state `i`; inputs are not pinned).
+    local_rows: Vec<Vec<QpRow<NX, NU>>>,
+    pins: Vec<Vec<(bool, usize)>>,
+    /// Whether any component is pinned (then [`RiccatiSolver::local_rows`] are the rows).
+    pinned: bool,
     last_reg: f64,
     /// The sizes of the QP's data that scale the tolerances (reset with the bounds, computed
     /// when first needed).
@@ -229,6 +281,9 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             fixed: vec![FixedInputs::none(); n],
             rows: Rows::new(n),
             rows_declined: false,
+            local_rows: vec![Vec::new(); n + 1],
+            pins: vec![Vec::new(); n + 1],
+            pinned: false,
             last_reg: 0.0,
             scale: None,
             prepared: None,
@@ -322,10 +377,14 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         qp.validate()
     }
 
-    /// Copies the bounds into the masked form; returns the number of finite bounds.
+    /// Copies the bounds into the masked form; returns the number of finite bounds. A state-box
+    /// component with `lb = ub` (pinned) becomes an equality row instead: as two bounds its
+    /// slacks would both vanish and the Riccati recursion through a pinned terminal state fail
+    /// by cancellation, as with equality rows (module `rows`).
     fn setup_bounds(&mut self, qp: &OcpQp<NX, NU>) -> usize {
         let n = self.n;
         let mut m = 0;
+        self.pinned = pins_of(qp, &mut self.pins);
         for k in 0..=n {
             if k == 0 {
                 self.bx[0] = BoxData::none();
@@ -340,9 +399,47 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.bu[k] = BoxData::none();
             }
         }
-        m += self.rows.setup(qp, self.settings.equality_reg);
+        if self.pinned {
+            m -= self.unpin_boxes(qp);
+        }
+        let rows = rows_of(qp, &self.local_rows, self.pinned);
+        m += self.rows.setup(rows, self.settings.equality_reg);
         self.scale = None;
         m
+    }
+
+    /// The pinned components out of the boxes and into `local_rows` (after the QP's rows);
+    /// returns the number of bounds that left the boxes.
+    fn unpin_boxes(&mut self, qp: &OcpQp<NX, NU>) -> usize {
+        let n = self.n;
+        let mut removed = 0;
+        for k in 0..=n {
+            let local = &mut self.local_rows[k];
+            local.clone_from(&qp.rows[k]);
+            for &(state, i) in &self.pins[k] {
+                let (bd, b) = if state {
+                    let lb = if k < n {
+                        qp.stages[k].x_lb[i]
+                    } else {
+                        qp.terminal.x_lb[i]
+                    };
+                    let bd = &mut self.bx[k];
+                    (bd.m_lb[i] + bd.m_ub[i], lb)
+                } else {
+                    let bd = &mut self.bu[k];
+                    (bd.m_lb[i] + bd.m_ub[i], qp.stages[k].u_lb[i])
+                };
+                removed += bd as usize;
+                if state {
+                    self.bx[k].unset(i);
+                    local.push(QpRow::state(i, b, b));
+                } else {
+                    self.bu[k].unset(i);
+                    local.push(QpRow::input(i, b, b));
+                }
+            }
+        }
+        removed
     }
 
     /// The initial iterate: a cold start (the primal point zero moved into the boxes
@@ -398,7 +495,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             }
         }
         let push = self.settings.warm_push;
-        self.rows.initialise(qp, &self.it, sol, warm, push, mu0);
+        let rows = rows_of(qp, &self.local_rows, self.pinned);
+        self.rows.initialise(rows, &self.it, sol, warm, push, mu0);
     }
 
     /// Condenses the bounds into `rhs` for the complementarity target `σμ` (and the Mehrotra
@@ -421,8 +519,9 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             h.du = du;
             h.gu = r.stat_u + gu;
             h.c = r.eq;
-            if !qp.rows[k].is_empty() {
-                self.rows.assemble(k, &qp.rows[k], sigma_mu, corrector, h);
+            let rows = rows_of(qp, &self.local_rows, self.pinned);
+            if !rows[k].is_empty() {
+                self.rows.assemble(k, &rows[k], sigma_mu, corrector, h);
             }
         }
     }
@@ -470,10 +569,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             );
             alpha = v.bx.max_step(&self.bx[k], &d.bx, alpha);
             alpha = v.bu.max_step(&self.bu[k], &d.bu, alpha);
-            if !qp.rows[k].is_empty() {
+            let rows = rows_of(qp, &self.local_rows, self.pinned);
+            if !rows[k].is_empty() {
                 alpha = self
                     .rows
-                    .expand(k, &qp.rows[k], &dx, &du, sigma_mu, corrector, alpha);
+                    .expand(k, &rows[k], &dx, &du, sigma_mu, corrector, alpha);
             }
         }
         alpha
@@ -503,6 +603,21 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             }
         }
         self.rows.write(sol);
+        if self.pinned {
+            for (k, pins) in self.pins.iter().enumerate() {
+                let first = sol.rows[k].len();
+                for (j, &(state, i)) in pins.iter().enumerate() {
+                    let nu = self.rows.equality_multiplier(k, first + j);
+                    let (lb, ub) = if state {
+                        (&mut sol.lam_x_lb[k][i], &mut sol.lam_x_ub[k][i])
+                    } else {
+                        (&mut sol.lam_u_lb[k][i], &mut sol.lam_u_ub[k][i])
+                    };
+                    *lb = (-nu).max(0.0);
+                    *ub = nu.max(0.0);
+                }
+            }
+        }
     }
 
     /// The residuals of the current iterate into `self.res`, and their norms.
@@ -514,6 +629,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             &self.bu,
             &self.it,
             &mut self.res,
+            rows_of(qp, &self.local_rows, self.pinned),
             &mut self.rows,
             m,
         )
@@ -624,7 +740,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.settings.reg.max(self.settings.newton_prox),
                 self.settings.max_reg,
                 None,
-                Some(self.rows.weights()).filter(|_| self.rows.any),
+                Some((
+                    rows_of(qp, &self.local_rows, self.pinned),
+                    self.rows.weights(),
+                ))
+                .filter(|_| self.rows.any),
                 &mut self.fac,
                 factor::ALL,
             ) {

@@ -155,6 +155,7 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
     bu: &[BoxData<NU>],
     it: &[StageVars<NX, NU>],
     res: &mut [StageRes<NX, NU>],
+    qrows: &[Vec<crate::qp::QpRow<NX, NU>>],
     rows: &mut Rows,
     m: usize,
 ) -> ResNorms {
@@ -204,9 +205,9 @@ pub(crate) fn compute<const NX: usize, const NU: usize>(
         let (rx_lb, rx_ub) = v.bx.residual(&v.x, &bx[k]);
         r.rx_lb = rx_lb;
         r.rx_ub = rx_ub;
-        if !qp.rows[k].is_empty() {
+        if !qrows[k].is_empty() {
             let (sx, su) = (&mut r.stat_x, &mut r.stat_u);
-            let rn = rows.stage_residual(k, &qp.rows[k], v, sx, su, k > 0, k < n);
+            let rn = rows.stage_residual(k, &qrows[k], v, sx, su, k > 0, k < n);
             nr.stat = fmax(rn.stat, nr.stat);
             nr.ineq = fmax(rn.ineq, nr.ineq);
             comp_sum += rn.comp_sum;

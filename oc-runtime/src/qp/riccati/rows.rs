@@ -146,13 +146,13 @@ impl Rows {
     /// only where a stage has more rows than before.
     pub fn setup<const NX: usize, const NU: usize>(
         &mut self,
-        qp: &OcpQp<NX, NU>,
+        qrows: &[Vec<QpRow<NX, NU>>],
         eq_reg: f64,
     ) -> usize {
         let mut m = 0;
         self.any = false;
         self.eq_reg = eq_reg;
-        for (k, rows) in qp.rows.iter().enumerate() {
+        for (k, rows) in qrows.iter().enumerate() {
             let len = rows.len();
             self.any |= len > 0;
             self.sides[k].clear();
@@ -214,7 +214,7 @@ impl Rows {
     /// `max(1, mu0/t)`) or the guess in `sol` pushed at least `push` into the interior.
     pub fn initialise<const NX: usize, const NU: usize>(
         &mut self,
-        qp: &OcpQp<NX, NU>,
+        qrows: &[Vec<QpRow<NX, NU>>],
         it: &[StageVars<NX, NU>],
         sol: &QpSolution<NX, NU>,
         warm: bool,
@@ -224,7 +224,7 @@ impl Rows {
         if !self.any {
             return;
         }
-        for (k, rows) in qp.rows.iter().enumerate() {
+        for (k, rows) in qrows.iter().enumerate() {
             for (i, row) in rows.iter().enumerate() {
                 let g = row.value(&it[k].x, &it[k].u);
                 let guess = sol
@@ -412,6 +412,11 @@ impl Rows {
             h.gx.axpy(gamma, &row.c, 1.0);
             h.gu.axpy(gamma, &row.d, 1.0);
         }
+    }
+
+    /// The multiplier `ν` of equality row `i` at stage `k`.
+    pub fn equality_multiplier(&self, k: usize, i: usize) -> f64 {
+        self.it[k][i][0].lam
     }
 
     /// The condensed weights of the last assembly (stages 0..=N, one per row), for
@@ -630,12 +635,15 @@ impl Rows {
         sol: &QpSolution<NX, NU>,
         threshold: f64,
     ) -> bool {
+        // An equality is always active: the guess, which drops the rows, cannot hold it.
+        let equality = self.sides.iter().flatten().any(|s| s[0].eq);
         !self.any
-            || sol
-                .rows
-                .iter()
-                .flatten()
-                .all(|r| r.lam_lb <= threshold && r.lam_ub <= threshold)
+            || !equality
+                && sol
+                    .rows
+                    .iter()
+                    .flatten()
+                    .all(|r| r.lam_lb <= threshold && r.lam_ub <= threshold)
     }
 
     /// The slacks that close the rows' equations at the primal point of `it`, with zero
@@ -643,13 +651,13 @@ impl Rows {
     /// violation into `σ` with `ν = l1 + l2 σ`, a violated hard side gets a negative slack.
     pub fn set_from_primal<const NX: usize, const NU: usize>(
         &mut self,
-        qp: &OcpQp<NX, NU>,
+        qrows: &[Vec<QpRow<NX, NU>>],
         it: &[StageVars<NX, NU>],
     ) {
         if !self.any {
             return;
         }
-        for (k, rows) in qp.rows.iter().enumerate() {
+        for (k, rows) in qrows.iter().enumerate() {
             for (i, row) in rows.iter().enumerate() {
                 let g = row.value(&it[k].x, &it[k].u);
                 for j in 0..2 {

@@ -84,6 +84,15 @@ impl<const D: usize> BoxData<D> {
         }
     }
 
+    /// Component `i` without bounds (a pinned component, held as an equality row instead).
+    pub fn unset(&mut self, i: usize) {
+        self.lb[i] = 0.0;
+        self.ub[i] = 0.0;
+        self.m_lb[i] = 0.0;
+        self.m_ub[i] = 0.0;
+        self.active = self.m_lb.iter().chain(self.m_ub.iter()).any(|&m| m > 0.0);
+    }
+
     /// The bounds `lb <= z <= ub`, infinite entries masked out. Returns the number of finite
     /// bounds.
     pub fn set(&mut self, lb: &SVector<f64, D>, ub: &SVector<f64, D>) -> usize {
