@@ -133,6 +133,24 @@ fn reproduces_ipopt_with<
 where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
+    reproduces_ipopt_edited::<M, NX, NU, NP, NY, NYN>(file, |_| {})
+}
+
+/// [`reproduces_ipopt_with`] with the solver edited by `edit` before each solve.
+fn reproduces_ipopt_edited<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    file: &str,
+    edit: impl Fn(&mut oc_runtime::sqp::Solver<M, NX, NU, NP, NY, NYN>),
+) -> oc_runtime::sqp::Solver<M, NX, NU, NP, NY, NYN>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let json = data_file(file);
     let reference = &json["reference"];
     let cost = reference["optimal_cost"].as_f64().unwrap();
@@ -143,6 +161,7 @@ where
     let mut last = None;
     for hessian in [Hessian::Exact, Hessian::Auto] {
         let mut s = solver_of::<M, NX, NU, NP, NY, NYN>(&json, |c| c.sqp.hessian = hessian);
+        edit(&mut s);
         let stats = s.solve();
         assert_eq!(
             stats.status,
@@ -423,28 +442,13 @@ fn a_terminal_pose_as_a_state_box_with_equal_bounds_is_the_docking_solution() {
     // back end holds such pinned components as equalities: the same solution as IPOPT's with
     // the rows.
     let file = "surface_vessel_docking.json";
-    let json = data_file(file);
-    let reference = &json["reference"];
-    let cost = reference["optimal_cost"].as_f64().unwrap();
-    let (u_ref, x_ref) = (
-        trajectory::<NU>(&reference["U"]),
-        trajectory::<NX>(&reference["X"]),
-    );
-    for hessian in [Hessian::Exact, Hessian::Auto] {
-        let mut s = solver(&json, hessian);
+    let pose = trajectory::<NX>(&data_file(file)["reference"]["X"])
+        .last()
+        .copied()
+        .unwrap();
+    reproduces_ipopt_edited::<Model, NX, NU, NP, NY, NYN>(file, |s| {
         s.set_constraints(ConstraintSet::Terminal, &[]).unwrap();
         let n = s.horizon();
-        let pose = x_ref[n];
         s.set_state_bounds(n, &pose, &pose).unwrap();
-        let stats = s.solve();
-        assert_eq!(stats.status, SqpStatus::Converged, "{hessian:?}: {stats:?}");
-        let rel = (stats.cost - cost).abs() / cost;
-        assert!(
-            rel < 1e-8,
-            "{hessian:?}: cost {} vs IPOPT {cost}",
-            stats.cost
-        );
-        let (du, dx) = (max_diff(s.controls(), &u_ref), max_diff(s.states(), &x_ref));
-        assert!(du < 1e-6 && dx < 1e-6, "{hessian:?}: du {du:e}, dx {dx:e}");
-    }
+    });
 }
