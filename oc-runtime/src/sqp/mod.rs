@@ -6,6 +6,8 @@
 //! min  Σ_{k<N} dt · ½‖y(x_k, u_k, p_k) − y_ref,k‖²_{W_k}  +  ½‖y_N(x_N, p_N) − y_ref,N‖²_{W_N}
 //! s.t. x_{k+1} = F(x_k, u_k, p_k)      (RK4 over dt, `integrator`)
 //!      x_0 = x̂_0,  u_lb,k ≤ u_k ≤ u_ub,k,  x_lb,k ≤ x_k ≤ x_ub,k (k ≥ 1)
+//!      lb_i − σ ≤ c_i'x_k + d_i'u_k ≤ ub_i + σ   (general rows; σ ≥ 0 only on soft sides,
+//!                                               + l1 σ + ½ l2 σ² in the objective)
 //! ```
 //!
 //! The parts, one concept per module:
@@ -20,7 +22,10 @@
 //!   restoration by rollout);
 //! - `rti`: the real-time iteration ([`Solver::prepare`] without the measurement,
 //!   [`Solver::feedback`] with it, as acados' `ocp_nlp_sqp_rti`);
-//! - `settings`, `statistics`: what a user sets and reads.
+//! - `constraints`: the general linear constraints (path and terminal rows, hard or soft) and
+//!   their place in the QP, the cost and the infeasibility measure; `diagnosis`: the elastic
+//!   QP that names the constraint an infeasible problem cannot meet;
+//! - `settings`, `statistics`, `log`: what a user sets and reads (the iteration log opt-in).
 //!
 //! The algorithm, its settings and statuses are in `docs/solver.md`. [`Solver`] owns all memory,
 //! sized at construction; solve, prepare, feedback, shift and the setters do not allocate.
