@@ -229,6 +229,10 @@ int32_t oc_bluerov2_get_controls(oc_bluerov2_solver *solver, double *u, size_t l
 int32_t oc_bluerov2_get_states(oc_bluerov2_solver *solver, double *x, size_t len);
 /** The statistics of the last *_solve or *_feedback. */
 int32_t oc_bluerov2_get_stats(oc_bluerov2_solver *solver, oc_stats *stats);
+/** The last *_solve's iteration log (with oc_settings.log_iterations): the first `capacity`
+ *  records into `out`, their number into `count`. */
+int32_t oc_bluerov2_get_iteration_log(oc_bluerov2_solver *solver, oc_iteration *out, size_t capacity,
+                            size_t *count);
 
 /* ---- The model ----------------------------------------------------------------------- */
 

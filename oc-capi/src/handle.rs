@@ -17,7 +17,7 @@ use oc_runtime::model::LeastSquares;
 use oc_runtime::sqp::{Solver, SolverConfig, SqpError};
 
 use crate::types::{
-    status_code, OcConfig, OcSettings, OcStats, OC_ERROR_INVALID, OC_ERROR_LENGTH,
+    status_code, OcConfig, OcIteration, OcSettings, OcStats, OC_ERROR_INVALID, OC_ERROR_LENGTH,
     OC_ERROR_NON_FINITE, OC_ERROR_NULL, OC_ERROR_PANIC, OC_OK,
 };
 
@@ -966,6 +966,37 @@ where
                     return s.bad("stats", Bad::Null);
                 }
                 out.write(OcStats::from(s.solver.stats()));
+                OC_OK
+            })
+        }
+    }
+
+    /// `P_get_iteration_log`: the last full SQP's records (with `log_iterations` set), the
+    /// first `capacity` of them into `out`; their number into `count`.
+    ///
+    /// # Safety
+    /// `h` as in [`Handle`]; `out` null (with `capacity` 0) or `capacity` writable records;
+    /// `count` writable.
+    pub unsafe fn get_iteration_log(
+        h: *mut Self,
+        out: *mut OcIteration,
+        capacity: usize,
+        count: *mut usize,
+    ) -> i32 {
+        // SAFETY: the caller's contract.
+        unsafe {
+            Self::with(h, |s| {
+                if count.is_null() {
+                    return s.bad("count", Bad::Null);
+                }
+                if out.is_null() && capacity > 0 {
+                    return s.bad("out", Bad::Null);
+                }
+                let log = s.solver.iteration_log();
+                for (i, r) in log.iter().take(capacity).enumerate() {
+                    out.add(i).write(OcIteration::from(r));
+                }
+                count.write(log.len());
                 OC_OK
             })
         }

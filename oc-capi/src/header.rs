@@ -111,6 +111,7 @@ typedef struct oc_settings {
     double armijo;               /**< Armijo constant, in (0, 1) */
     double min_step;             /**< smallest step length tried, in (0, 1] */
     double max_time;             /**< wall-clock budget of one *_solve (s); INFINITY for none */
+    int32_t log_iterations;      /**< 0 or 1: keep the iteration log (*_get_iteration_log) */
 } oc_settings;
 
 /** What fixes a solver's memory: given once to *_create. Fill it with *_config_default. */
@@ -152,6 +153,29 @@ typedef struct oc_stats {
     uint32_t infeasible_stage;   /**< its stage */
     double infeasible_amount;    /**< its least violation */
 } oc_stats;
+
+/* ---- The iteration log (docs/solver.md) --------------------------------------------------- */
+
+/** What acted in an iteration (oc_iteration.policy). */
+#define OC_POLICY_STEP 0
+#define OC_POLICY_CORRECTED_STEP 1
+#define OC_POLICY_GAUSS_NEWTON 2
+#define OC_POLICY_STEP_BACK 3
+#define OC_POLICY_RESTORATION 4
+#define OC_POLICY_STOP 5
+
+/** One iteration of the full SQP (with oc_settings.log_iterations). */
+typedef struct oc_iteration {
+    uint32_t iteration;      /**< the iteration counter at the iterate (0: the guess) */
+    int32_t policy;          /**< OC_POLICY_* */
+    int32_t exact_hessian;   /**< whether the exact Hessian was built */
+    uint32_t qp_iterations;  /**< QP iterations spent */
+    double cost;             /**< objective at the iterate */
+    oc_kkt kkt;              /**< KKT residuals at the iterate, unscaled */
+    oc_kkt kkt_scaled;       /**< the same, scaled as the termination test sees them */
+    double step;             /**< step length taken from the iterate (0 if none) */
+    double regularisation;   /**< largest Hessian regularisation of the solve so far */
+} oc_iteration;
 
 /* ---- General constraints (docs/constraints.md) ------------------------------------------- */
 
@@ -282,6 +306,10 @@ int32_t $P_get_controls($P_solver *solver, double *u, size_t len);
 int32_t $P_get_states($P_solver *solver, double *x, size_t len);
 /** The statistics of the last *_solve or *_feedback. */
 int32_t $P_get_stats($P_solver *solver, oc_stats *stats);
+/** The last *_solve's iteration log (with oc_settings.log_iterations): the first `capacity`
+ *  records into `out`, their number into `count`. */
+int32_t $P_get_iteration_log($P_solver *solver, oc_iteration *out, size_t capacity,
+                            size_t *count);
 
 /* ---- The model ----------------------------------------------------------------------- */
 

@@ -332,6 +332,15 @@ macro_rules! c_api {
             pub unsafe extern "C" fn get_states(h: *mut Solver, v: *mut f64, len: usize) -> i32 {
                 unsafe { Solver::get_states(h, v, len) }
             }
+            #[export_name = concat!("oc_", stringify!($name), "_get_iteration_log")]
+            pub unsafe extern "C" fn get_iteration_log(
+                h: *mut Solver,
+                out: *mut $crate::types::OcIteration,
+                capacity: usize,
+                count: *mut usize,
+            ) -> i32 {
+                unsafe { Solver::get_iteration_log(h, out, capacity, count) }
+            }
             #[export_name = concat!("oc_", stringify!($name), "_get_stats")]
             pub unsafe extern "C" fn get_stats(h: *mut Solver, s: *mut OcStats) -> i32 {
                 unsafe { Solver::get_stats(h, s) }

@@ -129,6 +129,8 @@ pub struct OcSettings {
     pub min_step: f64,
     /// Wall-clock budget of one `solve` (s); `INFINITY` for none.
     pub max_time: f64,
+    /// Keep the iteration log of the next solves (0 or 1; `get_iteration_log`).
+    pub log_iterations: i32,
 }
 
 fn hessian_code(h: Hessian) -> i32 {
@@ -174,6 +176,7 @@ impl OcSettings {
             armijo: s.filter.armijo,
             min_step: s.min_step,
             max_time: s.max_time,
+            log_iterations: i32::from(s.log_iterations),
         }
     }
 
@@ -204,6 +207,7 @@ impl OcSettings {
             self.qp_active_set_guess,
             "qp_active_set_guess must be 0 or 1",
         )?;
+        s.log_iterations = flag(self.log_iterations, "log_iterations must be 0 or 1")?;
         r.qp_warm_start = s.qp_warm_start;
         r.qp_active_set_guess = s.qp_active_set_guess;
         Ok((s, r))
@@ -389,5 +393,54 @@ fn infeasible_code(c: oc_runtime::sqp::ConstraintRef) -> (i32, usize) {
         ConstraintRef::Row { set, index } => (set_code(set), index),
         ConstraintRef::StateLower { index } => (2, index),
         ConstraintRef::StateUpper { index } => (3, index),
+    }
+}
+
+/// One record of the full SQP's iteration log in C (`oc_iteration`, `IterationRecord`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OcIteration {
+    /// The iteration counter at the iterate (0: the guess).
+    pub iteration: u32,
+    /// What acted: `OC_POLICY_*`.
+    pub policy: i32,
+    /// Whether the iteration built the exact Hessian (0 or 1).
+    pub exact_hessian: i32,
+    /// QP iterations spent in the iteration.
+    pub qp_iterations: u32,
+    /// The objective at the iterate.
+    pub cost: f64,
+    /// The KKT residuals at the iterate, unscaled.
+    pub kkt: OcKkt,
+    /// The same, scaled as the termination test sees them.
+    pub kkt_scaled: OcKkt,
+    /// The step length taken from the iterate (0 if none).
+    pub step: f64,
+    /// The largest Hessian regularisation of the solve so far.
+    pub regularisation: f64,
+}
+
+impl From<&oc_runtime::sqp::IterationRecord> for OcIteration {
+    fn from(r: &oc_runtime::sqp::IterationRecord) -> Self {
+        use oc_runtime::sqp::Policy;
+        OcIteration {
+            iteration: u32::try_from(r.iteration).unwrap_or(u32::MAX),
+            policy: match r.policy {
+                Policy::Step => 0,
+                Policy::CorrectedStep => 1,
+                Policy::GaussNewton => 2,
+                Policy::StepBack => 3,
+                Policy::Restoration => 4,
+                Policy::Stop => 5,
+                _ => -1,
+            },
+            exact_hessian: i32::from(r.exact_hessian),
+            qp_iterations: u32::try_from(r.qp_iterations).unwrap_or(u32::MAX),
+            cost: r.cost,
+            kkt: r.kkt.into(),
+            kkt_scaled: r.kkt_scaled.into(),
+            step: r.step,
+            regularisation: r.regularisation,
+        }
     }
 }

@@ -641,3 +641,72 @@ fn constraints_through_the_c_abi_are_the_rust_solvers() {
     );
     assert!(stats.infeasible_amount > 1.0, "{stats:?}");
 }
+
+/// The iteration log through the C ABI: off by default (no records), on through the settings;
+/// the records are the solve's (one per iterate, the last one the stop at the solve's cost),
+/// written up to the caller's capacity; null pointers are rejected.
+#[test]
+fn the_iteration_log_reaches_a_c_caller() {
+    use oc_capi::types::OcIteration;
+    let h = create();
+    load(h);
+    let mut count = 99usize;
+    // SAFETY: live handle; valid pointers or null with capacity 0.
+    unsafe {
+        assert_eq!(c::solve(h), 0, "{}", message(h));
+        assert_eq!(
+            c::get_iteration_log(h, std::ptr::null_mut(), 0, &mut count),
+            OC_OK
+        );
+        assert_eq!(count, 0, "the log is off by default");
+        let mut s = std::mem::MaybeUninit::<OcSettings>::uninit();
+        assert_eq!(c::get_settings(h, s.as_mut_ptr()), OC_OK);
+        let mut s = s.assume_init();
+        s.log_iterations = 2;
+        assert_eq!(c::set_settings(h, &s), OC_ERROR_INVALID);
+        s.log_iterations = 1;
+        assert_eq!(c::set_settings(h, &s), OC_OK);
+        c::cold_start(h);
+        assert_eq!(c::solve(h), 0, "{}", message(h));
+        let mut stats = OcStats::default();
+        assert_eq!(c::get_stats(h, &mut stats), OC_OK);
+        assert_eq!(
+            c::get_iteration_log(h, std::ptr::null_mut(), 0, &mut count),
+            OC_OK
+        );
+        assert_eq!(count, stats.iterations as usize + 1);
+        let mut log = vec![OcIteration::default(); count + 3];
+        assert_eq!(
+            c::get_iteration_log(h, log.as_mut_ptr(), 2, &mut count),
+            OC_OK
+        );
+        assert!(
+            log[2].iteration == 0 && log[2].cost == 0.0,
+            "written beyond the capacity"
+        );
+        assert_eq!(
+            c::get_iteration_log(h, log.as_mut_ptr(), log.len(), &mut count),
+            OC_OK
+        );
+        for (i, r) in log[..count].iter().enumerate() {
+            assert_eq!(r.iteration as usize, i);
+        }
+        let last = log[count - 1];
+        assert_eq!(
+            (last.policy, last.cost),
+            (5, stats.cost),
+            "OC_POLICY_STOP at the solve's cost"
+        );
+        let qp: u32 = log[..count].iter().map(|r| r.qp_iterations).sum();
+        assert_eq!(qp, stats.qp_iterations);
+        assert_eq!(
+            c::get_iteration_log(h, std::ptr::null_mut(), 1, &mut count),
+            OC_ERROR_NULL
+        );
+        assert_eq!(
+            c::get_iteration_log(h, log.as_mut_ptr(), 1, std::ptr::null_mut()),
+            OC_ERROR_NULL
+        );
+        c::free(h);
+    }
+}
