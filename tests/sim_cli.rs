@@ -538,3 +538,36 @@ fn a_fault_after_the_end_of_the_run_is_an_option_error() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("no fault would happen"), "{err}");
 }
+
+/// A reused `--out` that holds an earlier run's files says which ones this run did not write.
+#[test]
+fn a_reused_out_folder_names_the_files_this_run_did_not_write() {
+    let dir = scratch("reused-out");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("stale_from_before.csv"), b"t,x\n").unwrap();
+    let out = oc()
+        .args([
+            "sim",
+            "lemniscate",
+            "--controllers",
+            "pid",
+            "--duration",
+            "1",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("did not write") && err.contains("stale_from_before.csv"),
+        "{err}"
+    );
+    assert!(!err.contains("summary.json"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

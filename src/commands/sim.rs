@@ -428,6 +428,22 @@ fn report<S: serde::Serialize>(
             .unwrap_or_else(|| PathBuf::from(default_out));
         write(&out).map_err(|e| format!("writing {}: {e}", out.display()))?;
         eprintln!("wrote {}", out.display());
+        let stale = crate::files::not_written(&out);
+        if !stale.is_empty() {
+            let names: Vec<String> = stale
+                .iter()
+                .take(5)
+                .map(|p| p.strip_prefix(&out).unwrap_or(p).display().to_string())
+                .collect();
+            let more = if stale.len() > 5 { ", …" } else { "" };
+            eprintln!(
+                "note: {} also holds {} file(s) this run did not write (an earlier run's?): \
+                 {}{more}",
+                out.display(),
+                stale.len(),
+                names.join(", ")
+            );
+        }
     }
     if common.json {
         let json = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
