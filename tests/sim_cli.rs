@@ -571,3 +571,26 @@ fn a_reused_out_folder_names_the_files_this_run_did_not_write() {
     assert!(!err.contains("summary.json"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--constraints` gives the MPCs the per-thruster rows and the soft depth band: on the
+/// figure-eight with the ±40 N box they do not bind, so the tracking is the box-only run's.
+#[test]
+fn the_vehicles_limits_as_constraints_leave_the_figure_eight_as_it_was() {
+    let base = [
+        "sim",
+        "lemniscate",
+        "--controllers",
+        "mpc",
+        "--duration",
+        "3",
+        "--no-files",
+        "--json",
+    ];
+    let boxed = run_json(&base);
+    let mut with = base.to_vec();
+    with.push("--constraints");
+    let limited = run_json(&with);
+    let (a, b) = (rmse(&boxed, "mpc"), rmse(&limited, "mpc"));
+    assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    assert_eq!(limited["controllers"]["mpc"]["solver_failures"], 0);
+}

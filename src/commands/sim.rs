@@ -26,6 +26,12 @@ pub struct Common {
     /// (Fig. 4), one after the other.
     #[arg(long)]
     pub disturbance: Option<f64>,
+    /// Give every MPC the vehicle's real limits as constraints: one row per thruster (its
+    /// thrust under the minimum-norm allocation within −39.9…51.5 N) and a soft depth band
+    /// 0.5–1.5 m (docs/constraints.md). Off, the MPCs have the ±40 N wrench box only (the
+    /// paper's problem).
+    #[arg(long)]
+    pub constraints: bool,
     /// Amplitude of an added periodic force along each of NED x, y and z (N): period 10 s,
     /// phases 0, 120°, 240°.
     #[arg(long, default_value_t = 0.0)]
@@ -332,6 +338,7 @@ impl Common {
                 cost: table_ii_cost(self.r_units),
                 estimator: self.estimator,
                 ampc_start: self.ampc_start,
+                constraints: self.constraints,
                 ..MpcSettings::default()
             },
             duration: self.duration,
@@ -348,6 +355,7 @@ pub fn default_args() -> Args {
             faults: FaultArgs::default(),
             common: Common {
                 disturbance: None,
+                constraints: false,
                 periodic: 0.0,
                 current: false,
                 noise: false,

@@ -114,6 +114,10 @@ pub struct MpcSettings {
     pub estimator: Estimator,
     /// Whether the adaptive MPC starts from a training run's identification.
     pub ampc_start: AmpcStart,
+    /// The vehicle's real limits as constraints of every MPC (`--constraints`): one row per
+    /// thruster (its thrust within −39.9…51.5 N) and a soft depth band 0.5–1.5 m around the
+    /// figure's 1 m (docs/constraints.md); the ±40 N box stays.
+    pub constraints: bool,
 }
 
 /// How the adaptive MPC's identification starts.
@@ -169,6 +173,7 @@ impl Default for MpcSettings {
             cost: table_ii_cost(InputUnits::Paper),
             estimator: Estimator::RlsVff,
             ampc_start: AmpcStart::Trained,
+            constraints: false,
         }
     }
 }
@@ -178,6 +183,14 @@ pub fn solver(settings: &MpcSettings) -> Result<Solver, SimError> {
     let config = SolverConfig::new(settings.horizon, settings.dt).with_qp(settings.qp);
     let mut s = Solver::new(config).map_err(config_error)?;
     settings.cost.apply(&mut s).map_err(config_error)?;
+    if settings.constraints {
+        let mut rows =
+            oc_bluerov2::constraints::thruster_limits(&oc_bluerov2::Allocator::bluerov2(), None);
+        let depth = oc_runtime::qp::SlackPenalty::new(100.0, 1000.0);
+        rows.push(oc_bluerov2::constraints::depth_band(0.5, 1.5, depth));
+        s.set_constraints(oc_runtime::sqp::ConstraintSet::Path, &rows)
+            .map_err(config_error)?;
+    }
     Ok(s)
 }
 
