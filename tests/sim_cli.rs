@@ -498,44 +498,38 @@ fn an_unwritable_out_folder_fails_before_the_work() {
     }
 }
 
+/// The standard error of `oc ARGS`, which must exit 2 (bad options, before any simulation).
+fn option_error(args: &[&str]) -> String {
+    let out = oc().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    err
+}
+
 #[test]
 fn a_controller_named_twice_is_an_option_error() {
     for experiment in ["lemniscate", "faults"] {
-        let out = oc()
-            .args([
-                "sim",
-                experiment,
-                "--controllers",
-                "mpc,pid,mpc",
-                "--no-files",
-            ])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{err}");
+        let args = [
+            "sim",
+            experiment,
+            "--controllers",
+            "mpc,pid,mpc",
+            "--no-files",
+        ];
+        let err = option_error(&args);
         assert!(err.contains("`mpc` is named twice"), "{err}");
     }
 }
 
 #[test]
 fn a_run_shorter_than_one_control_period_is_an_option_error() {
-    let out = oc()
-        .args(["sim", "lemniscate", "--duration", "1e-9", "--no-files"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let err = option_error(&["sim", "lemniscate", "--duration", "1e-9", "--no-files"]);
     assert!(err.contains("at least one control period"), "{err}");
 }
 
 #[test]
 fn a_fault_after_the_end_of_the_run_is_an_option_error() {
-    let out = oc()
-        .args(["sim", "faults", "--fault-time", "70", "--no-files"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let err = option_error(&["sim", "faults", "--fault-time", "70", "--no-files"]);
     assert!(err.contains("no fault would happen"), "{err}");
 }
 

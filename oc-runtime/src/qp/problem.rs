@@ -101,6 +101,11 @@ impl SlackPenalty {
     pub fn cost(&self, sigma: f64) -> f64 {
         self.l1 * sigma + 0.5 * self.l2 * sigma * sigma
     }
+
+    /// Whether both weights are finite and non-negative.
+    pub fn is_valid(&self) -> bool {
+        self.l1.is_finite() && self.l2.is_finite() && self.l1 >= 0.0 && self.l2 >= 0.0
+    }
 }
 
 /// One general constraint of a stage, `lb ≤ c'x_k + d'u_k ≤ ub` (a row of `C_k x_k + D_k u_k`).
@@ -253,10 +258,12 @@ pub(crate) fn check_row<const NX: usize, const NU: usize>(
     if l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
         return bad("lower bound above the upper bound");
     }
-    for p in [row.soft_lb, row.soft_ub].into_iter().flatten() {
-        if !(p.l1.is_finite() && p.l2.is_finite() && p.l1 >= 0.0 && p.l2 >= 0.0) {
-            return bad("a slack penalty that is negative or not finite");
-        }
+    if ![row.soft_lb, row.soft_ub]
+        .into_iter()
+        .flatten()
+        .all(|p| p.is_valid())
+    {
+        return bad("a slack penalty that is negative or not finite");
     }
     Ok(())
 }

@@ -16,7 +16,7 @@
 
 use nalgebra::SVector;
 
-use super::ocp::{Ocp, NO_BOUND};
+use super::ocp::{effective_bounds as effective, Ocp};
 use super::SqpError;
 use crate::qp::{OcpQp, QpRow, QpSolution, SlackPenalty};
 
@@ -73,18 +73,6 @@ pub struct SoftViolation {
     pub stage: usize,
     /// The violation `σ` (in the row's units).
     pub amount: f64,
-}
-
-/// `lb`, `ub` with every bound of magnitude at least [`NO_BOUND`] made infinite.
-fn effective(lb: f64, ub: f64) -> (f64, f64) {
-    (
-        if lb <= -NO_BOUND {
-            f64::NEG_INFINITY
-        } else {
-            lb
-        },
-        if ub >= NO_BOUND { f64::INFINITY } else { ub },
-    )
 }
 
 /// Whether the row is imposed at stage `k` (not a pure state row at the fixed stage 0).
@@ -245,14 +233,16 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
         soft_ub: Option<SlackPenalty>,
     ) -> Result<(), SqpError> {
         let stages = self.addressed(set, stage, index)?;
-        for p in [soft_lb, soft_ub].into_iter().flatten() {
-            if !(p.l1.is_finite() && p.l2.is_finite() && p.l1 >= 0.0 && p.l2 >= 0.0) {
-                return Err(SqpError::InvalidConstraint {
-                    set: set.name(),
-                    index,
-                    reason: "a slack penalty that is negative or not finite",
-                });
-            }
+        if ![soft_lb, soft_ub]
+            .into_iter()
+            .flatten()
+            .all(|p| p.is_valid())
+        {
+            return Err(SqpError::InvalidConstraint {
+                set: set.name(),
+                index,
+                reason: "a slack penalty that is negative or not finite",
+            });
         }
         for k in stages {
             let row = &mut self.rows[k][index];
@@ -359,14 +349,25 @@ pub(crate) fn fill_qp_rows<
     }
 }
 
-/// The hard sides' violation (ℓ1) at the point where `qp` was built, from its shifted bounds,
-/// and the first-order change of the soft sides' penalties along the QP step `d`
-/// (`Σ (l1 + l2 σ̄)(σ_d − σ̄)`, `σ̄` the violation at the point, `σ_d` the step's slack).
+/// What the rows of the QP built at a point say of that point ([`qp_constraint_terms`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct QpConstraintTerms {
+    /// The hard sides' violation (ℓ1).
+    pub violation: f64,
+    /// The soft sides' penalties of their violations `σ̄`.
+    pub penalty: f64,
+    /// The first-order change of the penalties along the QP step `d`,
+    /// `Σ (l1 + l2 σ̄)(σ_d − σ̄)` (`σ_d` the step's slack; with no step, `σ_d = 0`).
+    pub slope: f64,
+}
+
+/// The rows' terms at the point where `qp` was built, from its shifted bounds (the rows'
+/// values there are in them: nothing is evaluated again).
 pub(crate) fn qp_constraint_terms<const NX: usize, const NU: usize>(
     qp: &OcpQp<NX, NU>,
     d: Option<&QpSolution<NX, NU>>,
-) -> (f64, f64) {
-    let (mut violation, mut slope) = (0.0, 0.0);
+) -> QpConstraintTerms {
+    let mut t = QpConstraintTerms::default();
     for (k, rows) in qp.rows.iter().enumerate() {
         for (i, row) in rows.iter().enumerate() {
             // Shifted: `lb − g(z̄)` is the lower side's violation, `−(ub − g(z̄))` the upper's.
@@ -374,15 +375,15 @@ pub(crate) fn qp_constraint_terms<const NX: usize, const NU: usize>(
             let step = d.and_then(|d| d.rows.get(k)).and_then(|r| r.get(i));
             let slacks = step.map_or([0.0; 2], |s| [s.slack_lb, s.slack_ub]);
             for ((viol, soft), sigma) in v.into_iter().zip([row.soft_lb, row.soft_ub]).zip(slacks) {
-                if !viol.is_finite() {
-                    continue;
-                }
                 match soft {
-                    Some(p) => slope += (p.l1 + p.l2 * viol) * (sigma - viol),
-                    None => violation += viol,
+                    Some(p) => {
+                        t.penalty += p.cost(viol);
+                        t.slope += (p.l1 + p.l2 * viol) * (sigma - viol);
+                    }
+                    None => t.violation += viol,
                 }
             }
         }
     }
-    (violation, slope)
+    t
 }

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use nalgebra::SVector;
 
-use super::constraints::fill_qp_rows;
+use super::constraints::{fill_qp_rows, qp_constraint_terms};
 use super::diagnosis::{Elastic, Infeasibility};
 use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
@@ -171,7 +171,7 @@ where
         self.qp.x0 = self.x0 - self.xs[0];
         if self.ocp.has_constraints() {
             fill_qp_rows(&self.ocp, &self.xs, &self.us, &mut self.qp);
-            cost + self.ocp.constraint_terms(&self.xs, &self.us).0
+            cost + qp_constraint_terms(&self.qp, None).penalty
         } else {
             cost
         }

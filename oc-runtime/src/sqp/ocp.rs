@@ -65,7 +65,7 @@ fn check_weight<const D: usize>(w: &SMatrix<f64, D, D>, stage: usize) -> Result<
 
 /// A bound of magnitude at least this is no bound (IPOPT's `nlp_upper_bound_inf`, 1e19): users
 /// write 1e20 for "none", and an interior-point QP cannot scale against such a bound.
-pub(crate) const NO_BOUND: f64 = 1e19;
+const NO_BOUND: f64 = 1e19;
 
 /// `(lb, ub)` with every bound of magnitude at least [`NO_BOUND`] made infinite.
 fn effective<const D: usize>(
@@ -73,8 +73,20 @@ fn effective<const D: usize>(
     ub: &SVector<f64, D>,
 ) -> (SVector<f64, D>, SVector<f64, D>) {
     (
-        lb.map(|l| if l <= -NO_BOUND { f64::NEG_INFINITY } else { l }),
-        ub.map(|u| if u >= NO_BOUND { f64::INFINITY } else { u }),
+        lb.map(|l| effective_bounds(l, 0.0).0),
+        ub.map(|u| effective_bounds(0.0, u).1),
+    )
+}
+
+/// One pair of bounds with a magnitude of at least [`NO_BOUND`] made infinite.
+pub(crate) fn effective_bounds(lb: f64, ub: f64) -> (f64, f64) {
+    (
+        if lb <= -NO_BOUND {
+            f64::NEG_INFINITY
+        } else {
+            lb
+        },
+        if ub >= NO_BOUND { f64::INFINITY } else { ub },
     )
 }
 

@@ -1,5 +1,6 @@
 //! Shared by the `qp_*` tests: seeded random QPs, a dense KKT reference solve, and a KKT residual
-//! check written independently of the solvers.
+//! check written independently of the solvers (boxes and general constraints, from the sign
+//! convention of the `qp` module docs).
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use oc_runtime::qp::{OcpQp, QpSolution};
@@ -251,16 +252,28 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
         upd(&mut r.neg_lam, llb.min(0.0));
         upd(&mut r.neg_lam, lub.min(0.0));
     };
+    // The general constraints' forces `Σ (λ_ub − λ_lb)[c; d]` per stage.
+    let forces = |k: usize| {
+        let (mut fx, mut fu) = (SVector::<f64, NX>::zeros(), SVector::<f64, NU>::zeros());
+        for (row, l) in qp.rows[k].iter().zip(&s.rows[k]) {
+            fx += row.c * (l.lam_ub - l.lam_lb);
+            fu += row.d * (l.lam_ub - l.lam_lb);
+        }
+        (fx, fu)
+    };
     for k in 0..n {
         let st = &qp.stages[k];
         let (x, u, pi) = (&s.x[k], &s.u[k], &s.pi[k]);
-        let su =
-            st.r * u + st.s * x + st.rv + st.b.transpose() * pi + s.lam_u_ub[k] - s.lam_u_lb[k];
+        let (fx, fu) = forces(k);
+        let su = st.r * u + st.s * x + st.rv + st.b.transpose() * pi + s.lam_u_ub[k]
+            - s.lam_u_lb[k]
+            + fu;
         su.iter().for_each(|v| upd(&mut r.stat, *v));
         if k > 0 {
             let sx = st.q * x + st.s.transpose() * u + st.qv + st.a.transpose() * pi - s.pi[k - 1]
                 + s.lam_x_ub[k]
-                - s.lam_x_lb[k];
+                - s.lam_x_lb[k]
+                + fx;
             sx.iter().for_each(|v| upd(&mut r.stat, *v));
             for i in 0..NX {
                 bound(
@@ -288,7 +301,7 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
     }
     let t = &qp.terminal;
     let xn = &s.x[n];
-    let mut sx = t.q * xn + t.qv + s.lam_x_ub[n] - s.lam_x_lb[n];
+    let mut sx = t.q * xn + t.qv + s.lam_x_ub[n] - s.lam_x_lb[n] + forces(n).0;
     if n > 0 {
         sx -= s.pi[n - 1];
     }
@@ -302,6 +315,37 @@ pub fn kkt_residuals<const NX: usize, const NU: usize>(
             s.lam_x_lb[n][i],
             s.lam_x_ub[n][i],
         );
+    }
+    // The general constraints: violation beyond the slack, complementarity with the slack,
+    // signs, no slack on a hard side, and a soft side's `λ ≤ l1 + l2 σ` with equality where
+    // `σ > 0`.
+    for k in 0..=n {
+        let u = if k < n { s.u[k] } else { SVector::zeros() };
+        for (row, l) in qp.rows[k].iter().zip(&s.rows[k]) {
+            let g = row.c.dot(&s.x[k]) + row.d.dot(&u);
+            let sides = [
+                (row.lb, row.soft_lb, l.lam_lb, l.slack_lb, g - row.lb),
+                (row.ub, row.soft_ub, l.lam_ub, l.slack_ub, row.ub - g),
+            ];
+            for (bound, soft, lam, sigma, gap) in sides {
+                if !bound.is_finite() {
+                    upd(&mut r.comp, lam);
+                    continue;
+                }
+                upd(&mut r.neg_lam, lam.min(0.0));
+                upd(&mut r.neg_lam, sigma.min(0.0));
+                upd(&mut r.bound_violation, (-(gap + sigma)).max(0.0));
+                upd(&mut r.comp, lam * (gap + sigma));
+                match soft {
+                    Some(p) => {
+                        let room = p.l1 + p.l2 * sigma - lam;
+                        upd(&mut r.neg_lam, room.min(0.0));
+                        upd(&mut r.comp, room * sigma);
+                    }
+                    None => upd(&mut r.bound_violation, sigma),
+                }
+            }
+        }
     }
     r
 }

@@ -10,7 +10,7 @@ use oc_runtime::qp::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::common::qp::{dense_kkt_solve, primal_diff, rand_mat, random_qp, Gen};
+use crate::common::qp::{dense_kkt_solve, kkt_residuals, primal_diff, rand_mat, random_qp, Gen};
 
 fn riccati(n: usize) -> RiccatiSolver<6, 3> {
     let mut s = RiccatiSettings::default();
@@ -82,109 +82,10 @@ fn with_rows(n: usize, seed: u64, g: RowGen) -> OcpQp<6, 3> {
     qp
 }
 
-/// The KKT conditions of a QP with rows, written from the documented convention: the largest
-/// of stationarity (with the rows' forces), dynamics, bound and row violation, complementarity,
-/// wrong-signed multipliers and slacks, and a soft side's multiplier above `l1 + l2 σ` or below
-/// it with a positive slack.
-#[allow(clippy::needless_range_loop)]
+/// The KKT conditions of a QP with rows ([`kkt_residuals`], written from the documented
+/// convention independently of the solvers): their largest residual.
 fn kkt(qp: &OcpQp<6, 3>, s: &QpSolution<6, 3>) -> f64 {
-    let n = qp.horizon();
-    let mut worst = 0.0_f64;
-    let mut upd = |v: f64| worst = worst.max(v.abs());
-    let mut forces = |k: usize| {
-        let (mut fx, mut fu) = (SVector::<f64, 6>::zeros(), SVector::<f64, 3>::zeros());
-        for (row, r) in qp.rows[k].iter().zip(&s.rows[k]) {
-            fx += row.c * (r.lam_ub - r.lam_lb);
-            fu += row.d * (r.lam_ub - r.lam_lb);
-        }
-        (fx, fu)
-    };
-    let fs: Vec<_> = (0..=n).map(&mut forces).collect();
-    for k in 0..n {
-        let st = &qp.stages[k];
-        let (x, u, pi) = (&s.x[k], &s.u[k], &s.pi[k]);
-        let su = st.r * u + st.s * x + st.rv + st.b.transpose() * pi + s.lam_u_ub[k]
-            - s.lam_u_lb[k]
-            + fs[k].1;
-        su.iter().for_each(|&v| upd(v));
-        if k > 0 {
-            let sx = st.q * x + st.s.transpose() * u + st.qv + st.a.transpose() * pi - s.pi[k - 1]
-                + s.lam_x_ub[k]
-                - s.lam_x_lb[k]
-                + fs[k].0;
-            sx.iter().for_each(|&v| upd(v));
-        }
-        for i in 0..3 {
-            let (ul, uu) = (s.lam_u_lb[k][i], s.lam_u_ub[k][i]);
-            upd((st.u_lb[i] - u[i]).max(0.0));
-            upd((u[i] - st.u_ub[i]).max(0.0));
-            upd(ul.min(0.0));
-            upd(uu.min(0.0));
-            upd(ul * (u[i] - st.u_lb[i]));
-            upd(uu * (st.u_ub[i] - u[i]));
-        }
-        (st.a * x + st.b * u + st.c - s.x[k + 1])
-            .iter()
-            .for_each(|&v| upd(v));
-    }
-    let t = &qp.terminal;
-    (t.q * s.x[n] + t.qv - s.pi[n - 1] + s.lam_x_ub[n] - s.lam_x_lb[n] + fs[n].0)
-        .iter()
-        .for_each(|&v| upd(v));
-    // The state boxes of stages 1..=N.
-    for k in 1..=n {
-        let (lb, ub) = if k < n {
-            (qp.stages[k].x_lb, qp.stages[k].x_ub)
-        } else {
-            (t.x_lb, t.x_ub)
-        };
-        for i in 0..6 {
-            let (x, l, u) = (s.x[k][i], s.lam_x_lb[k][i], s.lam_x_ub[k][i]);
-            upd((lb[i] - x).max(0.0));
-            upd((x - ub[i]).max(0.0));
-            upd(l.min(0.0));
-            upd(u.min(0.0));
-            upd(if lb[i].is_finite() {
-                l * (x - lb[i])
-            } else {
-                l
-            });
-            upd(if ub[i].is_finite() {
-                u * (ub[i] - x)
-            } else {
-                u
-            });
-        }
-    }
-    for k in 0..=n {
-        let u = if k < n { s.u[k] } else { SVector::zeros() };
-        for (row, r) in qp.rows[k].iter().zip(&s.rows[k]) {
-            let g = row.c.dot(&s.x[k]) + row.d.dot(&u);
-            let sides = [
-                (row.lb, row.soft_lb, r.lam_lb, r.slack_lb, g - row.lb),
-                (row.ub, row.soft_ub, r.lam_ub, r.slack_ub, row.ub - g),
-            ];
-            for (bound, soft, lam, sigma, gap) in sides {
-                if !bound.is_finite() {
-                    upd(lam);
-                    continue;
-                }
-                upd(lam.min(0.0));
-                upd(sigma.min(0.0));
-                upd((-(gap + sigma)).max(0.0));
-                upd(lam * (gap + sigma));
-                match soft {
-                    Some(p) => {
-                        let room = p.l1 + p.l2 * sigma - lam;
-                        upd(room.min(0.0));
-                        upd(room * sigma);
-                    }
-                    None => upd(sigma),
-                }
-            }
-        }
-    }
-    worst
+    kkt_residuals(qp, s).max()
 }
 
 fn solve_both(qp: &OcpQp<6, 3>) -> (QpSolution<6, 3>, QpSolution<6, 3>, f64, f64) {

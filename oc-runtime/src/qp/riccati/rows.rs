@@ -683,15 +683,15 @@ impl Rows {
 
     /// Slacks and multipliers clamped at 0 from below.
     pub fn clamp_nonnegative(&mut self) {
+        // An equality's multiplier (side 0's `lam`) is free: its rows are left as they are.
         for (it, sides) in self.it.iter_mut().zip(&self.sides) {
-            for (v, sd) in it.iter_mut().zip(sides).filter(|(_, sd)| !sd[0].eq) {
+            for (v, _) in it.iter_mut().zip(sides).filter(|(_, sd)| !sd[0].eq) {
                 for v in v.iter_mut() {
                     v.t = v.t.max(0.0);
                     v.lam = v.lam.max(0.0);
                     v.sig = v.sig.max(0.0);
                     v.nu = v.nu.max(0.0);
                 }
-                let _ = sd;
             }
         }
     }

@@ -53,9 +53,9 @@ pub(crate) fn directional_terms<const NX: usize, const NU: usize>(
     let n = qp.stages.len();
     grad_d += qp.terminal.qv.dot(&d.x[n]);
     if qp.has_rows() {
-        let (violation, penalty_slope) = qp_constraint_terms(qp, Some(d));
-        grad_d += penalty_slope;
-        defects += violation;
+        let t = qp_constraint_terms(qp, Some(d));
+        grad_d += t.slope;
+        defects += t.violation;
     }
     (grad_d, defects)
 }
@@ -68,7 +68,7 @@ pub(crate) fn infeasibility<const NX: usize, const NU: usize>(qp: &OcpQp<NX, NU>
         defects += st.c.lp_norm(1);
     }
     if qp.has_rows() {
-        defects += qp_constraint_terms(qp, None).0;
+        defects += qp_constraint_terms(qp, None).violation;
     }
     defects
 }
