@@ -81,13 +81,13 @@ fn chunked<const W: usize>(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     x: &SVector<f64, 12>,
     u: &SVector<f64, 4>,
-    p: &SVector<f64, 16>,
+    p: &SVector<f64, { generated::bluerov2::NP }>,
 ) {
-    use generated::bluerov2::Model;
+    use generated::bluerov2::{Model, NP};
     let mut lin = Linearisation::<12, 4>::default();
     g.bench_function(format!("rk4_step_and_jacobians_chunk{W}"), |b| {
         b.iter(|| {
-            rk4_linearise_chunked::<Model, 12, 4, 16, W>(
+            rk4_linearise_chunked::<Model, 12, 4, NP, W>(
                 black_box(x),
                 black_box(u),
                 p,

@@ -5,8 +5,12 @@
 /// `[fx, fy, fz, mz]` (N, N, N, N m) of the four actuated DOF surge, sway, heave and yaw (the
 /// paper's X, Y, Z, N). Hydrodynamic coefficients follow Fossen's sign convention: added mass and
 /// damping coefficients are negative (`Xud = -5.5` adds 5.5 kg of inertia; `Xu = -4.03` damps).
-/// The 16 parameter slots are, per actuated DOF, added mass, linear damping, quadratic damping and
-/// an external force; the identifier of the adaptive MPC writes its estimates into them.
+/// The first 16 parameter slots are, per actuated DOF, added mass, linear damping, quadratic
+/// damping and an external force; the identifier of the adaptive MPC writes its estimates into
+/// them. Six more place two vertical cylinders (obstacles) for the path constraints
+/// `clearance_1`, `clearance_2`: the horizontal distance from the vehicle's origin to each
+/// cylinder's surface (m). They are off (unbounded) by default; `oc sim obstacles` and
+/// `oc_bluerov2::constraints::obstacle_clearance` bound them below.
 /// Defaults: Wu (2018), BlueROV2. Roll and pitch are passive; their coefficients are constants.
 #[oc::model]
 pub mod bluerov2 {
@@ -139,6 +143,52 @@ pub mod bluerov2 {
         /// Yaw external moment N_ext (N m).
         #[default(0.0)]
         pub n_ext: S,
+        /// North of the first cylinder's axis (m).
+        #[default(0.0)]
+        pub obstacle_1_x: S,
+        /// East of the first cylinder's axis (m).
+        #[default(0.0)]
+        pub obstacle_1_y: S,
+        /// Radius of the first cylinder, with the vehicle's own and any margin (m).
+        #[default(0.0)]
+        pub obstacle_1_r: S,
+        /// North of the second cylinder's axis (m).
+        #[default(0.0)]
+        pub obstacle_2_x: S,
+        /// East of the second cylinder's axis (m).
+        #[default(0.0)]
+        pub obstacle_2_y: S,
+        /// Radius of the second cylinder, with the vehicle's own and any margin (m).
+        #[default(0.0)]
+        pub obstacle_2_r: S,
+    }
+
+    /// Clearance from the two cylinders of the parameter slots. Unbounded by default (not
+    /// imposed); soft when bounded, with weights that exceed the multipliers of the figure-eight
+    /// under the 10 N disturbance (so that a feasible clearance is kept exactly).
+    #[path_constraints]
+    pub struct Clearance<S> {
+        /// Distance from the first cylinder's surface in the horizontal plane (m).
+        #[bounds(-inf, inf)]
+        #[soft(l1 = 1000.0, l2 = 10000.0)]
+        pub clearance_1: S,
+        /// Distance from the second cylinder's surface in the horizontal plane (m).
+        #[bounds(-inf, inf)]
+        #[soft(l1 = 1000.0, l2 = 10000.0)]
+        pub clearance_2: S,
+    }
+
+    /// `‖(x, y) − c_i‖ − r_i` for each cylinder (with `1e-9 m²` under the root, so that its
+    /// derivative stays finite on an axis).
+    pub fn path_constraints<S: Scalar>(x: &State<S>, _u: &Control<S>, p: &Params<S>) -> Clearance<S> {
+        let distance = |cx: S, cy: S, r: S| {
+            let (dx, dy) = (x.x - cx, x.y - cy);
+            (dx * dx + dy * dy + 1e-9).sqrt() - r
+        };
+        Clearance {
+            clearance_1: distance(p.obstacle_1_x, p.obstacle_1_y, p.obstacle_1_r),
+            clearance_2: distance(p.obstacle_2_x, p.obstacle_2_y, p.obstacle_2_r),
+        }
     }
 
     /// `eta_dot = J(eta) nu` (R_zyx, T(phi, theta)) and the force balances of eqs. 2–7.

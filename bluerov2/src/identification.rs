@@ -15,6 +15,10 @@ pub const GROUP_NAMES: [(&str, [&str; 4]); 4] = [
     ("r", ["n_rdot", "n_r", "n_rr", "n_ext"]),
 ];
 
+/// How many of the BlueROV2's parameter slots the groups identify: the first 16, four per group
+/// in group order (the obstacle slots after them describe the scene).
+pub const IDENTIFIED_SLOTS: usize = 16;
+
 /// The four BlueROV2 groups looked up by name in `M`'s state and slot names: any model with
 /// the names of [`GROUP_NAMES`] (`crate::bluerov2::Model`, or a user's variant of it); a
 /// model without one of them is an [`EstimationError::UnknownName`].
@@ -43,6 +47,14 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_groups_hold_the_first_identified_slots_in_order() {
+        use crate::bluerov2::{Model, NP, NU, NX};
+        let names = <Model as Dynamics<NX, NU, NP>>::PARAM_NAMES;
+        let flat: Vec<&str> = GROUP_NAMES.iter().flat_map(|(_, s)| *s).collect();
+        assert_eq!(&names[..IDENTIFIED_SLOTS], &flat[..]);
+    }
 
     #[test]
     fn the_groups_resolve_on_the_bluerov2_and_fail_by_name_elsewhere() {

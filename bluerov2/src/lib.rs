@@ -58,7 +58,7 @@ pub use faults::{
     Dropout, FaultySensors, ForceStep, OutlierBurst, Payload, SensorFault, SensorFaults,
     ThrusterFailure,
 };
-pub use identification::{identification_groups, GROUP_NAMES};
+pub use identification::{identification_groups, GROUP_NAMES, IDENTIFIED_SLOTS};
 pub use mpc::{MpcController, MpcPeriod, PeriodOptions};
 pub use oc_runtime::sim::SimError;
 pub use pid::{Pid, PidConfig};

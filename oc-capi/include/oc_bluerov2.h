@@ -25,7 +25,7 @@ extern "C" {
 /** Number of controls. */
 #define OC_BLUEROV2_NU 4
 /** Number of parameter slots. */
-#define OC_BLUEROV2_NP 16
+#define OC_BLUEROV2_NP 22
 /** Number of stage outputs of the least-squares cost. */
 #define OC_BLUEROV2_NY 16
 /** Number of terminal outputs. */
@@ -79,9 +79,15 @@ enum {
     OC_BLUEROV2_P_N_R = 13,
     OC_BLUEROV2_P_N_RR = 14,
     OC_BLUEROV2_P_N_EXT = 15,
+    OC_BLUEROV2_P_OBSTACLE_1_X = 16,
+    OC_BLUEROV2_P_OBSTACLE_1_Y = 17,
+    OC_BLUEROV2_P_OBSTACLE_1_R = 18,
+    OC_BLUEROV2_P_OBSTACLE_2_X = 19,
+    OC_BLUEROV2_P_OBSTACLE_2_Y = 20,
+    OC_BLUEROV2_P_OBSTACLE_2_R = 21,
 };
 /** Names of the parameter slots, in vector order. */
-static const char *const OC_BLUEROV2_PARAM_NAMES[16] = {"x_udot", "x_u", "x_uu", "x_ext", "y_vdot", "y_v", "y_vv", "y_ext", "z_wdot", "z_w", "z_ww", "z_ext", "n_rdot", "n_r", "n_rr", "n_ext"};
+static const char *const OC_BLUEROV2_PARAM_NAMES[22] = {"x_udot", "x_u", "x_uu", "x_ext", "y_vdot", "y_v", "y_vv", "y_ext", "z_wdot", "z_w", "z_ww", "z_ext", "n_rdot", "n_r", "n_rr", "n_ext", "obstacle_1_x", "obstacle_1_y", "obstacle_1_r", "obstacle_2_x", "obstacle_2_y", "obstacle_2_r"};
 
 /** Indices of the stage outputs. */
 enum {
@@ -128,9 +134,9 @@ static const double OC_BLUEROV2_CONTROL_LOWER[4] = {-40.0, -40.0, -40.0, -10.0};
 /** Default upper bound of each control. */
 static const double OC_BLUEROV2_CONTROL_UPPER[4] = {40.0, 40.0, 40.0, 10.0};
 /** Default value of each parameter slot. */
-static const double OC_BLUEROV2_PARAM_DEFAULTS[16] = {-5.5, -4.03, -18.18, 0.0, -12.7, -6.22, -21.66, 0.0, -14.57, -5.18, -36.99, 0.0, -0.12, -0.07, -1.55, 0.0};
+static const double OC_BLUEROV2_PARAM_DEFAULTS[22] = {-5.5, -4.03, -18.18, 0.0, -12.7, -6.22, -21.66, 0.0, -14.57, -5.18, -36.99, 0.0, -0.12, -0.07, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 /** What each parameter slot is (units, meaning). */
-static const char *const OC_BLUEROV2_PARAM_DOCS[16] = {"Surge added mass X_udot (kg).", "Surge linear damping X_u (N s/m).", "Surge quadratic damping X_u|u| (N s\302\262/m\302\262).", "Surge external force X_ext in the body frame (N).", "Sway added mass Y_vdot (kg).", "Sway linear damping Y_v (N s/m).", "Sway quadratic damping Y_v|v| (N s\302\262/m\302\262).", "Sway external force Y_ext in the body frame (N).", "Heave added mass Z_wdot (kg).", "Heave linear damping Z_w (N s/m).", "Heave quadratic damping Z_w|w| (N s\302\262/m\302\262).", "Heave external force Z_ext in the body frame (N).", "Yaw added inertia N_rdot (kg m\302\262).", "Yaw linear damping N_r (N m s).", "Yaw quadratic damping N_r|r| (N m s\302\262).", "Yaw external moment N_ext (N m)."};
+static const char *const OC_BLUEROV2_PARAM_DOCS[22] = {"Surge added mass X_udot (kg).", "Surge linear damping X_u (N s/m).", "Surge quadratic damping X_u|u| (N s\302\262/m\302\262).", "Surge external force X_ext in the body frame (N).", "Sway added mass Y_vdot (kg).", "Sway linear damping Y_v (N s/m).", "Sway quadratic damping Y_v|v| (N s\302\262/m\302\262).", "Sway external force Y_ext in the body frame (N).", "Heave added mass Z_wdot (kg).", "Heave linear damping Z_w (N s/m).", "Heave quadratic damping Z_w|w| (N s\302\262/m\302\262).", "Heave external force Z_ext in the body frame (N).", "Yaw added inertia N_rdot (kg m\302\262).", "Yaw linear damping N_r (N m s).", "Yaw quadratic damping N_r|r| (N m s\302\262).", "Yaw external moment N_ext (N m).", "North of the first cylinder's axis (m).", "East of the first cylinder's axis (m).", "Radius of the first cylinder, with the vehicle's own and any margin (m).", "North of the second cylinder's axis (m).", "East of the second cylinder's axis (m).", "Radius of the second cylinder, with the vehicle's own and any margin (m)."};
 
 /** The solver of this model (opaque). One thread at a time per handle. */
 typedef struct oc_bluerov2_solver oc_bluerov2_solver;

@@ -1,5 +1,6 @@
 //! The attribute grammar of a model: the macro's arguments, the struct markers and the field
-//! attributes `#[bounds(lower, upper)]`, `#[default(value)]` and `#[angle]`.
+//! attributes `#[bounds(lower, upper)]`, `#[default(value)]`, `#[angle]` and, on constraint
+//! rows, `#[lower(value)]`, `#[upper(value)]` and `#[soft(l1 = …, l2 = …)]`.
 
 use proc_macro2::Span;
 use syn::punctuated::Punctuated;
@@ -15,16 +16,25 @@ pub(crate) enum Role {
     Params,
     Output,
     TerminalOutput,
+    PathConstraints,
+    TerminalConstraints,
 }
 
 impl Role {
-    pub(crate) const ALL: [Role; 5] = [
+    pub(crate) const ALL: [Role; 7] = [
         Role::States,
         Role::Controls,
         Role::Params,
         Role::Output,
         Role::TerminalOutput,
+        Role::PathConstraints,
+        Role::TerminalConstraints,
     ];
+
+    /// Whether the struct's fields are constraint rows.
+    pub(crate) fn is_constraints(self) -> bool {
+        matches!(self, Role::PathConstraints | Role::TerminalConstraints)
+    }
 
     pub(crate) fn marker(self) -> &'static str {
         match self {
@@ -33,6 +43,8 @@ impl Role {
             Role::Params => "params",
             Role::Output => "output",
             Role::TerminalOutput => "terminal_output",
+            Role::PathConstraints => "path_constraints",
+            Role::TerminalConstraints => "terminal_constraints",
         }
     }
 
@@ -44,6 +56,8 @@ impl Role {
             Role::Params => "parameter slot",
             Role::Output => "output",
             Role::TerminalOutput => "terminal output",
+            Role::PathConstraints => "path constraint",
+            Role::TerminalConstraints => "terminal constraint",
         }
     }
 
@@ -144,11 +158,32 @@ pub(crate) struct Bounds {
     pub(crate) span: Span,
 }
 
+/// `#[lower(value)]` or `#[upper(value)]` of a constraint row.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct OneBound {
+    pub(crate) value: f64,
+    pub(crate) span: Span,
+}
+
+/// `#[soft(l1 = …, l2 = …)]` of a constraint row: the default slack penalty of its sides.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Soft {
+    pub(crate) l1: f64,
+    pub(crate) l2: f64,
+    pub(crate) span: Span,
+}
+
 /// The attributes of one field, as far as the model grammar is concerned.
 #[derive(Default)]
 pub(crate) struct FieldAttrs {
     pub(crate) docs: Vec<String>,
     pub(crate) bounds: Option<Bounds>,
+    /// `#[lower(value)]` of a constraint row.
+    pub(crate) lower: Option<OneBound>,
+    /// `#[upper(value)]` of a constraint row.
+    pub(crate) upper: Option<OneBound>,
+    /// `#[soft(l1 = …, l2 = …)]` of a constraint row.
+    pub(crate) soft: Option<Soft>,
     pub(crate) default: Option<f64>,
     /// Whether a `#[default]` attribute was written (even one that failed to parse).
     pub(crate) default_written: bool,
@@ -176,16 +211,24 @@ pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> F
             }
             out.passthrough.push(attr.clone());
         } else if path.is_ident("bounds") {
+            // Controls and constraint rows have bounds.
+            let belongs = if role.is_constraints() {
+                role
+            } else {
+                Role::Controls
+            };
             if placed(
                 cx,
                 attr,
                 role,
-                Role::Controls,
+                belongs,
                 "has no bounds here",
                 out.bounds.is_some(),
             ) {
                 out.bounds = parse_bounds(cx, attr);
             }
+        } else if path.is_ident("lower") || path.is_ident("upper") || path.is_ident("soft") {
+            constraint_attr(cx, role, attr, &mut out);
         } else if path.is_ident("default") {
             let first = !out.default_written;
             if placed(cx, attr, role, Role::Params, "has no default here", !first) {
@@ -206,6 +249,10 @@ pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> F
                 Role::Controls => "`#[bounds(lower, upper)]` or a doc comment",
                 Role::Params => "`#[default(value)]` or a doc comment",
                 Role::States => "`#[angle]` or a doc comment",
+                Role::PathConstraints | Role::TerminalConstraints => {
+                    "`#[bounds(lower, upper)]`, `#[lower(value)]`, `#[upper(value)]`, \
+                     `#[soft(l1 = …, l2 = …)]` or a doc comment"
+                }
                 _ => "a doc comment",
             };
             cx.error_spanned_by(
@@ -221,6 +268,89 @@ pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> F
         }
     }
     out
+}
+
+/// `#[lower(v)]`, `#[upper(v)]` or `#[soft(l1 = a, l2 = b)]`, which belong on constraint rows.
+fn constraint_attr(cx: &Ctxt, role: Role, attr: &Attribute, out: &mut FieldAttrs) {
+    let name = quote::ToTokens::to_token_stream(attr.path()).to_string();
+    if !role.is_constraints() {
+        cx.error_spanned_by(
+            attr,
+            format!(
+                "`#[{name}]` belongs on a row of a `#[path_constraints]` or \
+                 `#[terminal_constraints]` struct; a {} has none",
+                role.noun()
+            ),
+        );
+        return;
+    }
+    let seen = match name.as_str() {
+        "lower" => out.lower.is_some(),
+        "upper" => out.upper.is_some(),
+        _ => out.soft.is_some(),
+    };
+    if seen {
+        cx.error_spanned_by(attr, format!("duplicate `#[{name}]` attribute"));
+        return;
+    }
+    let span = match &attr.meta {
+        syn::Meta::List(list) => syn::spanned::Spanned::span(&list.tokens),
+        _ => syn::spanned::Spanned::span(attr),
+    };
+    match name.as_str() {
+        "lower" | "upper" => {
+            let form = format!("{name}(value)");
+            if let Some([value]) = parse_numbers::<1>(cx, attr, &form) {
+                let b = Some(OneBound { value, span });
+                if name == "lower" {
+                    out.lower = b;
+                } else {
+                    out.upper = b;
+                }
+            }
+        }
+        _ => out.soft = parse_soft(cx, attr, span),
+    }
+}
+
+/// `#[soft(l1 = a, l2 = b)]`: both weights, each once, as numbers.
+fn parse_soft(cx: &Ctxt, attr: &Attribute, span: Span) -> Option<Soft> {
+    let form = "expected `#[soft(l1 = <number>, l2 = <number>)]`";
+    let (mut l1, mut l2) = (None, None);
+    let result = attr.parse_nested_meta(|meta| {
+        let slot = if meta.path.is_ident("l1") {
+            &mut l1
+        } else if meta.path.is_ident("l2") {
+            &mut l2
+        } else {
+            return Err(meta.error(format!("unknown slack weight; {form}")));
+        };
+        if slot.is_some() {
+            return Err(meta.error("this weight is given twice"));
+        }
+        let expr: Expr = meta.value()?.parse()?;
+        match number(&expr) {
+            Some(v) => *slot = Some(v),
+            None => {
+                return Err(syn::Error::new_spanned(
+                    expr,
+                    format!("not a number; {form}"),
+                ))
+            }
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        cx.syn_error(e);
+        return None;
+    }
+    match (l1, l2) {
+        (Some(l1), Some(l2)) => Some(Soft { l1, l2, span }),
+        _ => {
+            cx.error_spanned_by(attr, format!("both slack weights are needed; {form}"));
+            None
+        }
+    }
 }
 
 /// Whether a field attribute stands where it belongs: on a field of the `belongs` struct (else
@@ -300,9 +430,18 @@ fn parse_numbers<const K: usize>(cx: &Ctxt, attr: &Attribute, form: &str) -> Opt
     ok.then_some(out)
 }
 
-/// The value of `1.5`, `-40`, `-(2.0)`; `None` for anything that is not a numeric literal.
+/// The value of `1.5`, `-40`, `-(2.0)`, `inf`, `-inf` (or `f64::INFINITY`); `None` for anything
+/// else.
 fn number(expr: &Expr) -> Option<f64> {
     match expr {
+        Expr::Path(p)
+            if p.qself.is_none()
+                && (p.path.is_ident("inf")
+                    || quote::ToTokens::to_token_stream(&p.path).to_string()
+                        == "f64 :: INFINITY") =>
+        {
+            Some(f64::INFINITY)
+        }
         Expr::Lit(lit) => match &lit.lit {
             Lit::Float(f) => f.base10_parse().ok(),
             Lit::Int(i) => i.base10_parse::<i64>().ok().map(|v| v as f64),

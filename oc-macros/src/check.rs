@@ -21,6 +21,8 @@ pub(crate) fn check(cx: &Ctxt, model: &Model) {
     dynamics_signature(cx, model);
     output_signature(cx, model);
     terminal_output_signature(cx, model);
+    constraint_rows(cx, model);
+    constraint_signatures(cx, model);
 }
 
 /// States, controls and parameter slots must be declared.
@@ -339,4 +341,106 @@ fn struct_of<'a>(ty: &'a Type, scalar: &Ident) -> Option<&'a Ident> {
 
 fn is_ident_type(ty: &Type, ident: &Ident) -> bool {
     matches!(ty, Type::Path(tp) if tp.qself.is_none() && tp.path.is_ident(ident))
+}
+
+/// Every constraint row has a bound (`#[bounds]`, or `#[lower]` and/or `#[upper]`, not both
+/// forms), its bounds in order, and non-negative finite slack weights.
+fn constraint_rows(cx: &Ctxt, model: &Model) {
+    for var in model.vars.iter().filter(|v| v.role.is_constraints()) {
+        for field in &var.fields {
+            let a = &field.attrs;
+            let name = &field.ident;
+            if let (Some(_), Some(one)) = (a.bounds, a.lower.or(a.upper)) {
+                cx.syn_error(syn::Error::new(
+                    one.span,
+                    format!(
+                        "constraint `{name}` has `#[bounds]` already; write either \
+                         `#[bounds(lower, upper)]` or `#[lower]`/`#[upper]`"
+                    ),
+                ));
+                continue;
+            }
+            let (lower, upper, span) = match (a.bounds, a.lower, a.upper) {
+                (Some(b), _, _) => (b.lower, b.upper, b.span),
+                (None, None, None) => {
+                    cx.error_spanned_by(
+                        name,
+                        format!(
+                            "constraint `{name}` has no bound: write `#[bounds(lower, upper)]`, \
+                             `#[lower(value)]` or `#[upper(value)]` (or `#[bounds(-inf, inf)]` \
+                             for a row imposed only once its bounds are set at run time)"
+                        ),
+                    );
+                    continue;
+                }
+                (None, l, u) => (
+                    l.map_or(f64::NEG_INFINITY, |b| b.value),
+                    u.map_or(f64::INFINITY, |b| b.value),
+                    u.or(l)
+                        .map_or_else(proc_macro2::Span::call_site, |b| b.span),
+                ),
+            };
+            if !(lower <= upper) {
+                cx.syn_error(syn::Error::new(
+                    span,
+                    format!(
+                        "lower bound {lower} of constraint `{name}` is greater than its upper \
+                         bound {upper}"
+                    ),
+                ));
+            }
+            if let Some(soft) = a.soft {
+                if !(soft.l1 >= 0.0 && soft.l2 >= 0.0 && soft.l1.is_finite() && soft.l2.is_finite())
+                {
+                    cx.syn_error(syn::Error::new(
+                        soft.span,
+                        format!(
+                            "the slack weights of constraint `{name}` must be finite and not \
+                             negative"
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+}
+
+/// `fn path_constraints(x, u, p) -> PathConstraints<S>` and
+/// `fn terminal_constraints(x, p) -> TerminalConstraints<S>`, each present exactly when its
+/// struct is.
+fn constraint_signatures(cx: &Ctxt, model: &Model) {
+    for (role, f, args) in [
+        (
+            Role::PathConstraints,
+            &model.path_constraints,
+            &[Role::States, Role::Controls, Role::Params][..],
+        ),
+        (
+            Role::TerminalConstraints,
+            &model.terminal_constraints,
+            &[Role::States, Role::Params][..],
+        ),
+    ] {
+        match (f, model.var(role)) {
+            (Some(f), Some(_)) => signature(cx, model, f, args, &[role]),
+            (Some(f), None) => cx.error_spanned_by(
+                &f.sig.ident,
+                format!(
+                    "`{}` but no `#[{}]` struct to name its rows",
+                    role.marker(),
+                    role.marker()
+                ),
+            ),
+            (None, Some(var)) => cx.error_spanned_by(
+                &var.ident,
+                format!(
+                    "`#[{}]` struct `{}` but no `{}` function",
+                    role.marker(),
+                    var.ident,
+                    role.marker()
+                ),
+            ),
+            (None, None) => {}
+        }
+    }
 }

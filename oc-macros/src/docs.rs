@@ -78,6 +78,8 @@ fn document_var_struct(model: &Ident, role: Role, s: &mut ItemStruct) {
         Role::Params => "The parameter slots",
         Role::Output => "The stage output of the least-squares cost",
         Role::TerminalOutput => "The terminal output of the least-squares cost",
+        Role::PathConstraints => "The path constraints `h(x, u, p)`, one row per field",
+        Role::TerminalConstraints => "The terminal constraints `h_N(x, p)`, one row per field",
     };
     ensure_doc(
         &mut s.attrs,
@@ -99,6 +101,8 @@ fn model_fn_doc(model: &Ident, f: &Ident) -> Option<String> {
         "dynamics" => "The continuous-time dynamics `x_dot = f(x, u, p)`",
         "output" => "The stage output `y(x, u, p)` of the least-squares cost",
         "terminal_output" => "The terminal output `y_N(x, p)` of the least-squares cost",
+        "path_constraints" => "The path constraints `h(x, u, p)` (stages 0..N-1)",
+        "terminal_constraints" => "The terminal constraints `h_N(x, p)`",
         _ => return None,
     };
     Some(format!("{what} of `{model}`."))

@@ -57,6 +57,7 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
     let control_bounds = control_bounds(&cx);
     let dynamics = dynamics_impl(&cx);
     let least_squares = least_squares_impl(&cx, &stage, &terminal);
+    let constraints = constraints_impl(&cx);
     let aliases = aliases(&cx.rt);
     let methods = model_methods(&cx);
     quote! {
@@ -82,6 +83,8 @@ pub(crate) fn generate(model: &Model) -> TokenStream {
             #dynamics
 
             #least_squares
+
+            #constraints
 
             #aliases
 
@@ -332,6 +335,97 @@ fn least_squares_impl(cx: &Ctx, stage: &Output, terminal: &Output) -> TokenStrea
                 #terminal_body
             }
         }
+    }
+}
+
+/// `impl Constraints for Model`: the declared rows with their default bounds and softness, and
+/// the functions that hand the rows of the user's struct to the runtime (empty without
+/// `#[path_constraints]` / `#[terminal_constraints]`).
+fn constraints_impl(cx: &Ctx) -> TokenStream {
+    let rt = &cx.rt;
+    let (state_t, control_t, params_t) = (&cx.states.ident, &cx.controls.ident, &cx.params.ident);
+    let declared = |var: &VarStruct| {
+        let rows = var.fields.iter().map(|f| {
+            let a = &f.attrs;
+            let (lower, upper) = match a.bounds {
+                Some(b) => (b.lower, b.upper),
+                None => (
+                    a.lower.map_or(f64::NEG_INFINITY, |b| b.value),
+                    a.upper.map_or(f64::INFINITY, |b| b.value),
+                ),
+            };
+            let (name, lower, upper) = (f.ident.to_string(), number(lower), number(upper));
+            let soft = match a.soft {
+                Some(s) => {
+                    let (l1, l2) = (number(s.l1), number(s.l2));
+                    quote!(::core::option::Option::Some([#l1, #l2]))
+                }
+                None => quote!(::core::option::Option::None),
+            };
+            quote! {
+                #rt::model::DeclaredConstraint { name: #name, lower: #lower, upper: #upper, soft: #soft }
+            }
+        });
+        quote!(&[#(#rows),*])
+    };
+    let mut items = Vec::new();
+    if let (Some(var), Some(f)) = (
+        cx.model.var(Role::PathConstraints),
+        &cx.model.path_constraints,
+    ) {
+        let rows = declared(var);
+        let uses_controls = !ignores_argument(f, 1);
+        items.push(quote! {
+            const PATH_CONSTRAINTS: &'static [#rt::model::DeclaredConstraint] = #rows;
+            const PATH_USES_CONTROLS: bool = #uses_controls;
+
+            #[inline(always)]
+            fn path_constraints<S: #rt::Scalar>(
+                x: &[S; NX], u: &[S; NU], p: &[S; NP], out: &mut impl FnMut(usize, S),
+            ) {
+                let h = path_constraints(&#state_t::from_array(*x), &#control_t::from_array(*u), &#params_t::from_array(*p));
+                for (i, v) in h.to_array().into_iter().enumerate() {
+                    out(i, v);
+                }
+            }
+        });
+    }
+    if let (Some(var), Some(_)) = (
+        cx.model.var(Role::TerminalConstraints),
+        &cx.model.terminal_constraints,
+    ) {
+        let rows = declared(var);
+        items.push(quote! {
+            const TERMINAL_CONSTRAINTS: &'static [#rt::model::DeclaredConstraint] = #rows;
+
+            #[inline(always)]
+            fn terminal_constraints<S: #rt::Scalar>(
+                x: &[S; NX], p: &[S; NP], out: &mut impl FnMut(usize, S),
+            ) {
+                let h = terminal_constraints(&#state_t::from_array(*x), &#params_t::from_array(*p));
+                for (i, v) in h.to_array().into_iter().enumerate() {
+                    out(i, v);
+                }
+            }
+        });
+    }
+    quote! {
+        #[automatically_derived]
+        impl #rt::model::Constraints<NX, NU, NP> for Model {
+            #(#items)*
+        }
+    }
+}
+
+/// Whether argument `i` of `f` is `_` or named `_…` (unused by the user's own account).
+fn ignores_argument(f: &syn::ItemFn, i: usize) -> bool {
+    match f.sig.inputs.iter().nth(i) {
+        Some(syn::FnArg::Typed(pt)) => match &*pt.pat {
+            syn::Pat::Wild(_) => true,
+            syn::Pat::Ident(id) => id.ident.to_string().starts_with('_'),
+            _ => false,
+        },
+        _ => false,
     }
 }
 

@@ -16,9 +16,12 @@ pub(crate) struct Model {
     pub(crate) dynamics: Option<ItemFn>,
     pub(crate) output: Option<ItemFn>,
     pub(crate) terminal_output: Option<ItemFn>,
+    pub(crate) path_constraints: Option<ItemFn>,
+    pub(crate) terminal_constraints: Option<ItemFn>,
 }
 
-/// A struct marked `#[states]`, `#[controls]`, `#[params]`, `#[output]` or `#[terminal_output]`.
+/// A struct marked `#[states]`, `#[controls]`, `#[params]`, `#[output]`, `#[terminal_output]`,
+/// `#[path_constraints]` or `#[terminal_constraints]`.
 pub(crate) struct VarStruct {
     pub(crate) role: Role,
     pub(crate) marker: Attribute,
@@ -90,6 +93,8 @@ pub(crate) fn parse(
         dynamics: None,
         output: None,
         terminal_output: None,
+        path_constraints: None,
+        terminal_constraints: None,
     };
     for item in content {
         match item {
@@ -106,6 +111,8 @@ pub(crate) fn parse(
                     "dynamics" => Some(&mut model.dynamics),
                     "output" => Some(&mut model.output),
                     "terminal_output" => Some(&mut model.terminal_output),
+                    "path_constraints" => Some(&mut model.path_constraints),
+                    "terminal_constraints" => Some(&mut model.terminal_constraints),
                     _ => None,
                 };
                 if let Some(slot) = slot {

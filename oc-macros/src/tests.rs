@@ -149,3 +149,86 @@ fn crate_argument_must_be_a_path() {
         assert!(out.contains(says), "{bad}: {out}");
     }
 }
+
+/// The constraint declarations' mistakes, each reported at its token with what to write.
+#[test]
+fn bad_constraint_declarations_say_what_to_write() {
+    let base = |extra: &str| {
+        format!(
+            r#"
+            mod m {{
+                #[states] pub struct State<S> {{ pub a: S }}
+                #[controls] pub struct Control<S> {{ pub f: S }}
+                #[params] pub struct Params<S> {{ #[default(1.0)] pub k: S }}
+                pub fn dynamics<S: Scalar>(x: &State<S>, u: &Control<S>, p: &Params<S>) -> State<S> {{
+                    State {{ a: u.f * p.k + x.a }}
+                }}
+                {extra}
+            }}
+        "#
+        )
+    };
+    let path_fn = "pub fn path_constraints<S: Scalar>(x: &State<S>, u: &Control<S>, p: &Params<S>) -> H<S> { H { h: x.a } }";
+    for (extra, says) in [
+        (
+            format!("#[path_constraints] pub struct H<S> {{ pub h: S }} {path_fn}"),
+            "constraint `h` has no bound",
+        ),
+        (
+            format!("#[path_constraints] pub struct H<S> {{ #[bounds(0.0, 1.0)] #[lower(0.0)] pub h: S }} {path_fn}"),
+            "has `#[bounds]` already",
+        ),
+        (
+            format!("#[path_constraints] pub struct H<S> {{ #[lower(2.0)] #[upper(1.0)] pub h: S }} {path_fn}"),
+            "lower bound 2 of constraint `h` is greater than its upper bound 1",
+        ),
+        (
+            format!("#[path_constraints] pub struct H<S> {{ #[lower(0.0)] #[soft(l1 = -1.0, l2 = 0.0)] pub h: S }} {path_fn}"),
+            "must be finite and not negative",
+        ),
+        (
+            format!("#[path_constraints] pub struct H<S> {{ #[lower(0.0)] #[soft(l1 = 1.0)] pub h: S }} {path_fn}"),
+            "both slack weights are needed",
+        ),
+        (
+            format!("#[path_constraints] pub struct H<S> {{ #[lower(0.0)] #[soft(l3 = 1.0, l2 = 1.0)] pub h: S }} {path_fn}"),
+            "unknown slack weight",
+        ),
+        (
+            "#[path_constraints] pub struct H<S> { #[lower(0.0)] pub h: S }".to_string(),
+            "`#[path_constraints]` struct `H` but no `path_constraints` function",
+        ),
+        (
+            path_fn.to_string(),
+            "`path_constraints` but no `#[path_constraints]` struct",
+        ),
+        (
+            "#[terminal_constraints] pub struct T<S> { #[upper(1.0)] pub t: S }
+             pub fn terminal_constraints<S: Scalar>(x: &State<S>, u: &Control<S>) -> T<S> { T { t: x.a } }"
+                .to_string(),
+            "wrong argument type in `terminal_constraints`: expected `&Params<S>`",
+        ),
+        (
+            "#[terminal_constraints] pub struct T<S> { #[upper(1.0)] pub t: S }
+             pub fn terminal_constraints<S: Scalar>(x: &State<S>, p: &Params<S>) -> State<S> { x.clone() }"
+                .to_string(),
+            "wrong return type of `terminal_constraints`: expected T<S>",
+        ),
+    ] {
+        let module: syn::ItemMod = syn::parse_str(&base(&extra)).unwrap();
+        let out = crate::expand(proc_macro2::TokenStream::new(), module.to_token_stream()).to_string();
+        assert!(out.contains("compile_error"), "{extra}: no error");
+        assert!(out.contains(says), "{extra}: {out}");
+    }
+    // A row attribute elsewhere is placed wrong.
+    let module: syn::ItemMod = syn::parse_str(&base("").replace(
+        "pub struct State<S> { pub a: S }",
+        "pub struct State<S> { #[lower(0.0)] pub a: S }",
+    ))
+    .unwrap();
+    let out = crate::expand(proc_macro2::TokenStream::new(), module.to_token_stream()).to_string();
+    assert!(
+        out.contains("belongs on a row of a `#[path_constraints]`"),
+        "{out}"
+    );
+}

@@ -336,6 +336,19 @@ pub fn terminal_output_linearise<
     }
 }
 
+/// `v` seeded in direction `dir` if it falls in the sweep `start..start + W`, else a constant.
+#[inline(always)]
+pub(crate) fn seed<const W: usize>(v: f64, dir: usize, start: usize) -> num_dual::DualSVec64<W> {
+    use num_dual::{Derivative, DualSVec64};
+    if dir >= start && dir < start + W {
+        let mut e = SVector::<f64, W>::zeros();
+        e[dir - start] = 1.0;
+        DualSVec64::<W>::new(v, Derivative::some(e))
+    } else {
+        DualSVec64::<W>::from(v)
+    }
+}
+
 /// [`rk4_linearise`] with vector duals of width `W`: `⌈(NX + NU)/W⌉` sweeps instead of
 /// `NX + NU`, so the model's real-part work (its trigonometry) is shared by `W` directions.
 pub fn rk4_linearise_chunked<M, const NX: usize, const NU: usize, const NP: usize, const W: usize>(
@@ -348,18 +361,9 @@ pub fn rk4_linearise_chunked<M, const NX: usize, const NU: usize, const NP: usiz
 ) where
     M: Dynamics<NX, NU, NP>,
 {
-    use num_dual::{Derivative, DualSVec64};
+    use num_dual::DualSVec64;
     let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
     let pd: [DualSVec64<W>; NP] = core::array::from_fn(|i| DualSVec64::<W>::from(pa[i]));
-    let seed = |v: f64, dir: usize, start: usize| -> DualSVec64<W> {
-        if dir >= start && dir < start + W {
-            let mut e = SVector::<f64, W>::zeros();
-            e[dir - start] = 1.0;
-            DualSVec64::<W>::new(v, Derivative::some(e))
-        } else {
-            DualSVec64::<W>::from(v)
-        }
-    };
     let mut start = 0;
     while start < NX + NU {
         let xd: [DualSVec64<W>; NX] = core::array::from_fn(|i| seed(xa[i], i, start));
@@ -410,7 +414,12 @@ impl<const NX: usize, const NU: usize> Default for Curvature<NX, NU> {
 /// columns of `f` into `jac(i, j, value)` and the Hessian entries into `hess(j, col, value)`.
 /// Returns `f(z)`.
 #[allow(clippy::too_many_arguments)]
-fn second_order_sweep<const NX: usize, const NU: usize, const NO: usize, const W: usize>(
+pub(crate) fn second_order_sweep<
+    const NX: usize,
+    const NU: usize,
+    const NO: usize,
+    const W: usize,
+>(
     x: &SVector<f64, NX>,
     u: &SVector<f64, NU>,
     lambda: &SVector<f64, NO>,
@@ -659,7 +668,7 @@ where
 /// Entry `(j, col)` of the `(x, u)` Hessian into its block. The mixed block is taken from the
 /// `u` rows; the `x`-row, `u`-column entries are its transpose (equal to rounding) and skipped.
 #[inline]
-fn write_hessian<const NX: usize, const NU: usize>(
+pub(crate) fn write_hessian<const NX: usize, const NU: usize>(
     curv: &mut Curvature<NX, NU>,
     j: usize,
     col: usize,
@@ -674,7 +683,7 @@ fn write_hessian<const NX: usize, const NU: usize>(
 }
 
 /// Averages the diagonal blocks with their transposes (the two halves agree to rounding).
-fn symmetrise_curvature<const NX: usize, const NU: usize>(curv: &mut Curvature<NX, NU>) {
+pub(crate) fn symmetrise_curvature<const NX: usize, const NU: usize>(curv: &mut Curvature<NX, NU>) {
     curv.xx = (curv.xx + curv.xx.transpose()) * 0.5;
     curv.uu = (curv.uu + curv.uu.transpose()) * 0.5;
 }

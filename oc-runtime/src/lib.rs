@@ -21,6 +21,7 @@
 
 pub mod adaptive;
 mod adjoint;
+pub mod constraint_derivatives;
 pub mod estimation;
 mod finite;
 pub mod integrator;

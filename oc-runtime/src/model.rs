@@ -6,6 +6,9 @@
 //! cost). Everything that is not model specific — RK4, the dual-number Jacobians, the solvers —
 //! is generic runtime code over these traits, so the generated code stays small.
 //!
+//! A model's nonlinear constraints are a third trait, [`Constraints`], a supertrait of
+//! [`LeastSquares`] whose items all default to "none".
+//!
 //! Dimensions are const generics (`NX` states, `NU` controls, `NP` parameter slots, `NY` stage
 //! outputs, `NYN` terminal outputs); the macro fills them in.
 
@@ -61,7 +64,7 @@ pub trait LeastSquares<
     const NP: usize,
     const NY: usize,
     const NYN: usize,
->: Dynamics<NX, NU, NP>
+>: Constraints<NX, NU, NP>
 {
     /// Names of the stage outputs, in vector order.
     const OUTPUT_NAMES: [&'static str; NY];
@@ -77,6 +80,59 @@ pub trait LeastSquares<
     fn output<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NY];
     /// Terminal output `y_N(x, p)`.
     fn terminal_output<S: Scalar>(x: &[S; NX], p: &[S; NP]) -> [S; NYN];
+}
+
+/// A constraint row a model declares: its name and its default bounds and softness (the
+/// solver's setters change them per stage).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeclaredConstraint {
+    /// The row's name (the field of the model's constraint struct).
+    pub name: &'static str,
+    /// Default lower bound (`-inf` for none).
+    pub lower: f64,
+    /// Default upper bound (`+inf` for none).
+    pub upper: f64,
+    /// Default slack penalty `[l1, l2]` of both sides, if the row is soft by default.
+    pub soft: Option<[f64; 2]>,
+}
+
+/// The nonlinear constraints a model declares (`#[path_constraints]`,
+/// `#[terminal_constraints]` in `#[oc::model]`): `lb ≤ h(x_k, u_k, p_k) ≤ ub` at the stages
+/// `0..N-1` and `lb_N ≤ h_N(x_N, p_N) ≤ ub_N` at the last. Every item has a default (no rows),
+/// so a model without constraints implements this trait with an empty `impl`.
+///
+/// The functions hand each row's value to `out(row, value)` rather than returning an array: the
+/// runtime evaluates them with `f64`, with dual numbers for the Jacobians and on the
+/// second-order tape for the curvature `∇²(μ'h)`, and the generated code keeps the values in
+/// the model's own struct on the stack. At stage 0, where `x_0` is fixed, the path rows are
+/// imposed only if they depend on the controls ([`Constraints::PATH_USES_CONTROLS`]).
+pub trait Constraints<const NX: usize, const NU: usize, const NP: usize>:
+    Dynamics<NX, NU, NP>
+{
+    /// The path rows, in the order `path_constraints` hands them out.
+    const PATH_CONSTRAINTS: &'static [DeclaredConstraint] = &[];
+    /// The terminal rows, in the order `terminal_constraints` hands them out.
+    const TERMINAL_CONSTRAINTS: &'static [DeclaredConstraint] = &[];
+    /// Whether `h` depends on the controls (then it is imposed at stage 0 too). The macro sets
+    /// it to `false` when the function's control argument is `_` or starts with `_`.
+    const PATH_USES_CONTROLS: bool = true;
+
+    /// `h(x, u, p)`: calls `out(i, h_i)` once for each path row `i`.
+    fn path_constraints<S: Scalar>(
+        _x: &[S; NX],
+        _u: &[S; NU],
+        _p: &[S; NP],
+        _out: &mut impl FnMut(usize, S),
+    ) {
+    }
+
+    /// `h_N(x, p)`: calls `out(i, h_N,i)` once for each terminal row `i`.
+    fn terminal_constraints<S: Scalar>(
+        _x: &[S; NX],
+        _p: &[S; NP],
+        _out: &mut impl FnMut(usize, S),
+    ) {
+    }
 }
 
 /// Lifts an `f64` array into any scalar type (constant, zero derivative).

@@ -3,7 +3,7 @@
 //! `y = [x; u]` and once with a nonlinear output, so that both paths of the QP construction
 //! and the curvature of outputs are exercised.
 
-use crate::model::{Dynamics, LeastSquares, Scalar};
+use crate::model::{Constraints, DeclaredConstraint, Dynamics, LeastSquares, Scalar};
 
 /// States `(px, py, θ, v)`, controls `(a, ω)`, one slot: the drag coefficient.
 pub(crate) const NX: usize = 4;
@@ -34,6 +34,14 @@ macro_rules! unicycle_dynamics {
         }
     };
 }
+
+/// The unicycles without constraints of their own.
+macro_rules! no_constraints {
+    ($($t:ident),*) => {
+        $(impl Constraints<NX, NU, NP> for $t {})*
+    };
+}
+no_constraints!(Unicycle, UnicycleGeneralOutput, UnicycleHeading);
 
 /// The unicycle with `y = [x; u]`, `y_N = x`, declared as such (`IDENTITY_OUTPUT`).
 #[derive(Debug, Clone, Copy, Default)]
@@ -94,5 +102,74 @@ impl LeastSquares<NX, NU, NP, 7, 4> for UnicycleHeading {
     }
     fn terminal_output<S: Scalar>(x: &[S; NX], _p: &[S; NP]) -> [S; 4] {
         [x[0], x[1] * x[1], x[2].cos(), x[2].sin()]
+    }
+}
+
+/// The unicycle with constraints of its own: a clearance `(px − 1)² + (py − 0.2)² ≥ 0.3²` from a
+/// round obstacle (states only), a lateral acceleration `v ω ∈ [−1, 1]` (states and controls),
+/// and at the end a speed `v² ≤ 0.01` and a heading `sin θ` in `[−0.1, 0.1]`. The drag slot
+/// enters the clearance so that the parameters reach the functions.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct UnicycleObstacle;
+unicycle_dynamics!(UnicycleObstacle, "unicycle_obstacle");
+
+impl LeastSquares<NX, NU, NP, 6, 4> for UnicycleObstacle {
+    const OUTPUT_NAMES: [&'static str; 6] = Unicycle::OUTPUT_NAMES;
+    const TERMINAL_OUTPUT_NAMES: [&'static str; 4] = Unicycle::TERMINAL_OUTPUT_NAMES;
+    const IDENTITY_OUTPUT: bool = true;
+    const IDENTITY_TERMINAL_OUTPUT: bool = true;
+
+    fn output<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; 6] {
+        Unicycle::output(x, u, p)
+    }
+    fn terminal_output<S: Scalar>(x: &[S; NX], p: &[S; NP]) -> [S; 4] {
+        Unicycle::terminal_output(x, p)
+    }
+}
+
+impl Constraints<NX, NU, NP> for UnicycleObstacle {
+    const PATH_CONSTRAINTS: &'static [DeclaredConstraint] = &[
+        DeclaredConstraint {
+            name: "clearance",
+            lower: 0.09,
+            upper: f64::INFINITY,
+            soft: None,
+        },
+        DeclaredConstraint {
+            name: "lateral_acceleration",
+            lower: -1.0,
+            upper: 1.0,
+            soft: None,
+        },
+    ];
+    const TERMINAL_CONSTRAINTS: &'static [DeclaredConstraint] = &[
+        DeclaredConstraint {
+            name: "speed",
+            lower: f64::NEG_INFINITY,
+            upper: 0.01,
+            soft: None,
+        },
+        DeclaredConstraint {
+            name: "heading",
+            lower: -0.1,
+            upper: 0.1,
+            soft: None,
+        },
+    ];
+
+    fn path_constraints<S: Scalar>(
+        x: &[S; NX],
+        u: &[S; NU],
+        p: &[S; NP],
+        out: &mut impl FnMut(usize, S),
+    ) {
+        let (dx, dy) = (x[0] - 1.0, x[1] - 0.2);
+        out(0, dx * dx + dy * dy + (p[0] - 0.3) * dx);
+        out(1, x[3] * u[1]);
+    }
+
+    fn terminal_constraints<S: Scalar>(x: &[S; NX], _p: &[S; NP], out: &mut impl FnMut(usize, S)) {
+        out(0, x[3] * x[3]);
+        out(1, x[2].sin());
     }
 }

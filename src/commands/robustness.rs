@@ -172,7 +172,10 @@ pub fn problems(
                 .iter()
                 .zip(Model::PARAM_DEFAULTS)
                 .map(|(name, d)| {
-                    let v = if name.ends_with("_ext") {
+                    // The scene's slots (the obstacles) stay off and draw nothing.
+                    let v = if name.starts_with("obstacle_") {
+                        d
+                    } else if name.ends_with("_ext") {
                         rng.random_range(-10.0..10.0)
                     } else {
                         d * (1.0 + rng.random_range(-0.5..0.5))

@@ -15,6 +15,7 @@ use crate::experiments::controllers::SolverOutage;
 use crate::experiments::controllers::{Acceleration, AmpcStart, Estimator, Kind, MpcSettings};
 use crate::experiments::cost::{table_ii_cost, InputUnits, TABLE_II_HORIZON};
 use crate::experiments::faults::{self, Faults};
+use crate::experiments::lemniscate::ObstacleMode;
 use crate::experiments::{lemniscate, logs, training, Scenario};
 use oc_bluerov2::{Dropout, ForceStep, OutlierBurst, ThrusterFailure};
 
@@ -32,6 +33,12 @@ pub struct Common {
     /// paper's problem).
     #[arg(long)]
     pub constraints: bool,
+    /// Two vertical cylinders on the lemniscate's lobes (radius 0.25 m, at the tops of both
+    /// lobes) that every MPC keeps 0.25 m clear of through the model's clearance rows:
+    /// `soft` (the model's slack weights) or `hard`; `none` for the paper's open water. The
+    /// summary gains the minimum clearance, the figures `obstacles.svg`.
+    #[arg(long, value_enum, default_value_t = ObstacleMode::None)]
+    pub obstacles: ObstacleMode,
     /// Amplitude of an added periodic force along each of NED x, y and z (N): period 10 s,
     /// phases 0, 120°, 240°.
     #[arg(long, default_value_t = 0.0)]
@@ -339,6 +346,7 @@ impl Common {
                 estimator: self.estimator,
                 ampc_start: self.ampc_start,
                 constraints: self.constraints,
+                obstacles: lemniscate::obstacles(self.obstacles),
                 ..MpcSettings::default()
             },
             duration: self.duration,
@@ -356,6 +364,7 @@ pub fn default_args() -> Args {
             common: Common {
                 disturbance: None,
                 constraints: false,
+                obstacles: ObstacleMode::None,
                 periodic: 0.0,
                 current: false,
                 noise: false,

@@ -27,6 +27,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{SMatrix, SVector};
 use oc_bluerov2::bluerov2::{Model, Solver, NP, NU, NX};
+use oc_bluerov2::constraints::Obstacles;
 use oc_bluerov2::identification_groups;
 use oc_bluerov2::mpc::{Ampc, DegradationEvent, Observer, PeriodOptions};
 use oc_bluerov2::{
@@ -118,6 +119,8 @@ pub struct MpcSettings {
     /// thruster (its thrust within −39.9…51.5 N) and a soft depth band 0.5–1.5 m around the
     /// figure's 1 m (docs/constraints.md); the ±40 N box stays.
     pub constraints: bool,
+    /// Cylinders every MPC keeps clear of through the model's clearance rows (`--obstacles`).
+    pub obstacles: Option<Obstacles>,
 }
 
 /// How the adaptive MPC's identification starts.
@@ -174,6 +177,7 @@ impl Default for MpcSettings {
             estimator: Estimator::RlsVff,
             ampc_start: AmpcStart::Trained,
             constraints: false,
+            obstacles: None,
         }
     }
 }
@@ -190,6 +194,9 @@ pub fn solver(settings: &MpcSettings) -> Result<Solver, SimError> {
         rows.push(oc_bluerov2::constraints::depth_band(0.5, 1.5, depth));
         s.set_constraints(oc_runtime::sqp::ConstraintSet::Path, &rows)
             .map_err(config_error)?;
+    }
+    if let Some(o) = &settings.obstacles {
+        o.apply(&mut s, &prior(settings)).map_err(config_error)?;
     }
     Ok(s)
 }
@@ -372,12 +379,19 @@ pub fn slot_limits() -> SlotLimits<NP> {
             (lower[4 * g + j], upper[4 * g + j]) = (l, u);
         }
     }
+    // The obstacle slots describe the scene: not identified, not limited.
+    lower[oc_bluerov2::IDENTIFIED_SLOTS..].fill(f64::NEG_INFINITY);
+    upper[oc_bluerov2::IDENTIFIED_SLOTS..].fill(f64::INFINITY);
     SlotLimits { lower, upper }
 }
 
-/// The prior: the controller model's defaults.
-pub fn prior() -> SVector<f64, NP> {
-    SVector::from_column_slice(&Model::PARAM_DEFAULTS)
+/// The prior: the controller model's defaults, with the scene's obstacles in their slots.
+pub fn prior(settings: &MpcSettings) -> SVector<f64, NP> {
+    let mut p = SVector::from_column_slice(&Model::PARAM_DEFAULTS);
+    if let Some(o) = &settings.obstacles {
+        o.write_slots(&mut p);
+    }
+    p
 }
 
 /// What an adaptive controller wrote into the slots, per period.
@@ -404,6 +418,8 @@ pub struct Records {
     pub fallbacks: Option<FallbackStats>,
     /// Estimator failures and what the controller lost (adaptive variants).
     pub degradations: Vec<DegradationEvent>,
+    /// The largest soft violation a solve planned (`SolveStats::soft_violation`; 0: none).
+    pub max_soft_violation: f64,
 }
 
 /// The status names counted (`SqpStatus::name`), and `error` for a solver call that returned
@@ -452,6 +468,8 @@ pub struct MpcController {
     /// The payload the oracle is told about.
     oracle_payload: Option<oc_bluerov2::Payload>,
     status_counts: [usize; STATUS_NAMES.len()],
+    /// The largest soft violation a solve planned so far.
+    max_soft_violation: f64,
     estimates: EstimateLog,
     outage: Option<SolverOutage>,
     /// Periods run.
@@ -510,7 +528,7 @@ impl MpcController {
                     observer(settings.dt, model)?,
                     ids,
                     solver,
-                    prior(),
+                    prior(&settings),
                     limits,
                     injection,
                     settings.mode,
@@ -542,6 +560,7 @@ impl MpcController {
             },
             oracle_payload: None,
             status_counts: [0; STATUS_NAMES.len()],
+            max_soft_violation: 0.0,
             estimates,
             outage: None,
             periods: 0,
@@ -609,11 +628,15 @@ impl MpcController {
         reference: &dyn Trajectory,
     ) -> Result<ControlOutput, SimError> {
         // The oracle's slots: the plant's truth at the current attitude, at the time asked for.
-        let payload = self.oracle_payload;
+        let (payload, obstacles) = (self.oracle_payload, self.settings.obstacles);
         let truth = self.oracle.as_ref().map(|d| {
             move |t: f64| {
                 let on = payload.filter(|p| p.active(t));
-                truth::slots_with_payload(x_held, &d.force_ned(t), on.as_ref())
+                let mut p = truth::slots_with_payload(x_held, &d.force_ned(t), on.as_ref());
+                if let Some(o) = &obstacles {
+                    o.write_slots(&mut p);
+                }
+                p
             }
         });
         let options = PeriodOptions {
@@ -649,7 +672,12 @@ impl MpcController {
             }
         }
         let status = match &period.solve {
-            Ok(stats) => stats.status.name(),
+            Ok(stats) => {
+                if let Some(v) = stats.soft_violation {
+                    self.max_soft_violation = self.max_soft_violation.max(v.amount);
+                }
+                stats.status.name()
+            }
             Err(_) => "error",
         };
         self.count(status);
@@ -671,6 +699,7 @@ impl super::ControllerBox for MpcController {
             estimates: std::mem::take(&mut self.estimates),
             fallbacks: Some(*self.mpc.fallbacks()),
             degradations: self.mpc.take_degradations(),
+            max_soft_violation: self.max_soft_violation,
         }
     }
 

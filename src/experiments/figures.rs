@@ -3,7 +3,7 @@
 //! Figs. 3–4 for training (each identified slot of each estimator against the plant's truth, the
 //! paper's "benchmark" lines, and λ over time). Drawn by [`super::plots`].
 
-use oc_bluerov2::bluerov2::{Model, NP};
+use oc_bluerov2::bluerov2::Model;
 use oc_bluerov2::SimLog;
 use oc_runtime::model::Dynamics;
 
@@ -121,6 +121,16 @@ fn errors_of(shown: &[&ControllerRun], title: &str) -> Figure {
     )
 }
 
+/// The reference of `run` seen from above (east against north), dashed.
+fn top_view_reference(run: &ControllerRun) -> Series {
+    let points = run.run.log.reference.iter();
+    Series::dashed(
+        "reference",
+        REFERENCE,
+        points.map(|r| (r.position[1], r.position[0])).collect(),
+    )
+}
+
 /// The lemniscate's figures (Fig. 5): `path_3d.svg`, `path_xy.svg`, `states.svg`,
 /// `errors.svg`, `errors_mpc.svg` (without the PIDs), `inputs.svg`, and `estimates.svg` when an
 /// adaptive controller ran.
@@ -153,17 +163,7 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
         },
     ));
 
-    let mut top = vec![Series::dashed(
-        "reference",
-        REFERENCE,
-        first
-            .run
-            .log
-            .reference
-            .iter()
-            .map(|r| (r.position[1], r.position[0]))
-            .collect(),
-    )];
+    let mut top = vec![top_view_reference(first)];
     for r in runs {
         top.push(Series::line(
             r.kind.name(),
@@ -234,7 +234,7 @@ pub fn lemniscate(runs: &[ControllerRun]) -> Vec<(&'static str, Figure)> {
     if !adaptive.is_empty() {
         let truth = super::truth::hydrodynamics();
         let t_end = first.run.log.t.last().copied().unwrap_or(0.0);
-        let panels = (0..NP)
+        let panels = (0..oc_bluerov2::IDENTIFIED_SLOTS)
             .map(|s| {
                 let mut p = Panel {
                     title: Model::PARAM_NAMES[s].into(),
@@ -273,7 +273,7 @@ pub fn training(run: &TrainingRun, title: &str) -> Vec<(&'static str, Figure)> {
     let series = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
         (0..log.t.len()).map(|k| (log.t[k], f(k))).collect()
     };
-    let est_panels = (0..NP)
+    let est_panels = (0..oc_bluerov2::IDENTIFIED_SLOTS)
         .map(|s| {
             let mut p = Panel {
                 title: Model::PARAM_NAMES[s].into(),
@@ -329,4 +329,77 @@ pub fn training(run: &TrainingRun, title: &str) -> Vec<(&'static str, Figure)> {
         lambda_panels,
     );
     vec![("estimates.svg", est), ("lambda.svg", lambda)]
+}
+
+/// `obstacles.svg`: the top view of every path around the cylinders (solid: the cylinder,
+/// dashed: the margin the MPCs keep) and each run's clearance from the nearest surface over
+/// time, against the margin.
+pub fn obstacles(runs: &[ControllerRun], o: &oc_bluerov2::constraints::Obstacles) -> Figure {
+    let circle = |c: &oc_bluerov2::constraints::Cylinder, r: f64| -> Vec<(f64, f64)> {
+        (0..=72)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 72.0;
+                (c.y + r * a.sin(), c.x + r * a.cos())
+            })
+            .collect()
+    };
+    let mut top: Vec<Series> = runs.first().map(top_view_reference).into_iter().collect();
+    for (i, c) in o.cylinders.iter().enumerate() {
+        let (name, margin) = if i == 0 {
+            ("obstacle", "margin")
+        } else {
+            ("", "")
+        };
+        top.push(Series::line(name, TRUTH, circle(c, c.radius)));
+        top.push(Series::dashed(
+            margin,
+            TRUTH,
+            circle(c, c.radius + o.margin),
+        ));
+    }
+    for r in runs {
+        top.push(Series::line(
+            r.kind.name(),
+            kind_color(r.kind),
+            r.run.log.state.iter().map(|x| (x[1], x[0])).collect(),
+        ));
+    }
+    let mut clearance: Vec<Series> = runs
+        .iter()
+        .map(|r| {
+            controller_line(r, |k| {
+                o.clearance(r.run.log.state[k][0], r.run.log.state[k][1])
+            })
+        })
+        .collect();
+    if let Some(first) = runs.first() {
+        clearance.push(Series::dashed(
+            "margin",
+            TRUTH,
+            time_series(first, |_| o.margin),
+        ));
+        clearance.push(Series::line("surface", TRUTH, time_series(first, |_| 0.0)));
+    }
+    let mut fig = Figure::grid(
+        "Lemniscate with obstacles: paths and clearance",
+        1,
+        vec![
+            Panel {
+                title: "north x against east y".into(),
+                x_label: "east y (m)".into(),
+                y_label: "north x (m)".into(),
+                series: top,
+                equal_aspect: true,
+            },
+            Panel {
+                title: "clearance from the nearest cylinder's surface".into(),
+                x_label: "t (s)".into(),
+                y_label: "m".into(),
+                series: clearance,
+                ..Panel::default()
+            },
+        ],
+    );
+    fig.panel_size = (760, 420);
+    fig
 }

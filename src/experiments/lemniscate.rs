@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 
+use oc_bluerov2::constraints::{Cylinder, Obstacles};
 use oc_bluerov2::{Lemniscate, Metrics, SimError, Trajectory};
 use serde::Serialize;
 
@@ -41,6 +42,77 @@ pub struct ControllerSummary {
     /// Estimator failures that degraded the controller (`mpc_eaob`, `ampc`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub degradations: Vec<oc_bluerov2::mpc::DegradationEvent>,
+    /// How close the vehicle came to the obstacles (`--obstacles`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<ObstacleMetrics>,
+}
+
+/// Whether the lemniscate has obstacles, and how the MPCs keep clear of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ObstacleMode {
+    /// Open water (the paper's).
+    None,
+    /// Soft clearance rows (the model's slack weights).
+    Soft,
+    /// Hard clearance rows.
+    Hard,
+}
+
+/// Radius of the obstacles (m).
+pub const OBSTACLE_RADIUS: f64 = 0.25;
+/// Clearance the MPCs keep beyond the radius: the vehicle's half-width (0.17 m of its 0.34 m
+/// beam) and 8 cm of safety (m).
+pub const OBSTACLE_MARGIN: f64 = 0.25;
+
+/// The obstacles of `mode`: two cylinders on the path at the tops of the lobes,
+/// `(2 cos(π/4), 1)` and `(−2 cos(π/4), −1)` (reached at t = π/2 s and 3π/2 s), which the
+/// reference runs through.
+pub fn obstacles(mode: ObstacleMode) -> Option<Obstacles> {
+    let top = 2.0 * std::f64::consts::FRAC_PI_4.cos();
+    let cylinder = |x: f64, y: f64| Cylinder {
+        x,
+        y,
+        radius: OBSTACLE_RADIUS,
+    };
+    (mode != ObstacleMode::None).then(|| Obstacles {
+        cylinders: [cylinder(top, 1.0), cylinder(-top, -1.0)],
+        margin: OBSTACLE_MARGIN,
+        hard: mode == ObstacleMode::Hard,
+    })
+}
+
+/// One controller's closeness to the obstacles over a run, from the plant's true position.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ObstacleMetrics {
+    /// Whether the MPCs' rows were hard.
+    pub hard: bool,
+    /// The smallest distance from an obstacle's surface (m; negative: a collision).
+    pub min_clearance_m: f64,
+    /// When it happened (s).
+    pub min_clearance_t_s: f64,
+    /// The largest shortfall of the margin the rows keep, `max(0, margin − clearance)` (m): the
+    /// soft rows' slack as the plant realised it.
+    pub max_margin_violation_m: f64,
+    /// The largest slack a solve planned (m; the worst soft violation of its plan).
+    pub max_planned_slack_m: f64,
+}
+
+/// The obstacle metrics of a run: its log and the largest slack its solves planned.
+pub fn obstacle_metrics(o: &Obstacles, log: &oc_bluerov2::SimLog, planned: f64) -> ObstacleMetrics {
+    let (mut min, mut at) = (f64::INFINITY, 0.0);
+    for (x, t) in log.state.iter().zip(&log.t) {
+        let c = o.clearance(x[0], x[1]);
+        if c < min {
+            (min, at) = (c, *t);
+        }
+    }
+    ObstacleMetrics {
+        hard: o.hard,
+        min_clearance_m: min,
+        min_clearance_t_s: at,
+        max_margin_violation_m: (o.margin - min).max(0.0),
+        max_planned_slack_m: planned,
+    }
 }
 
 /// The horizon, interval and cost an MPC's solver was built with, read from the controller.
@@ -129,6 +201,10 @@ pub fn summarise(runs: &[ControllerRun], scenario: &Scenario, duration: f64) -> 
                     rls: r.estimates.rls,
                     fallbacks: r.fallbacks,
                     degradations: r.degradations.clone(),
+                    obstacles: scenario
+                        .mpc
+                        .obstacles
+                        .map(|o| obstacle_metrics(&o, &r.run.log, r.max_soft_violation)),
                 },
             )
         })

@@ -64,6 +64,10 @@ fn push_row(out: &mut String, values: impl IntoIterator<Item = f64>) {
     out.push('\n');
 }
 
+/// The names of the slots the identification estimates (the CSVs' and tables' columns; the
+/// obstacle slots after them describe the scene).
+const IDENTIFIED: &[&str] = Model::PARAM_NAMES.split_at(oc_bluerov2::IDENTIFIED_SLOTS).0;
+
 /// The closed-loop CSV of `r`, with the adaptive controller's slots and λ when it has them.
 pub fn loop_csv(r: &ControllerRun) -> String {
     let log = &r.run.log;
@@ -71,7 +75,7 @@ pub fn loop_csv(r: &ControllerRun) -> String {
     let with_est = est.params.len() == log.len() && !est.params.is_empty();
     let mut extra = Vec::new();
     if with_est {
-        extra.extend(Model::PARAM_NAMES.iter().map(|s| s.to_string()));
+        extra.extend(IDENTIFIED.iter().map(|s| s.to_string()));
         extra.extend(DOF.iter().map(|d| format!("lambda_{d}")));
     }
     let mut out = csv_header(&extra);
@@ -92,7 +96,7 @@ pub fn loop_csv(r: &ControllerRun) -> String {
         row.push(if log.solver_failed[k] { 1.0 } else { 0.0 });
         row.push(f64::from(log.sensor_fault[k]));
         if with_est {
-            row.extend(est.params[k]);
+            row.extend(&est.params[k][..oc_bluerov2::IDENTIFIED_SLOTS]);
             row.extend(est.lambda[k]);
         }
         push_row(&mut out, row);
@@ -121,6 +125,13 @@ pub fn write_lemniscate(
     write(dir, "summary.json", &json(summary)?)?;
     for (name, fig) in super::figures::lemniscate(runs) {
         write(dir, name, &fig.render())?;
+    }
+    if let Some(o) = &summary.setup.obstacles {
+        write(
+            dir,
+            "obstacles.svg",
+            &super::figures::obstacles(runs, o).render(),
+        )?;
     }
     Ok(())
 }
@@ -187,6 +198,17 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
             )),
             c.max_abs_pitch_deg
         );
+        if let Some(o) = &c.obstacles {
+            let _ = writeln!(
+                out,
+                "    obstacles: min clearance {:.3} m at t = {:.1} s, margin short by {:.3} m \
+                 (planned slack at most {:.3} m)",
+                o.min_clearance_m,
+                o.min_clearance_t_s,
+                o.max_margin_violation_m,
+                o.max_planned_slack_m
+            );
+        }
         for d in &c.degradations {
             let _ = writeln!(
                 out,
@@ -206,20 +228,20 @@ pub fn lemniscate_table(s: &lemniscate::Summary) -> String {
 pub fn identification_csv(log: &IdentificationLog) -> String {
     let mut h: Vec<String> = vec!["t".into()];
     for e in Estimator::ALL.map(Estimator::name) {
-        h.extend(Model::PARAM_NAMES.iter().map(|s| format!("{e}.{s}")));
+        h.extend(IDENTIFIED.iter().map(|s| format!("{e}.{s}")));
         h.extend(DOF.iter().map(|d| format!("{e}.lambda_{d}")));
     }
-    h.extend(Model::PARAM_NAMES.iter().map(|s| format!("truth.{s}")));
+    h.extend(IDENTIFIED.iter().map(|s| format!("truth.{s}")));
     h.extend(DOF.iter().map(|d| format!("w_hat_{d}")));
     let mut out = h.join(",");
     out.push('\n');
     for k in 0..log.t.len() {
         let mut row = vec![log.t[k]];
         for e in 0..Estimator::ALL.len() {
-            row.extend(log.theta[e][k]);
+            row.extend(&log.theta[e][k][..oc_bluerov2::IDENTIFIED_SLOTS]);
             row.extend(log.lambda[e][k]);
         }
-        row.extend(log.truth[k]);
+        row.extend(&log.truth[k][..oc_bluerov2::IDENTIFIED_SLOTS]);
         row.extend(log.disturbance[k]);
         push_row(&mut out, row);
     }
@@ -277,7 +299,7 @@ pub fn training_table(s: &training::Summary) -> String {
         head += &format!(" {n:>14}");
     }
     let _ = writeln!(out, "{head}");
-    for name in Model::PARAM_NAMES {
+    for name in IDENTIFIED {
         let Some(first) = ests.first().and_then(|(_, v)| v.params.get(name)) else {
             continue;
         };

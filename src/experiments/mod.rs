@@ -116,6 +116,7 @@ impl Scenario {
             seed: self.seed,
             acceleration: self.mpc.acceleration,
             faults: self.faults,
+            obstacles: self.mpc.obstacles,
         }
     }
 
@@ -143,6 +144,9 @@ pub struct Setup {
     /// The faults of the run (absent: none).
     #[serde(skip_serializing_if = "faults_none")]
     pub faults: faults::Faults,
+    /// The obstacles the MPCs keep clear of (absent: none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<oc_bluerov2::constraints::Obstacles>,
 }
 
 fn faults_none(f: &faults::Faults) -> bool {
@@ -165,6 +169,10 @@ impl Setup {
         if self.faults.any() {
             s += &format!("; faults: {}", self.faults.describe());
         }
+        if let Some(o) = &self.obstacles {
+            let kind = if o.hard { "hard" } else { "soft" };
+            s += &format!("; 2 obstacles ({kind} clearance {} m)", o.margin);
+        }
         s
     }
 }
@@ -185,6 +193,8 @@ pub struct ControllerRun {
     pub degradations: Vec<DegradationEvent>,
     /// Wall time of the run (s).
     pub wall_s: f64,
+    /// The largest soft violation a solve planned (MPC variants; 0: none).
+    pub max_soft_violation: f64,
     /// The settings the controller was built with (MPC variants).
     pub settings: Option<MpcSettings>,
 }
@@ -280,6 +290,7 @@ pub fn run_controller(
         fallbacks: records.fallbacks,
         degradations: records.degradations,
         wall_s,
+        max_soft_violation: records.max_soft_violation,
         settings: controller.mpc_settings().copied(),
     })
 }

@@ -13,7 +13,7 @@ pub const PALETTE: [&str; 8] = [
 /// A line series.
 #[derive(Debug, Clone)]
 pub struct Series {
-    /// Legend entry.
+    /// Legend entry (none if empty).
     pub name: String,
     /// Stroke colour (`#rrggbb`).
     pub color: String,
@@ -244,7 +244,9 @@ fn draw_panel(panel: &Panel, area: &DrawingArea<SVGBackend, Shift>, legend: bool
             } else {
                 chart.draw_series(LineSeries::new(piece, style))?
             };
-            if first && legend {
+            // A series without a name (a second outline of a kind already named) has no
+            // legend entry.
+            if first && legend && !s.name.is_empty() {
                 drawn
                     .label(s.name.as_str())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));

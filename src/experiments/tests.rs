@@ -144,13 +144,14 @@ fn the_default_controllers_are_built_with_table_ii() {
 #[test]
 fn every_true_slot_lies_strictly_inside_the_slot_limits() {
     let limits = super::controllers::slot_limits();
-    let names = <bluerov2::Model as Dynamics<12, 4, 16>>::PARAM_NAMES;
+    let names = <bluerov2::Model as Dynamics<12, 4, { bluerov2::NP }>>::PARAM_NAMES;
     for force in [[10.0, 10.0, 10.0], [5.0, 5.0, 5.0], [-10.0, 10.0, -10.0]] {
         for (phi, theta, psi) in [(0.0, 0.0, 0.0), (0.1, -0.1, 2.0), (-0.1, 0.1, -2.5)] {
             let mut x = [0.0; 12];
             (x[3], x[4], x[5]) = (phi, theta, psi);
             let truth = truth::slots(&x, &force);
-            for s in 0..bluerov2::NP {
+            // The hydrodynamic and external-force slots (the obstacles' are the scene's).
+            for s in 0..oc_bluerov2::IDENTIFIED_SLOTS {
                 assert!(
                     limits.lower[s] < truth[s] && truth[s] < limits.upper[s],
                     "{}: truth {} outside [{}, {}]",

@@ -316,7 +316,7 @@ fn summarise(
         let Some(end_of_run) = log.t.len().checked_sub(1) else {
             continue;
         };
-        for s in 0..NP {
+        for s in 0..oc_bluerov2::IDENTIFIED_SLOTS {
             let (_, end) = reference.window_of(dof_of_slot(s));
             let end = end.min(duration);
             let idx: Vec<usize> = (0..log.t.len())

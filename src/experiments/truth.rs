@@ -21,6 +21,7 @@
 
 use nalgebra::SVector;
 use oc_bluerov2::{bluerov2, bluerov2_plant as plant};
+use oc_runtime::model::Dynamics;
 use oc_runtime::sim::{ned_to_body, rotation};
 
 /// Number of the controller model's slots.
@@ -32,29 +33,33 @@ const WB_CONTROLLER: f64 = bluerov2::W - bluerov2::B;
 const WB_PLANT: f64 = plant::W - plant::B;
 
 /// The hydrodynamic slots' truth (the external-force slots zero): `[X_u̇, X_u, X_u|u|, 0, Y_v̇,
-/// …, N_r|r|, 0]` in the order of `bluerov2::Params`.
+/// …, N_r|r|, 0]` in the order of `bluerov2::Params`; the obstacle slots after them keep the
+/// model's defaults (no obstacle: they describe the scene, not the vehicle).
 pub fn hydrodynamics() -> SVector<f64, NP> {
     let m = bluerov2::M;
     let d = plant::D_LIN;
     let q = plant::D_QUAD;
-    SVector::from_column_slice(&[
-        m - (plant::M - plant::X_UDOT),
-        d[0],
-        q[0],
-        0.0,
-        m - (plant::M - plant::Y_VDOT),
-        d[1],
-        q[1],
-        0.0,
-        m - (plant::M - plant::Z_WDOT),
-        d[2],
-        q[2],
-        0.0,
-        bluerov2::IZ - (plant::IZ - plant::N_RDOT),
-        d[5],
-        q[5],
-        0.0,
-    ])
+    let mut p = SVector::<f64, NP>::from_column_slice(&bluerov2::Model::PARAM_DEFAULTS);
+    p.fixed_rows_mut::<{ oc_bluerov2::IDENTIFIED_SLOTS }>(0)
+        .copy_from_slice(&[
+            m - (plant::M - plant::X_UDOT),
+            d[0],
+            q[0],
+            0.0,
+            m - (plant::M - plant::Y_VDOT),
+            d[1],
+            q[1],
+            0.0,
+            m - (plant::M - plant::Z_WDOT),
+            d[2],
+            q[2],
+            0.0,
+            bluerov2::IZ - (plant::IZ - plant::N_RDOT),
+            d[5],
+            q[5],
+            0.0,
+        ]);
+    p
 }
 
 /// The external-force slots' truth `[X_ext, Y_ext, Z_ext, N_ext]` at the state `x` under the

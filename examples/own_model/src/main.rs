@@ -11,6 +11,10 @@
 //! - The model's C ABI (`oc::c_api!`, with `oc`'s feature `capi`), called as C calls it, solves
 //!   the full SQP's problem to the same controls, bit for bit, and its header declares the
 //!   functions and includes the common header.
+//! - The model's own constraint, a speed limit `vx² + vy² ≤ v_max²` declared off
+//!   (`#[bounds(-inf, inf)]`) and switched on at run time: the full SQP's rollout, by
+//!   `Model::rk4` alone, keeps the limit at every stage and reaches it, and the constrained cost
+//!   is above the unconstrained one.
 
 use oc::nalgebra::{SMatrix, SVector};
 use oc::sqp::{SolverConfig, SqpStatus};
@@ -45,6 +49,21 @@ pub mod point_mass {
         /// Quadratic drag coefficient (N s²/m²).
         #[default(0.5)]
         pub drag: S,
+    }
+
+    /// A speed limit, off until its bound is set at run time.
+    #[path_constraints]
+    pub struct Limits<S> {
+        /// Squared speed (m²/s²).
+        #[bounds(-inf, inf)]
+        pub speed_sq: S,
+    }
+
+    /// The squared speed (a state row: the control argument is unused).
+    pub fn path_constraints<S: Scalar>(x: &State<S>, _u: &Control<S>, _p: &Params<S>) -> Limits<S> {
+        Limits {
+            speed_sq: x.vx * x.vx + x.vy * x.vy,
+        }
     }
 
     /// Newton's law with the drag `−c ‖v‖ v` (the speed smoothed at rest).
@@ -327,10 +346,48 @@ fn c_abi() -> Result<(), Failure> {
     )
 }
 
+/// The full SQP's problem with the speed limit on: the rollout of its controls keeps it.
+fn speed_limit() -> Result<(), Failure> {
+    use oc::sqp::ConstraintSet;
+    let (target, v_max) = ([1.0, -0.5], 0.3);
+    let x0 = SVector::<f64, NX>::zeros();
+    let mut free = solver_to(target)?;
+    free.set_x0(&x0)?;
+    free.solve();
+    let mut solver = solver_to(target)?;
+    solver.set_x0(&x0)?;
+    check(
+        solver.constraint_name(ConstraintSet::Path, 0) == Some("speed_sq"),
+        "the model's row is the path set's first".into(),
+    )?;
+    solver.set_constraint_bounds(ConstraintSet::Path, None, 0, f64::NEG_INFINITY, v_max * v_max)?;
+    let stats = solver.solve();
+    check(
+        stats.status == SqpStatus::Converged,
+        format!("the constrained SQP converges ({})", stats.status.name()),
+    )?;
+    let mut x = State::from_vector(&x0);
+    let mut fastest = 0.0_f64;
+    for u in solver.controls() {
+        x = Model::rk4(&x, &Control::from_vector(u), &Params::DEFAULTS, DT);
+        fastest = fastest.max(x.vx.hypot(x.vy));
+    }
+    println!("speed limit {v_max} m/s: fastest {fastest:.6} m/s, cost {:.6}", solver.cost());
+    check(
+        fastest <= v_max + 1e-6 && fastest >= v_max - 1e-3,
+        format!("the rollout keeps and reaches the limit (fastest {fastest:.6} m/s)"),
+    )?;
+    check(
+        solver.cost() > free.cost(),
+        format!("the limit costs ({:.6} > {:.6})", solver.cost(), free.cost()),
+    )
+}
+
 fn main() -> Result<(), Failure> {
     full_sqp()?;
     rti_loop()?;
     c_abi()?;
+    speed_limit()?;
     println!("own_model: all checks passed");
     Ok(())
 }

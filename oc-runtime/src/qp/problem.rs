@@ -279,9 +279,13 @@ impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
         }
     }
 
-    /// Whether any stage has a general constraint.
+    /// Whether any stage has a general constraint with a finite bound (a row without one, such
+    /// as a model's row that is off, constrains nothing and is skipped by the checks that ask).
     pub fn has_rows(&self) -> bool {
-        self.rows.iter().any(|r| !r.is_empty())
+        self.rows
+            .iter()
+            .flatten()
+            .any(|r| r.lb.is_finite() || r.ub.is_finite())
     }
 
     /// The horizon `N` (number of stages with an input).

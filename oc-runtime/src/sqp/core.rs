@@ -14,7 +14,11 @@ use super::ocp::Ocp;
 use super::settings::{Hessian, SolverConfig};
 use super::statistics::{SolveStats, SqpStatus};
 use super::termination::{kkt_residuals, Residuals};
-use crate::integrator::rk4_step;
+use super::SqpError;
+use crate::constraint_derivatives::{
+    declares_constraints, path_constraints_hessian, terminal_constraints_hessian,
+};
+use crate::integrator::{rk4_step, Curvature};
 use crate::model::LeastSquares;
 use crate::qp::{AnyQpSolver, KktTolerances, OcpQp, QpError, QpInfo, QpSolution, QpSolver};
 
@@ -55,6 +59,8 @@ pub(crate) struct Core<
     pub lin: LinearisationMemory<NX, NU, NP>,
     /// The elastic QP of an infeasibility diagnosis.
     elastic: Elastic<NX, NU>,
+    /// The weights `λ_ub − λ_lb` of the model's rows at one stage (the curvature's `μ`).
+    mu: Vec<f64>,
     _model: PhantomData<M>,
 }
 
@@ -67,9 +73,10 @@ impl<M, const NX: usize, const NU: usize, const NP: usize, const NY: usize, cons
 where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
-    /// The memory of a validated configuration: the model's control bounds and default
-    /// parameters, zero references, identity weights, a cold start at `x̂_0 = 0`.
-    pub fn new(config: &SolverConfig) -> Self {
+    /// The memory of a validated configuration: the model's control bounds, declared
+    /// constraints and default parameters, zero references, identity weights, a cold start at
+    /// `x̂_0 = 0`. An error only for a model's invalid constraint declaration.
+    pub fn new(config: &SolverConfig) -> Result<Self, SqpError> {
         let n = config.horizon;
         let substeps = config.substeps.unwrap_or(M::SUBSTEPS);
         let u_lb = SVector::from_column_slice(&M::CONTROL_LOWER);
@@ -89,10 +96,28 @@ where
             qp_tol: config.qp_tol(),
             lin: LinearisationMemory::new::<M>(n, config.dt, substeps),
             elastic: Elastic::new(n),
+            mu: Vec::new(),
             _model: PhantomData,
         };
+        core.ocp.install_model_constraints::<M>()?;
+        core.mu = vec![0.0; M::PATH_CONSTRAINTS.len().max(M::TERMINAL_CONSTRAINTS.len())];
+        if declares_constraints::<M, NX, NU, NP>() {
+            core.warm_constraint_tape();
+            core.shape_constraints();
+        }
         core.cold_start();
-        core
+        Ok(core)
+    }
+
+    /// Records the model's constraint curvature once, so that the tape holds it without
+    /// growing in the loop.
+    fn warm_constraint_tape(&mut self) {
+        let (x, u, p) = (SVector::zeros(), SVector::zeros(), self.ocp.p[0]);
+        self.mu.iter_mut().for_each(|m| *m = 1.0);
+        let mut curv = Curvature::default();
+        let tape = &mut self.lin.tape;
+        path_constraints_hessian::<M, NX, NU, NP>(&x, &u, &p, &self.mu, tape, &mut curv);
+        let _ = terminal_constraints_hessian::<M, NX, NU, NP>(&x, &p, &self.mu, tape);
     }
 
     /// Horizon N.
@@ -170,10 +195,46 @@ where
         );
         self.qp.x0 = self.x0 - self.xs[0];
         if self.ocp.has_constraints() {
-            fill_qp_rows(&self.ocp, &self.xs, &self.us, &mut self.qp);
+            fill_qp_rows::<M, NX, NU, NP, NY, NYN>(&self.ocp, &self.xs, &self.us, &mut self.qp);
+            if hessian == Hessian::Exact && self.ocp.model_rows_bounded() {
+                self.add_constraint_curvature();
+            }
             cost + qp_constraint_terms(&self.qp, None).penalty
         } else {
             cost
+        }
+    }
+
+    /// The curvature `∇²((λ_ub − λ_lb)'h)` of the model's rows at the current multipliers into
+    /// the QP's Hessians (the rows' part of the Lagrangian's Hessian).
+    fn add_constraint_curvature(&mut self) {
+        let n = self.horizon();
+        let mut curv = Curvature::default();
+        for k in 0..=n {
+            let model = self.ocp.model_rows[usize::from(k == n)];
+            let Some(lam) = self.mult.rows.get(k) else {
+                continue;
+            };
+            let mut any = false;
+            for (m, l) in self.mu.iter_mut().zip(lam.iter().take(model)) {
+                *m = l.lam_ub - l.lam_lb;
+                any |= *m != 0.0;
+            }
+            if !any {
+                continue;
+            }
+            let mu = &self.mu[..model.min(lam.len())];
+            let (x, p, tape) = (&self.xs[k], &self.ocp.p[k], &mut self.lin.tape);
+            if k == n {
+                self.qp.terminal.q += terminal_constraints_hessian::<M, NX, NU, NP>(x, p, mu, tape);
+            } else {
+                let u = &self.us[k];
+                path_constraints_hessian::<M, NX, NU, NP>(x, u, p, mu, tape, &mut curv);
+                let st = &mut self.qp.stages[k];
+                st.q += curv.xx;
+                st.s += curv.ux;
+                st.r += curv.uu;
+            }
         }
     }
 
@@ -182,7 +243,7 @@ where
     /// the rows that remain are kept (a warm start across problems of the same rows), new
     /// rows' are zero.
     pub fn shape_constraints(&mut self) {
-        fill_qp_rows(&self.ocp, &self.xs, &self.us, &mut self.qp);
+        fill_qp_rows::<M, NX, NU, NP, NY, NYN>(&self.ocp, &self.xs, &self.us, &mut self.qp);
         self.mult.fit_rows(&self.qp);
         self.qp_sol.fit_rows(&self.qp);
     }

@@ -32,6 +32,11 @@ pub struct Ocp<const NX: usize, const NU: usize, const NP: usize, const NY: usiz
     pub(crate) path_names: Vec<String>,
     /// The names of the terminal set's constraints.
     pub(crate) terminal_names: Vec<String>,
+    /// How many of each set's rows (the first ones) are the model's own
+    /// ([`crate::model::Constraints`]): path, terminal.
+    pub(crate) model_rows: [usize; 2],
+    /// Whether the model's path rows depend on the controls (imposed at stage 0).
+    pub(crate) model_path_uses_controls: bool,
 }
 
 fn finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
@@ -138,6 +143,8 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
             rows: vec![Vec::new(); n + 1],
             path_names: Vec::new(),
             terminal_names: Vec::new(),
+            model_rows: [0, 0],
+            model_path_uses_controls: true,
         }
     }
 

@@ -195,6 +195,13 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                     }
                     (j < len).then_some(j)
                 };
+                // With pinned rows, a shift that only the largest allowed passes freezes the
+                // rows where they are (their multipliers and the stationarity then converge
+                // linearly at best): the fallback takes over instead.
+                if found.is_none() && rows_held {
+                    set_pinned(qp, 0.0, &self.r_diag, &self.pins);
+                    return None;
+                }
                 let delta = found.map_or(max, |j| grid[j]);
                 set_pinned(qp, delta, &self.r_diag, &self.pins);
                 if delta == 0.0 {

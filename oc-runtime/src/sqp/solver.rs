@@ -49,9 +49,12 @@ where
     pub fn new(config: SolverConfig) -> Result<Self, SqpError> {
         config.validate()?;
         let n = config.horizon;
+        let core = Core::new(&config)?;
+        let mut sqp = FullSqp::new(n, config.sqp);
+        sqp.fit_rows(&core.qp);
         Ok(Solver {
-            core: Core::new(&config),
-            sqp: FullSqp::new(n, config.sqp),
+            core,
+            sqp,
             rti: Rti::new(n, config.rti),
             stats: SolveStats::default(),
         })
@@ -73,7 +76,7 @@ where
     fn report_constraints(&mut self) {
         if self.core.ocp.has_constraints() {
             let c = &self.core;
-            self.stats.soft_violation = c.ocp.worst_soft_violation(&c.xs, &c.us);
+            self.stats.soft_violation = c.ocp.worst_soft_violation::<M>(&c.xs, &c.us);
         }
         // Any QP failure: an interior point on an infeasible QP ends as often in a numerical
         // failure or its iteration limit as with a certificate, and the elastic QP tells.
@@ -131,6 +134,7 @@ where
         let accepted = self.core.ocp.set_constraints(set, constraints);
         if accepted.is_ok() {
             self.core.shape_constraints();
+            self.sqp.fit_rows(&self.core.qp);
         }
         self.changed(accepted)
     }

@@ -22,7 +22,7 @@ pub(crate) fn config() -> SolverConfig {
 
 /// The problem's core at a cold start.
 pub(crate) fn core() -> UnicycleCore {
-    let mut core = UnicycleCore::new(&config());
+    let mut core = UnicycleCore::new(&config()).expect("the unicycle declares no constraints");
     let y = SVector::<f64, 6>::from_column_slice(&[2.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
     core.ocp.y_ref.iter_mut().for_each(|r| *r = y);
     core.ocp.y_ref_n = y.fixed_rows::<4>(0).into_owned();

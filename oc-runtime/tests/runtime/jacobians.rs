@@ -150,6 +150,8 @@ fn bluerov2_rk4_jacobians_match_finite_differences() {
                 &mut rng,
                 &[
                     0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 1.0,
+                    // The obstacle slots (which the dynamics do not read).
+                    5.0, 5.0, 1.0, 5.0, 5.0, 1.0,
                 ],
             );
         check_point::<Model, NX, NU, NP, NY, NYN>(&x, &u, &p, 0.05, 1e-6);

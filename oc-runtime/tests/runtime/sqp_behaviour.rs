@@ -177,7 +177,7 @@ fn rti_in_closed_loop_approaches_the_converged_solution() {
         let u = *rti.first_control();
         gaps.push((u - sqp.first_control()).amax());
         // Plant = the model itself, 4 RK4 substeps.
-        x = rk4_step::<Model, 12, 4, 16>(&x, &u, &p, 0.05, 4);
+        x = rk4_step::<Model, 12, 4, { generated::bluerov2::NP }>(&x, &u, &p, 0.05, 4);
         rti.shift();
         rti.prepare();
         sqp.shift();

@@ -101,7 +101,8 @@ impl<const NX: usize, const NU: usize> Convexify<NX, NU> {
 
     /// The Gauss–Newton Hessian plus the largest fraction of the dynamics' curvature that keeps
     /// the QP convex; plain Gauss–Newton if none does. Models with outputs other than
-    /// `y = [x; u]` take plain Gauss–Newton (their output curvature is not cached).
+    /// `y = [x; u]` or with rows of their own switched on take plain Gauss–Newton (their output's
+    /// and rows' curvature is not cached).
     fn damped_curvature<M, const NP: usize, const NY: usize, const NYN: usize>(
         &mut self,
         core: &mut Core<M, NX, NU, NP, NY, NYN>,
@@ -110,7 +111,7 @@ impl<const NX: usize, const NU: usize> Convexify<NX, NU> {
         M: LeastSquares<NX, NU, NP, NY, NYN>,
     {
         core.build(Hessian::GaussNewton);
-        if !(M::IDENTITY_OUTPUT && M::IDENTITY_TERMINAL_OUTPUT) {
+        if !(M::IDENTITY_OUTPUT && M::IDENTITY_TERMINAL_OUTPUT) || core.ocp.model_rows_bounded() {
             return;
         }
         let mut t = 0.5;

@@ -148,7 +148,10 @@ impl HessianPolicy {
         let ratio = ratio_to(&res.scaled, &self.tol);
         if let Build::Deferred { reuse } = build {
             let t = std::time::Instant::now();
+            // The cache keeps the dynamics' curvature only: a model whose own rows are on
+            // builds their curvature afresh.
             if reuse
+                && !core.ocp.model_rows_bounded()
                 && ratio * ratio <= self.last_ratio
                 && core.lin.cache.add_previous_curvature(&mut core.qp)
             {

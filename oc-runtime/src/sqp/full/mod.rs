@@ -69,6 +69,14 @@ impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
         self.settings = settings;
     }
 
+    /// Shapes the driver's copies of the multipliers and the step (the line search's
+    /// correction, the recovery's step back) for the rows of `qp`, so that the loop does not
+    /// size them.
+    pub fn fit_rows(&mut self, qp: &crate::qp::OcpQp<NX, NU>) {
+        self.search.correction.fit_rows(qp);
+        self.recovery.fit_rows(qp);
+    }
+
     /// Forgets what the last problem taught (its last convexifying shift).
     pub fn reset(&mut self) {
         self.convexify.reset();

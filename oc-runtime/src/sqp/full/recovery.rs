@@ -52,6 +52,12 @@ impl<const NX: usize, const NU: usize> Recovery<NX, NU> {
         }
     }
 
+    /// Shapes the copies of the multipliers and the step for the rows of `qp`.
+    pub fn fit_rows(&mut self, qp: &crate::qp::OcpQp<NX, NU>) {
+        self.back_mult.fit_rows(qp);
+        self.back_step.fit_rows(qp);
+    }
+
     /// A new solve: no step to go back on, no restoration yet.
     pub fn start(&mut self) {
         self.back_alpha = 0.0;
