@@ -42,6 +42,12 @@ pub enum ProblemError {
         /// The horizon.
         n: usize,
     },
+    /// A row named as one of the model's own, given coefficients.
+    #[error(
+        "`{0}` is the model's own constraint (its function gives the row): give it bounds and \
+         softness only, no `x` or `u`"
+    )]
+    ModelRowCoefficients(String),
     /// The solver rejected the data.
     #[error(transparent)]
     Solver(#[from] SqpError),
@@ -309,6 +315,41 @@ pub fn parse(v: serde_json::Value) -> Result<Problem, String> {
 impl Constraint {
     /// The row for the solver; coefficient vectors are checked for length (`what` names the
     /// set).
+    /// The bounds and softness of the model's row `index` of `set`, as written (no `soft`:
+    /// hard), at every stage.
+    fn model_row<
+        M,
+        const NX: usize,
+        const NU: usize,
+        const NP: usize,
+        const NY: usize,
+        const NYN: usize,
+    >(
+        &self,
+        s: &mut Solver<M, NX, NU, NP, NY, NYN>,
+        set: ConstraintSet,
+        index: usize,
+    ) -> Result<(), ProblemError>
+    where
+        M: LeastSquares<NX, NU, NP, NY, NYN>,
+    {
+        if self.x.is_some() || self.u.is_some() {
+            return Err(ProblemError::ModelRowCoefficients(self.name.clone()));
+        }
+        let (lower, upper) = (
+            self.lower.unwrap_or(f64::NEG_INFINITY),
+            self.upper.unwrap_or(f64::INFINITY),
+        );
+        s.set_constraint_bounds(set, None, index, lower, upper)?;
+        let pen = |s: Option<Soft>| s.map(|s| SlackPenalty::new(s.l1, s.l2));
+        let (lo, up) = (
+            pen(self.soft_lower.or(self.soft)),
+            pen(self.soft_upper.or(self.soft)),
+        );
+        s.set_constraint_softness(set, None, index, lo, up)?;
+        Ok(())
+    }
+
     fn linear<const NX: usize, const NU: usize>(
         &self,
         model: &'static str,
@@ -440,15 +481,33 @@ impl Problem {
         s.set_terminal_reference(&vector::<NYN>(m, "x_ref_terminal", &self.x_ref_terminal)?)?;
         s.set_params_all(&self.slots::<M, NX, NU, NP, NY, NYN>()?)?;
         if let Some(c) = &self.constraints {
-            for (set, rows, what) in [
-                (ConstraintSet::Path, &c.path, "constraints.path"),
-                (ConstraintSet::Terminal, &c.terminal, "constraints.terminal"),
+            for (set, rows, what, declared) in [
+                (
+                    ConstraintSet::Path,
+                    &c.path,
+                    "constraints.path",
+                    M::PATH_CONSTRAINTS,
+                ),
+                (
+                    ConstraintSet::Terminal,
+                    &c.terminal,
+                    "constraints.terminal",
+                    M::TERMINAL_CONSTRAINTS,
+                ),
             ] {
-                let rows = rows
+                // A row named as one of the model's own sets that row; the others are linear.
+                let own = |r: &Constraint| declared.iter().position(|d| d.name == r.name);
+                let linear = rows
                     .iter()
+                    .filter(|r| own(r).is_none())
                     .map(|r| r.linear::<NX, NU>(m, what))
                     .collect::<Result<Vec<_>, _>>()?;
-                s.set_constraints(set, &rows)?;
+                s.set_constraints(set, &linear)?;
+                for r in rows {
+                    if let Some(index) = own(r) {
+                        r.model_row(s, set, index)?;
+                    }
+                }
             }
         }
         Ok(())

@@ -500,6 +500,47 @@ fn constraints_are_read_reported_and_checked() {
     }
 }
 
+/// A row named as one of the model's own (the BlueROV2's `clearance_1`) sets that row: the
+/// cylinder problem reaches IPOPT's cost; its slots come from `params` by name; the row given
+/// coefficients is bad input that says why.
+#[test]
+fn the_models_own_rows_are_set_by_name() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bluerov2_obstacle.json");
+    let v = converged(&solve(&[file.to_str().unwrap(), "--tol", "1e-10"]));
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let ipopt = json["reference"]["optimal_cost"].as_f64().unwrap();
+    let cost = v["cost"].as_f64().unwrap();
+    assert!((cost - ipopt).abs() < 1e-8 * ipopt, "{cost} vs {ipopt}");
+    assert!(v["soft_violation"].is_null(), "{v}");
+    // Without the row named, the row is off: the path runs through the cylinder.
+    let clearance = |v: &Value| {
+        v["X"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| (x[0].as_f64().unwrap() - 1.5).hypot(x[1].as_f64().unwrap() - 0.1) - 0.5)
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert!(clearance(&v) > -1e-8, "{v}");
+    let mut j = json.clone();
+    j["problem"]["constraints"]["path"] = serde_json::json!([]);
+    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-free.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
+    let free = converged(&solve(&[path.to_str().unwrap()]));
+    assert!(clearance(&free) < -0.3, "{free}");
+    j["problem"]["constraints"]["path"] = serde_json::json!([
+        {"name": "clearance_1", "lower": 0.0, "x": vec![0.0; 12]}
+    ]);
+    std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
+    let out = solve(&[path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("`clearance_1` is the model's own constraint"),
+        "{err}"
+    );
+}
+
 /// `--verbose` prints one line per iterate to standard error, and the JSON on standard output
 /// is the one without it.
 #[test]

@@ -78,7 +78,22 @@ struct Description {
     params: Vec<Param>,
     outputs: Vec<&'static str>,
     terminal_outputs: Vec<&'static str>,
+    /// The model's own rows (`#[path_constraints]`), with their declared defaults.
+    path_constraints: Vec<Row>,
+    /// The model's own terminal rows (`#[terminal_constraints]`).
+    terminal_constraints: Vec<Row>,
     linearisation: Lin,
+}
+
+/// A constraint row the model declares.
+#[derive(Serialize)]
+struct Row {
+    name: &'static str,
+    /// Default bounds (`null`: none; both `null`: the row is off until bounded).
+    lower: Option<f64>,
+    upper: Option<f64>,
+    /// Default slack penalty of both sides, if soft.
+    soft: Option<[f64; 2]>,
 }
 
 #[derive(Serialize)]
@@ -210,6 +225,8 @@ where
             .collect(),
         outputs: M::OUTPUT_NAMES.to_vec(),
         terminal_outputs: M::TERMINAL_OUTPUT_NAMES.to_vec(),
+        path_constraints: M::PATH_CONSTRAINTS.iter().map(row).collect(),
+        terminal_constraints: M::TERMINAL_CONSTRAINTS.iter().map(row).collect(),
         linearisation: Lin {
             dt: args.dt,
             x: x.iter().copied().collect(),
@@ -219,6 +236,16 @@ where
             b: rows(&|i, j| b[(i, j)], NX, NU),
         },
     })
+}
+
+fn row(d: &oc_runtime::model::DeclaredConstraint) -> Row {
+    let finite = |v: f64| v.is_finite().then_some(v);
+    Row {
+        name: d.name,
+        lower: finite(d.lower),
+        upper: finite(d.upper),
+        soft: d.soft,
+    }
 }
 
 fn print_text(d: &Description) {
@@ -252,6 +279,32 @@ fn print_text(d: &Description) {
     }
     outln!("stage output:    {}", d.outputs.join(", "));
     outln!("terminal output: {}", d.terminal_outputs.join(", "));
+    for (what, rows) in [
+        ("path constraints", &d.path_constraints),
+        ("terminal constraints", &d.terminal_constraints),
+    ] {
+        if rows.is_empty() {
+            continue;
+        }
+        outln!("{what} (the model's own rows, with their defaults):");
+        for r in rows {
+            let f = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), |v| format!("{v}"));
+            let soft = r.soft.map_or("hard".to_string(), |[l1, l2]| {
+                format!("soft (l1 {l1}, l2 {l2})")
+            });
+            let off = if r.lower.is_none() && r.upper.is_none() {
+                ", off until bounded"
+            } else {
+                ""
+            };
+            outln!(
+                "  {:<12} in [{}, {}], {soft}{off}",
+                r.name,
+                f(r.lower, "-inf"),
+                f(r.upper, "inf")
+            );
+        }
+    }
     let l = &d.linearisation;
     outln!(
         "\nRK4 map over dt = {} s at x = {:?}, u = {:?} (default parameters):",

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Writes the independent reference solutions of the constrained example problems.
 
-``surface_vessel_docking.json``, ``surface_vessel_unreachable_pose.json`` and
-``bluerov2_thruster_limits.json`` are ``oc solve`` problems with general linear constraints
+``surface_vessel_docking.json``, ``surface_vessel_unreachable_pose.json``,
+``bluerov2_thruster_limits.json`` and ``bluerov2_obstacle.json`` are ``oc solve`` problems with
+general constraints
 (docs/problem-format.md, ``constraints``). This script transcribes them as
 ``surface_vessel_reference.py`` and ``benches/robustness_casadi.py`` do the unconstrained ones
 (each model re-implemented in CasADi from its equations; one RK4 step per interval, multiple
@@ -12,6 +13,9 @@ constraints as docs/constraints.md defines them, and solves by IPOPT (exact Hess
 
 - a path row ``lower <= c'x_k + d'u_k <= upper`` at stages 0..N-1, except a row without input
   coefficients at stage 0 (``x_0`` is fixed); a terminal row on ``x_N``;
+- a row named as one of the model's own (``MODEL_ROWS``, transcribed from the model file) with
+  its function in place of ``c'x + d'u``; a state row (its function without the controls) is not
+  imposed at stage 0;
 - a hard row as a constraint of the NLP; a soft row with explicit slacks ``s >= 0`` per finite
   side, ``c'x + d'u >= lower - s_lo`` and ``<= upper + s_up``, each costing ``l1 s + l2 s^2 / 2``
   (not multiplied by dt).
@@ -34,7 +38,26 @@ sys.path.insert(0, str(HERE.parent.parent / "benches"))
 import robustness_casadi as rov  # noqa: E402  (the BlueROV2 of the robustness benchmark)
 
 FILES = ["surface_vessel_docking.json", "surface_vessel_unreachable_pose.json",
-         "bluerov2_thruster_limits.json"]
+         "bluerov2_thruster_limits.json", "bluerov2_obstacle.json"]
+
+
+def rov_clearance(i):
+    """The BlueROV2's own row ``clearance_i`` (models/bluerov2.rs): the horizontal distance from
+    cylinder ``i``'s surface, its axis and radius the slots ``obstacle_i_x``, ``_y``, ``_r``."""
+    def h(x, u, slots):
+        dx = x[0] - slots[f"obstacle_{i}_x"]
+        dy = x[1] - slots[f"obstacle_{i}_y"]
+        return ca.sqrt(dx * dx + dy * dy + 1e-9) - slots[f"obstacle_{i}_r"]
+    return h
+
+
+# The models' own (nonlinear) rows by name: a function of (x, u, slots by name), and whether it
+# takes the controls (a state row is not imposed at stage 0).
+MODEL_ROWS = {
+    "bluerov2": {"clearance_1": (rov_clearance(1), False), "clearance_2": (rov_clearance(2), False)},
+}
+# The obstacle slots' defaults (no cylinder), beside the hydrodynamic ones.
+ROV_SCENE_DEFAULTS = {f"obstacle_{i}_{c}": 0.0 for i in (1, 2) for c in "xyr"}
 
 
 def rov_rk4(x, u, p, dt):
@@ -68,6 +91,8 @@ def solve(pb, hard=False):
         lower = [-ca.inf if b is None else b for b in pb["control_bounds"]["lower"]]
         upper = [ca.inf if b is None else b for b in pb["control_bounds"]["upper"]]
     params = [pb.get("params", {}).get(s, d) for s, d in zip(slots, defaults)]
+    scene = dict(ROV_SCENE_DEFAULTS, **pb.get("params", {}))
+    own = MODEL_ROWS.get(pb["model"], {})
     w, wn = ca.diag(pb["W_diag"]), ca.diag(pb["W_N_diag"])
     y_ref, x_ref = ca.DM(pb["y_ref"]), ca.DM(pb["x_ref_terminal"])
     xs = [ca.SX.sym(f"x{k}", nx) for k in range(n + 1)]
@@ -86,15 +111,19 @@ def solve(pb, hard=False):
     imposed = []
     for k in range(n):
         for r in rows.get("path", []):
-            if k == 0 and not any(r.get("u", [0.0] * nu)):
+            uses_u = own[r["name"]][1] if r["name"] in own else any(r.get("u", [0.0] * nu))
+            if k == 0 and not uses_u:
                 continue
             imposed.append((k, r, xs[k], us[k]))
     for r in rows.get("terminal", []):
         imposed.append((n, r, xs[n], None))
     for k, r, x, u in imposed:
-        val = ca.dot(ca.DM(r.get("x", [0.0] * nx)), x)
-        if u is not None:
-            val += ca.dot(ca.DM(r.get("u", [0.0] * nu)), u)
+        if r["name"] in own:
+            val = own[r["name"]][0](x, u, scene)
+        else:
+            val = ca.dot(ca.DM(r.get("x", [0.0] * nx)), x)
+            if u is not None:
+                val += ca.dot(ca.DM(r.get("u", [0.0] * nu)), u)
         lo, up = r.get("lower"), r.get("upper")
         for side, b in (("lower", lo), ("upper", up)):
             soft = None if hard else r.get(f"soft_{side}", r.get("soft"))

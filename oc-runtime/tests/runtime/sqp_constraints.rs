@@ -2,12 +2,13 @@
 //! `constraints`, written by `tests/data/constrained_reference.py`): on the surface vessel a
 //! docking manoeuvre with input rows, a speed limit and a terminal pose as equalities, and an
 //! unreachable pose whose hard version is infeasible and whose soft version reproduces IPOPT's
-//! penalised solution; on the BlueROV2 the per-thruster limits and a soft depth band; the RTI
-//! with rows; and the setters' validation.
+//! penalised solution; on the BlueROV2 the per-thruster limits and a soft depth band, and its own
+//! nonlinear clearance row around a cylinder, soft and hard; the RTI with rows; and the setters'
+//! validation.
 
 use generated::surface_vessel::{Model, Solver, NP, NU, NX, NY, NYN};
 use nalgebra::{SMatrix, SVector};
-use oc_runtime::model::LeastSquares;
+use oc_runtime::model::{DeclaredConstraint, LeastSquares};
 use oc_runtime::qp::{QpRow, SlackPenalty};
 use oc_runtime::sqp::{
     ConstraintSet, Hessian, LinearConstraint, SolverConfig, SqpError, SqpStatus,
@@ -20,15 +21,18 @@ fn number(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or(f64::INFINITY)
 }
 
-/// The constraints of a problem file's set `key` (`"path"` or `"terminal"`).
+/// The linear constraints of a problem file's set `key` (`"path"` or `"terminal"`): the rows
+/// not named as one of `own`, the model's rows.
 fn constraints<const NX: usize, const NU: usize>(
     pb: &serde_json::Value,
     key: &str,
+    own: &[DeclaredConstraint],
 ) -> Vec<LinearConstraint<NX, NU>> {
     let Some(rows) = pb["constraints"][key].as_array() else {
         return Vec::new();
     };
     rows.iter()
+        .filter(|r| !own.iter().any(|d| r["name"] == d.name))
         .map(|r| {
             let c = r
                 .get("x")
@@ -100,10 +104,33 @@ where
         p[i] = v.as_f64().unwrap();
     }
     s.set_params_all(&p).unwrap();
-    s.set_constraints(ConstraintSet::Path, &constraints(pb, "path"))
+    let (path, terminal) = (M::PATH_CONSTRAINTS, M::TERMINAL_CONSTRAINTS);
+    s.set_constraints(ConstraintSet::Path, &constraints(pb, "path", path))
         .unwrap();
-    s.set_constraints(ConstraintSet::Terminal, &constraints(pb, "terminal"))
-        .unwrap();
+    s.set_constraints(
+        ConstraintSet::Terminal,
+        &constraints(pb, "terminal", terminal),
+    )
+    .unwrap();
+    // The model's own rows named in the file: their bounds and softness.
+    for (set, key, own) in [
+        (ConstraintSet::Path, "path", path),
+        (ConstraintSet::Terminal, "terminal", terminal),
+    ] {
+        for r in pb["constraints"][key].as_array().into_iter().flatten() {
+            let Some(index) = own.iter().position(|d| r["name"] == d.name) else {
+                continue;
+            };
+            let lb = r.get("lower").map_or(f64::NEG_INFINITY, number);
+            let ub = r.get("upper").map_or(f64::INFINITY, number);
+            s.set_constraint_bounds(set, None, index, lb, ub).unwrap();
+            let soft = r
+                .get("soft")
+                .map(|p| SlackPenalty::new(number(&p["l1"]), number(&p["l2"])));
+            s.set_constraint_softness(set, None, index, soft, soft)
+                .unwrap();
+        }
+    }
     s.cold_start();
     s
 }
@@ -202,7 +229,7 @@ fn the_bluerov2_with_per_thruster_limits_and_a_soft_depth_band_reproduces_ipopt(
     >(file);
     let json = data_file(file);
     // Both thrust limits bind somewhere, and the depth band's violation is IPOPT's slack.
-    let rows = constraints::<{ rov::NX }, { rov::NU }>(&json["problem"], "path");
+    let rows = constraints::<{ rov::NX }, { rov::NU }>(&json["problem"], "path", &[]);
     let (mut hi, mut lo) = (false, false);
     for u in s.controls() {
         for r in &rows[..6] {
@@ -231,6 +258,64 @@ fn the_bluerov2_with_per_thruster_limits_and_a_soft_depth_band_reproduces_ipopt(
     assert_eq!(s.constraint_name(v.set, v.index), Some("depth"));
     assert_eq!(v.stage, worst.0);
     assert!((v.amount - worst.1).abs() < 1e-6, "{v:?} vs {worst:?}");
+}
+
+#[test]
+fn the_bluerov2_around_a_cylinder_reproduces_ipopt_soft_and_hard() {
+    use generated::bluerov2 as rov;
+    let file = "bluerov2_obstacle.json";
+    let clearance = |s: &oc_runtime::sqp::Solver<
+        _,
+        { rov::NX },
+        { rov::NU },
+        { rov::NP },
+        { rov::NY },
+        { rov::NYN },
+    >| {
+        s.states()[1..]
+            .iter()
+            .map(|x| (x[0] - 1.5).hypot(x[1] - 0.1) - 0.5)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let soft = reproduces_ipopt_with::<
+        rov::Model,
+        { rov::NX },
+        { rov::NU },
+        { rov::NP },
+        { rov::NY },
+        { rov::NYN },
+    >(file);
+    // The cylinder is in the way: the path touches its surface, and L1 above the row's
+    // multiplier keeps the soft row exactly (no violation reported).
+    let c = clearance(&soft);
+    assert!(c.abs() < 1e-6, "the path does not touch the surface: {c}");
+    assert!(
+        soft.stats().soft_violation.is_none(),
+        "{:?}",
+        soft.stats().soft_violation
+    );
+    let lam = soft.constraint_multipliers();
+    assert!(
+        lam[1..].iter().any(|r| r[0].lam_lb > 1e-3),
+        "the row never holds"
+    );
+    assert!(
+        soft.constraint_multipliers()[0][0].lam_lb == 0.0,
+        "a state row at stage 0"
+    );
+    // Hard: the same solution (the exact penalty), also IPOPT's.
+    let hard = reproduces_ipopt_edited::<
+        rov::Model,
+        { rov::NX },
+        { rov::NU },
+        { rov::NP },
+        { rov::NY },
+        { rov::NYN },
+    >(file, |s| {
+        s.set_constraint_softness(ConstraintSet::Path, None, 0, None, None)
+            .unwrap();
+    });
+    assert!(clearance(&hard) >= -1e-9);
 }
 
 #[test]
