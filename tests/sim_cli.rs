@@ -588,3 +588,50 @@ fn the_vehicles_limits_as_constraints_leave_the_figure_eight_as_it_was() {
     assert!((a - b).abs() < 1e-6, "{a} vs {b}");
     assert_eq!(limited["controllers"]["mpc"]["solver_failures"], 0);
 }
+
+/// `--obstacles soft`: the MPCs go round both cylinders (the vehicle never touches a surface,
+/// the RTI never fails), the summary reports the closeness, and `obstacles.svg` is written;
+/// without the option the summary has no obstacles.
+#[test]
+fn the_lemniscate_with_obstacles_keeps_clear_and_reports_it() {
+    let dir = scratch("obstacles");
+    let out = dir.join("run");
+    let s = run_json(&[
+        "sim",
+        "lemniscate",
+        "--obstacles",
+        "soft",
+        "--controllers",
+        "mpc,mpc_eaob",
+        "--duration",
+        "8",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(s["obstacles"]["hard"], false, "{}", s["obstacles"]);
+    assert_eq!(s["obstacles"]["cylinders"].as_array().unwrap().len(), 2);
+    for name in ["mpc", "mpc_eaob"] {
+        let c = &s["controllers"][name];
+        let o = &c["obstacles"];
+        assert!(o["min_clearance_m"].as_f64().unwrap() > 0.0, "{name}: {o}");
+        assert!(
+            o["max_margin_violation_m"].as_f64().unwrap() < 0.15,
+            "{name}: {o}"
+        );
+        assert_eq!(c["solver_failures"], 0, "{name}");
+    }
+    let svg = std::fs::read_to_string(out.join("obstacles.svg")).unwrap();
+    assert!(svg.contains("clearance from the nearest cylinder"));
+    let open = run_json(&[
+        "sim",
+        "lemniscate",
+        "--controllers",
+        "mpc",
+        "--duration",
+        "1",
+        "--json",
+        "--no-files",
+    ]);
+    assert!(open["obstacles"].is_null() && open["controllers"]["mpc"]["obstacles"].is_null());
+}

@@ -77,9 +77,21 @@ pub(crate) struct InertiaCorrection<const NX: usize, const NU: usize> {
         SMatrix<f64, NU, NU>,
     )>,
     saved_qn: SMatrix<f64, NX, NX>,
+    /// Whether phase 1 refuses a shift that only the largest allowed passes (see
+    /// [`InertiaCorrection::refuse_largest_shift`]).
+    refuse_largest: bool,
 }
 
 impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
+    /// Whether phase 1 refuses (returns `None` for) a shift of the held inputs that only the
+    /// largest allowed makes pass. Such a shift freezes the held inputs where they are; with
+    /// the curvature of a model's own rows in the Hessian it left the stationarity of the
+    /// BlueROV2 around an obstacle converging by 1 % per iteration (50 iterations from 2e-3 to
+    /// 1.3e-3), where the fallback converges. Pinned rows are always refused so.
+    pub fn refuse_largest_shift(&mut self, refuse: bool) {
+        self.refuse_largest = refuse;
+    }
+
     /// For horizon `n`.
     pub fn new(n: usize) -> Self {
         Self {
@@ -90,6 +102,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             row_pins: vec![Vec::new(); n + 1],
             saved: vec![(SMatrix::zeros(), SMatrix::zeros(), SMatrix::zeros()); n],
             saved_qn: SMatrix::zeros(),
+            refuse_largest: false,
         }
     }
 
@@ -198,7 +211,7 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
                 // With pinned rows, a shift that only the largest allowed passes freezes the
                 // rows where they are (their multipliers and the stationarity then converge
                 // linearly at best): the fallback takes over instead.
-                if found.is_none() && rows_held {
+                if found.is_none() && (rows_held || self.refuse_largest) {
                     set_pinned(qp, 0.0, &self.r_diag, &self.pins);
                     return None;
                 }

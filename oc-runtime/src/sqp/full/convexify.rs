@@ -96,6 +96,8 @@ impl<const NX: usize, const NU: usize> Convexify<NX, NU> {
     {
         let convexity = core.backend.convexity();
         self.inertia
+            .refuse_largest_shift(core.ocp.model_rows_bounded());
+        self.inertia
             .apply(&mut core.qp, &core.mult, convexity, &s.inertia, false, pins)
     }
 
