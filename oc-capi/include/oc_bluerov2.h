@@ -129,6 +129,19 @@ enum {
 /** Names of the terminal outputs, in vector order. */
 static const char *const OC_BLUEROV2_TERMINAL_OUTPUT_NAMES[12] = {"x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"};
 
+/** Number of the model's own path constraints (the first rows of OC_CONSTRAINTS_PATH). */
+#define OC_BLUEROV2_NH 2
+/** Indices of the model's own path constraints (the first rows of OC_CONSTRAINTS_PATH). */
+enum {
+    OC_BLUEROV2_H_CLEARANCE_1 = 0,
+    OC_BLUEROV2_H_CLEARANCE_2 = 1,
+};
+/** Names of the model's own path constraints (the first rows of OC_CONSTRAINTS_PATH), in vector order. */
+static const char *const OC_BLUEROV2_PATH_CONSTRAINT_NAMES[2] = {"clearance_1", "clearance_2"};
+
+/** Number of the model's own terminal constraints (the first rows of OC_CONSTRAINTS_TERMINAL). */
+#define OC_BLUEROV2_NHN 0
+
 /** Default lower bound of each control (the OCP's box; -INFINITY for none). */
 static const double OC_BLUEROV2_CONTROL_LOWER[4] = {-40.0, -40.0, -40.0, -10.0};
 /** Default upper bound of each control. */

@@ -120,6 +120,11 @@ enum {
 /** Names of the terminal outputs, in vector order. */
 static const char *const OC_BLUEROV2_PLANT_TERMINAL_OUTPUT_NAMES[12] = {"x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"};
 
+/** Number of the model's own path constraints (the first rows of OC_CONSTRAINTS_PATH). */
+#define OC_BLUEROV2_PLANT_NH 0
+/** Number of the model's own terminal constraints (the first rows of OC_CONSTRAINTS_TERMINAL). */
+#define OC_BLUEROV2_PLANT_NHN 0
+
 /** Default lower bound of each control (the OCP's box; -INFINITY for none). */
 static const double OC_BLUEROV2_PLANT_CONTROL_LOWER[6] = {-INFINITY, -INFINITY, -INFINITY, -INFINITY, -INFINITY, -INFINITY};
 /** Default upper bound of each control. */

@@ -80,6 +80,11 @@ enum {
 /** Names of the terminal outputs, in vector order. */
 static const char *const OC_CART_POLE_TERMINAL_OUTPUT_NAMES[4] = {"pos", "theta", "vel", "omega"};
 
+/** Number of the model's own path constraints (the first rows of OC_CONSTRAINTS_PATH). */
+#define OC_CART_POLE_NH 0
+/** Number of the model's own terminal constraints (the first rows of OC_CONSTRAINTS_TERMINAL). */
+#define OC_CART_POLE_NHN 0
+
 /** Default lower bound of each control (the OCP's box; -INFINITY for none). */
 static const double OC_CART_POLE_CONTROL_LOWER[1] = {-80.0};
 /** Default upper bound of each control. */

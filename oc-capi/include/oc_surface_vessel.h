@@ -99,6 +99,11 @@ enum {
 /** Names of the terminal outputs, in vector order. */
 static const char *const OC_SURFACE_VESSEL_TERMINAL_OUTPUT_NAMES[6] = {"n", "e", "psi", "u", "v", "r"};
 
+/** Number of the model's own path constraints (the first rows of OC_CONSTRAINTS_PATH). */
+#define OC_SURFACE_VESSEL_NH 0
+/** Number of the model's own terminal constraints (the first rows of OC_CONSTRAINTS_TERMINAL). */
+#define OC_SURFACE_VESSEL_NHN 0
+
 /** Default lower bound of each control (the OCP's box; -INFINITY for none). */
 static const double OC_SURFACE_VESSEL_CONTROL_LOWER[3] = {-2.0, -2.0, -1.5};
 /** Default upper bound of each control. */

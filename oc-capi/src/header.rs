@@ -473,6 +473,33 @@ where
         "TERMINAL_OUTPUT",
         &M::TERMINAL_OUTPUT_NAMES,
     );
+    // The model's own rows (`#[path_constraints]`, `#[terminal_constraints]`): the first
+    // indices of their sets for `_set_constraint_bounds` and `_set_constraint_softness`.
+    for (what, letter, array_name, rows) in [
+        (
+            "model's own path constraints (the first rows of OC_CONSTRAINTS_PATH)",
+            "H",
+            "PATH_CONSTRAINT",
+            M::PATH_CONSTRAINTS,
+        ),
+        (
+            "model's own terminal constraints (the first rows of OC_CONSTRAINTS_TERMINAL)",
+            "HN",
+            "TERMINAL_CONSTRAINT",
+            M::TERMINAL_CONSTRAINTS,
+        ),
+    ] {
+        let _ = writeln!(
+            out,
+            "/** Number of the {what}. */\n#define {mp}_N{letter} {}",
+            rows.len()
+        );
+        if !rows.is_empty() {
+            let list: Vec<&str> = rows.iter().map(|r| r.name).collect();
+            names(&mut out, &mp, what, letter, array_name, &list);
+        }
+    }
+    out.push('\n');
     let doubles = |v: &[f64]| v.iter().map(|&x| double(x)).collect::<Vec<_>>();
     array(
         &mut out,

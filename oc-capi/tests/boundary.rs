@@ -710,3 +710,46 @@ fn the_iteration_log_reaches_a_c_caller() {
         c::free(h);
     }
 }
+
+/// The model's own rows through the C ABI: the BlueROV2's `clearance_1` (index 0 of the path
+/// set, `OC_BLUEROV2_H_CLEARANCE_1`), bounded below with a cylinder in its slots, keeps every
+/// planned state off the cylinder that the unconstrained plan crosses.
+#[test]
+fn the_models_own_rows_are_set_through_the_c_abi() {
+    use generated::bluerov2::Model;
+    use oc_runtime::model::Dynamics;
+    let mut p: Vec<f64> = Model::PARAM_DEFAULTS.to_vec();
+    let slot = |name: &str| Model::PARAM_NAMES.iter().position(|n| *n == name).unwrap();
+    let (cx, cy, r) = (1.85, -1.40, 0.1);
+    p[slot("obstacle_1_x")] = cx;
+    p[slot("obstacle_1_y")] = cy;
+    p[slot("obstacle_1_r")] = r;
+    let closest = |x: &[f64]| {
+        x.chunks(NX)
+            .skip(1)
+            .map(|s| (s[0] - cx).hypot(s[1] - cy) - r)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let path = 0; // OC_CONSTRAINTS_PATH
+    let h = create();
+    load(h);
+    // SAFETY: live handle, arrays of the stated lengths.
+    unsafe {
+        assert_eq!(c::set_params_all(h, p.as_ptr(), NP), OC_OK);
+    }
+    let (status, _, free) = solve_and_controls(h);
+    assert_eq!(status, 0);
+    assert!(closest(&free) < -0.05, "the free plan crosses the cylinder");
+    // SAFETY: live handle.
+    unsafe {
+        assert_eq!(
+            c::set_constraint_bounds(h, path, -1, 0, 0.0, f64::INFINITY),
+            OC_OK
+        );
+    }
+    let (status, _, kept) = solve_and_controls(h);
+    assert_eq!(status, 0, "{}", message(h));
+    assert!(closest(&kept) > -1e-6, "{}", closest(&kept));
+    // SAFETY: freed once.
+    unsafe { c::free(h) };
+}
