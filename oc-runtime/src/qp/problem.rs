@@ -323,9 +323,12 @@ impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
                 got: self.rows.len(),
             });
         }
-        for (k, rows) in self.rows.iter().enumerate() {
-            for (i, row) in rows.iter().enumerate() {
-                check_row(row, k, i, k == n)?;
+        // Rows that are all off (no finite bound anywhere) are not read by the back ends.
+        if self.has_rows() {
+            for (k, rows) in self.rows.iter().enumerate() {
+                for (i, row) in rows.iter().enumerate() {
+                    check_row(row, k, i, k == n)?;
+                }
             }
         }
         Ok(())
@@ -345,7 +348,8 @@ impl<const NX: usize, const NU: usize> OcpQp<NX, NU> {
             return f64::NAN;
         };
         f += 0.5 * xn.dot(&(self.terminal.q * xn)) + self.terminal.qv.dot(xn);
-        for (rows, rs) in self.rows.iter().zip(&sol.rows) {
+        let rows_on = self.has_rows();
+        for (rows, rs) in self.rows.iter().zip(&sol.rows).filter(|_| rows_on) {
             for (row, r) in rows.iter().zip(rs) {
                 f += row.soft_lb.map_or(0.0, |p| p.cost(r.slack_lb));
                 f += row.soft_ub.map_or(0.0, |p| p.cost(r.slack_ub));

@@ -362,6 +362,12 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
         })
     }
 
+    /// Whether any row of any stage has a finite bound (rows that are all off constrain
+    /// nothing, and the QP built with them needs no refill).
+    pub(crate) fn rows_bounded(&self) -> bool {
+        self.rows.iter().flatten().any(bounded)
+    }
+
     /// Whether any stage has a constraint.
     pub(crate) fn has_constraints(&self) -> bool {
         !(self.path_names.is_empty() && self.terminal_names.is_empty())

@@ -194,7 +194,8 @@ where
             &mut self.qp,
         );
         self.qp.x0 = self.x0 - self.xs[0];
-        if self.ocp.has_constraints() {
+        // Rows that are all off, already in the QP as such (its shape kept), need no refill.
+        if self.ocp.has_constraints() && (self.ocp.rows_bounded() || self.qp.has_rows()) {
             fill_qp_rows::<M, NX, NU, NP, NY, NYN>(&self.ocp, &self.xs, &self.us, &mut self.qp);
             if hessian == Hessian::Exact && self.ocp.model_rows_bounded() {
                 self.add_constraint_curvature();

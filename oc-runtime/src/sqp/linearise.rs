@@ -380,7 +380,7 @@ where
     }
     let rn = to_vector(&M::terminal_output(&to_array(&xs[n]), &to_array(&ocp.p[n]))) - ocp.y_ref_n;
     cost += 0.5 * rn.dot(&(ocp.w_n * rn));
-    if ocp.has_constraints() {
+    if ocp.has_constraints() && ocp.rows_bounded() {
         let (penalty, violation) = ocp.constraint_terms::<M>(xs, us);
         cost += penalty;
         l1 += violation;

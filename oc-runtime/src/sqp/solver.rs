@@ -74,7 +74,7 @@ where
     /// and after a QP failure the constraint the QP cannot meet ([`SqpStatus::Infeasible`]) if
     /// the elastic QP finds one.
     fn report_constraints(&mut self) {
-        if self.core.ocp.has_constraints() {
+        if self.core.ocp.has_constraints() && self.core.ocp.rows_bounded() {
             let c = &self.core;
             self.stats.soft_violation = c.ocp.worst_soft_violation::<M>(&c.xs, &c.us);
         }

@@ -52,11 +52,29 @@ fn rows_of<'a, const NX: usize, const NU: usize>(
     qp: &'a OcpQp<NX, NU>,
     local: &'a [Vec<QpRow<NX, NU>>],
     pinned: bool,
+    none: &'a [Vec<QpRow<NX, NU>>],
 ) -> &'a [Vec<QpRow<NX, NU>>] {
     if pinned {
         local
-    } else {
+    } else if none.is_empty() {
         &qp.rows
+    } else {
+        // No row has a finite bound (a model's rows that are off): the interior point skips
+        // them all, and their multipliers are zero.
+        none
+    }
+}
+
+/// `empty` (one empty list per stage) if the QP's rows are all `off`, else no lists
+/// ([`rows_of`]'s last argument).
+fn off_rows<const NX: usize, const NU: usize>(
+    off: bool,
+    empty: &[Vec<QpRow<NX, NU>>],
+) -> &[Vec<QpRow<NX, NU>>] {
+    if off {
+        empty
+    } else {
+        &[]
     }
 }
 
@@ -243,6 +261,10 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     /// pinned components as unit equality rows (the box itself leaves them out), and which
     /// component each of those is (`(true, i)`: state `i`; inputs are not pinned).
     local_rows: Vec<Vec<QpRow<NX, NU>>>,
+    /// One empty row list per stage, and whether the QP of the solve has no row with a finite
+    /// bound (then the interior point takes these instead of the QP's rows).
+    empty_rows: Vec<Vec<QpRow<NX, NU>>>,
+    rows_off: bool,
     pins: Vec<Vec<(bool, usize)>>,
     /// Whether any component is pinned (then [`RiccatiSolver::local_rows`] are the rows).
     pinned: bool,
@@ -282,6 +304,8 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             rows: Rows::new(n),
             rows_declined: false,
             local_rows: vec![Vec::new(); n + 1],
+            empty_rows: vec![Vec::new(); n + 1],
+            rows_off: false,
             pins: vec![Vec::new(); n + 1],
             pinned: false,
             last_reg: 0.0,
@@ -385,6 +409,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let n = self.n;
         let mut m = 0;
         self.pinned = pins_of(qp, &mut self.pins);
+        self.rows_off = !qp.has_rows();
         for k in 0..=n {
             if k == 0 {
                 self.bx[0] = BoxData::none();
@@ -402,7 +427,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         if self.pinned {
             m -= self.unpin_boxes(qp);
         }
-        let rows = rows_of(qp, &self.local_rows, self.pinned);
+        let rows = rows_of(
+            qp,
+            &self.local_rows,
+            self.pinned,
+            off_rows(self.rows_off, &self.empty_rows),
+        );
         m += self.rows.setup(rows, self.settings.equality_reg);
         self.scale = None;
         m
@@ -495,7 +525,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             }
         }
         let push = self.settings.warm_push;
-        let rows = rows_of(qp, &self.local_rows, self.pinned);
+        let rows = rows_of(
+            qp,
+            &self.local_rows,
+            self.pinned,
+            off_rows(self.rows_off, &self.empty_rows),
+        );
         self.rows.initialise(rows, &self.it, sol, warm, push, mu0);
     }
 
@@ -519,7 +554,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             h.du = du;
             h.gu = r.stat_u + gu;
             h.c = r.eq;
-            let rows = rows_of(qp, &self.local_rows, self.pinned);
+            let rows = rows_of(
+                qp,
+                &self.local_rows,
+                self.pinned,
+                off_rows(self.rows_off, &self.empty_rows),
+            );
             if !rows[k].is_empty() {
                 self.rows.assemble(k, &rows[k], sigma_mu, corrector, h);
             }
@@ -569,7 +609,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             );
             alpha = v.bx.max_step(&self.bx[k], &d.bx, alpha);
             alpha = v.bu.max_step(&self.bu[k], &d.bu, alpha);
-            let rows = rows_of(qp, &self.local_rows, self.pinned);
+            let rows = rows_of(
+                qp,
+                &self.local_rows,
+                self.pinned,
+                off_rows(self.rows_off, &self.empty_rows),
+            );
             if !rows[k].is_empty() {
                 alpha = self
                     .rows
@@ -629,7 +674,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             &self.bu,
             &self.it,
             &mut self.res,
-            rows_of(qp, &self.local_rows, self.pinned),
+            rows_of(
+                qp,
+                &self.local_rows,
+                self.pinned,
+                off_rows(self.rows_off, &self.empty_rows),
+            ),
             &mut self.rows,
             m,
         )
@@ -741,7 +791,12 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.settings.max_reg,
                 None,
                 Some((
-                    rows_of(qp, &self.local_rows, self.pinned),
+                    rows_of(
+                        qp,
+                        &self.local_rows,
+                        self.pinned,
+                        off_rows(self.rows_off, &self.empty_rows),
+                    ),
                     self.rows.weights(),
                 ))
                 .filter(|_| self.rows.any),

@@ -609,6 +609,10 @@ impl Rows {
     /// The multipliers and slacks into `sol` (shaped for the QP).
     pub fn write<const NX: usize, const NU: usize>(&self, sol: &mut QpSolution<NX, NU>) {
         for ((out, it), sides) in sol.rows.iter_mut().zip(&self.it).zip(&self.sides) {
+            // Rows the interior point did not take (all off) have no multipliers.
+            for o in out.iter_mut().skip(it.len()) {
+                *o = RowSolution::default();
+            }
             for ((o, v), sd) in out.iter_mut().zip(it).zip(sides) {
                 *o = if sd[0].eq {
                     RowSolution {
