@@ -157,7 +157,9 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
         .map(String::as_str)
     }
 
-    /// The row of constraint `index` of `set` at stage `k` (as set, before the shift).
+    /// The row of constraint `index` of `set` at stage `k` (as set, before the shift). A
+    /// model's own row carries its bounds and softness here, and zero coefficients: its values
+    /// come from the model's function.
     pub fn constraint(&self, set: ConstraintSet, index: usize, k: usize) -> Option<&QpRow<NX, NU>> {
         if !self.stages_of(set).contains(&k) {
             return None;
