@@ -360,7 +360,13 @@ fn speed_limit() -> Result<(), Failure> {
         solver.constraint_name(ConstraintSet::Path, 0) == Some("speed_sq"),
         "the model's row is the path set's first".into(),
     )?;
-    solver.set_constraint_bounds(ConstraintSet::Path, None, 0, f64::NEG_INFINITY, v_max * v_max)?;
+    solver.set_constraint_bounds(
+        ConstraintSet::Path,
+        None,
+        0,
+        f64::NEG_INFINITY,
+        v_max * v_max,
+    )?;
     let stats = solver.solve();
     check(
         stats.status == SqpStatus::Converged,
@@ -372,14 +378,21 @@ fn speed_limit() -> Result<(), Failure> {
         x = Model::rk4(&x, &Control::from_vector(u), &Params::DEFAULTS, DT);
         fastest = fastest.max(x.vx.hypot(x.vy));
     }
-    println!("speed limit {v_max} m/s: fastest {fastest:.6} m/s, cost {:.6}", solver.cost());
+    println!(
+        "speed limit {v_max} m/s: fastest {fastest:.6} m/s, cost {:.6}",
+        solver.cost()
+    );
     check(
         fastest <= v_max + 1e-6 && fastest >= v_max - 1e-3,
         format!("the rollout keeps and reaches the limit (fastest {fastest:.6} m/s)"),
     )?;
     check(
         solver.cost() > free.cost(),
-        format!("the limit costs ({:.6} > {:.6})", solver.cost(), free.cost()),
+        format!(
+            "the limit costs ({:.6} > {:.6})",
+            solver.cost(),
+            free.cost()
+        ),
     )
 }
 
