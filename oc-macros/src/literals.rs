@@ -2,9 +2,11 @@
 //! `cannot multiply {float} by S` in plain Rust, since `f64` cannot implement `Mul<S>` for every
 //! scalar. In the functions of the model generic over the scalar, the macro wraps a float literal
 //! on the left of `+`, `-`, `*` or `/` into [`WRAPPER`], a private type of the model module with
-//! `Add<S>`, `Sub<S>`, `Mul<S>` and `Div<S>` for every `S: Scalar` (with `Output = S`, so
-//! `2.0 * G` with an `f64` constant stays an `f64`). Literals elsewhere (method arguments such as
-//! `x.powf(2.0)`, both operands literals, integers) are left as written.
+//! `Add<S>`, `Sub<S>`, `Mul<S>` and `Div<S>` for every `S: Scalar` (with `Output = S`).
+//! Literals elsewhere (method arguments such as `x.powf(2.0)`, both operands literals or `f64`
+//! constants, integers) are left as written. A constant of the module
+//! declared `const NAME: f64` on the left (`G * x`) is wrapped the same way (rustc's hint for it,
+//! `where f64: Mul<S>`, leads nowhere).
 
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -17,7 +19,19 @@ pub(crate) const WRAPPER: &str = "__OcLiteral";
 
 /// Rewrites the float literals on the left in every generic function of `items`; whether any was.
 pub(crate) fn rewrite(items: &mut [Item]) -> bool {
-    let mut visitor = LeftLiterals { rewritten: 0 };
+    let constants = items
+        .iter()
+        .filter_map(|item| match item {
+            Item::Const(c) if matches!(&*c.ty, syn::Type::Path(t) if t.path.is_ident("f64")) => {
+                Some(c.ident.to_string())
+            }
+            _ => None,
+        })
+        .collect();
+    let mut visitor = LeftLiterals {
+        rewritten: 0,
+        constants,
+    };
     for item in items {
         if let Item::Fn(f) = item {
             if f.sig.generics.type_params().next().is_some() {
@@ -61,6 +75,22 @@ pub(crate) fn wrapper(rt: &TokenStream) -> TokenStream {
 
 struct LeftLiterals {
     rewritten: usize,
+    /// The module's `f64` constants.
+    constants: Vec<String>,
+}
+
+impl LeftLiterals {
+    /// A float literal, or one of the module's `f64` constants (possibly negated).
+    fn is_float(&self, e: &Expr) -> bool {
+        match e {
+            Expr::Path(p) if p.qself.is_none() => p
+                .path
+                .get_ident()
+                .is_some_and(|i| self.constants.iter().any(|c| i == c)),
+            Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => self.is_float(&u.expr),
+            e => is_float_literal(e),
+        }
+    }
 }
 
 impl VisitMut for LeftLiterals {
@@ -70,7 +100,12 @@ impl VisitMut for LeftLiterals {
             e.op,
             BinOp::Add(_) | BinOp::Sub(_) | BinOp::Mul(_) | BinOp::Div(_)
         );
-        if arithmetic && is_float_literal(&e.left) && !is_number_literal(&e.right) {
+        // Both sides plain `f64` (literals, constants): `f64` arithmetic, left as written.
+        if arithmetic
+            && self.is_float(&e.left)
+            && !self.is_float(&e.right)
+            && !is_number_literal(&e.right)
+        {
             let lit = &e.left;
             let w = format_ident!("{}", WRAPPER, span = lit.span());
             *e.left = parse_quote_spanned!(lit.span()=> #w(#lit));

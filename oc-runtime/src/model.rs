@@ -18,11 +18,33 @@ use num_dual::DualNum;
 /// function evaluations, num-dual's dual numbers for exact derivatives.
 ///
 /// It provides ordinary arithmetic (with `f64` on the right-hand side too: `x * 2.0`), and the
-/// intrinsics `sin`, `cos`, `tan`, `abs`, `sqrt`, `powi`, `exp`, … as methods (`x.sin()`).
+/// intrinsics `sin`, `cos`, `tan`, `abs`, `sqrt`, `powi`, `exp`, … as methods (`x.sin()`), and
+/// `max`, `min` (`a.max(b)`).
 /// Constants enter with `S::from(2.0)`. Note two rules of dual arithmetic: `abs` differentiates by
 /// the sign of the argument (so `x.abs() * x` is smooth at 0), and `sqrt(0)` has an infinite
 /// derivative — write `sqrt(x² + ε)` where the argument can vanish.
-pub trait Scalar: DualNum<Primitive = f64> + Copy + nalgebra::Scalar {}
+pub trait Scalar: DualNum<Primitive = f64> + Copy + nalgebra::Scalar {
+    /// The larger of `self` and `other` by value; the derivatives are those of the one taken
+    /// (as `abs`, a kink where they are equal).
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        if self.re() >= other.re() {
+            self
+        } else {
+            other
+        }
+    }
+
+    /// The smaller of `self` and `other` by value (derivatives as [`Scalar::max`]).
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        if self.re() <= other.re() {
+            self
+        } else {
+            other
+        }
+    }
+}
 
 impl<T: DualNum<Primitive = f64> + Copy + nalgebra::Scalar> Scalar for T {}
 
