@@ -336,18 +336,29 @@ impl Constraint {
         if self.x.is_some() || self.u.is_some() {
             return Err(ProblemError::ModelRowCoefficients(self.name.clone()));
         }
-        let (lower, upper) = (
-            self.lower.unwrap_or(f64::NEG_INFINITY),
-            self.upper.unwrap_or(f64::INFINITY),
-        );
+        let (lower, upper) = self.bounds();
         s.set_constraint_bounds(set, None, index, lower, upper)?;
-        let pen = |s: Option<Soft>| s.map(|s| SlackPenalty::new(s.l1, s.l2));
-        let (lo, up) = (
-            pen(self.soft_lower.or(self.soft)),
-            pen(self.soft_upper.or(self.soft)),
-        );
+        let (lo, up) = self.penalties();
         s.set_constraint_softness(set, None, index, lo, up)?;
         Ok(())
+    }
+
+    /// The bounds as written (absent: none).
+    fn bounds(&self) -> (f64, f64) {
+        (
+            self.lower.unwrap_or(f64::NEG_INFINITY),
+            self.upper.unwrap_or(f64::INFINITY),
+        )
+    }
+
+    /// The slack penalties of the lower and the upper side (`soft_lower`/`soft_upper` over
+    /// `soft`; none: hard).
+    fn penalties(&self) -> (Option<SlackPenalty>, Option<SlackPenalty>) {
+        let pen = |s: Option<Soft>| s.map(|s| SlackPenalty::new(s.l1, s.l2));
+        (
+            pen(self.soft_lower.or(self.soft)),
+            pen(self.soft_upper.or(self.soft)),
+        )
     }
 
     fn linear<const NX: usize, const NU: usize>(
@@ -369,15 +380,9 @@ impl Constraint {
         };
         let c = coefficients(&self.x, NX)?.map_or(SVector::zeros(), SVector::from_vec);
         let d = coefficients(&self.u, NU)?.map_or(SVector::zeros(), SVector::from_vec);
-        let mut row = QpRow::new(
-            c,
-            d,
-            self.lower.unwrap_or(f64::NEG_INFINITY),
-            self.upper.unwrap_or(f64::INFINITY),
-        );
-        let pen = |s: Option<Soft>| s.map(|s| SlackPenalty::new(s.l1, s.l2));
-        row.soft_lb = pen(self.soft_lower.or(self.soft));
-        row.soft_ub = pen(self.soft_upper.or(self.soft));
+        let (lower, upper) = self.bounds();
+        let mut row = QpRow::new(c, d, lower, upper);
+        (row.soft_lb, row.soft_ub) = self.penalties();
         Ok(LinearConstraint::new(self.name.clone(), row))
     }
 }

@@ -5,7 +5,7 @@
 use nalgebra::SVector;
 use oc_runtime::qp::{
     ClarabelQpSettings, ClarabelQpSolver, KktTolerances, OcpQp, QpError, QpRow, QpSolution,
-    QpSolver, QpStatus, RiccatiSettings, RiccatiSolver, SlackPenalty,
+    QpSolver, QpStatus, RiccatiSettings, RiccatiSolver, RowSolution, SlackPenalty,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -499,5 +499,43 @@ fn a_terminal_box_pinned_in_every_component_solves() {
             );
         }
         assert!((sol_r.u[4][1] - 0.2).abs() < 1e-9);
+    }
+}
+
+/// Rows without a finite bound (a model's rows that are off) constrain nothing: both back ends
+/// give the solution of the same QP without them, the Riccati one bit for bit, with zero
+/// multipliers on the rows; once one row is bounded, the rows count again.
+#[test]
+fn rows_that_are_all_off_are_the_qp_without_them() {
+    for seed in 0..6 {
+        let g = RowGen {
+            soft: Some(SlackPenalty::new(10.0, 1.0)),
+            state_rows: true,
+        };
+        let mut off = with_rows(12, seed, g);
+        let mut bare = off.clone();
+        bare.rows.iter_mut().for_each(Vec::clear);
+        for r in off.rows.iter_mut().flatten() {
+            (r.lb, r.ub) = (f64::NEG_INFINITY, f64::INFINITY);
+        }
+        assert!(!off.has_rows());
+        let (mut a, mut b) = (QpSolution::new(12), QpSolution::new(12));
+        riccati(12).solve(&off, &mut a).unwrap();
+        riccati(12).solve(&bare, &mut b).unwrap();
+        assert_eq!((&a.x, &a.u, &a.pi), (&b.x, &b.u, &b.pi), "seed {seed}");
+        assert!(a
+            .rows
+            .iter()
+            .flatten()
+            .all(|r| *r == RowSolution::default()));
+        let mut c = QpSolution::new(12);
+        clarabel(12).solve(&off, &mut c).unwrap();
+        assert!(primal_diff(&a, &c) < 1e-6, "seed {seed}");
+        // One bounded row: the rows are the QP's again (the solution of `with_rows`).
+        off.rows[3][0].ub = -0.5;
+        assert!(off.has_rows());
+        riccati(12).solve(&off, &mut a).unwrap();
+        assert!(kkt(&off, &a) < 1e-8, "seed {seed}");
+        assert!((off.rows[3][0].value(&a.x[3], &a.u[3]) + 0.5) < 1e-8);
     }
 }

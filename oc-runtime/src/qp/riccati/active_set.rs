@@ -178,12 +178,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             v.bx.set_slacks(&v.x, &self.bx[k]);
             v.bu.set_slacks(&v.u, &self.bu[k]);
         }
-        let rows = super::rows_of(
-            qp,
-            &self.local_rows,
-            self.pinned,
-            super::off_rows(self.rows_off, &self.empty_rows),
-        );
+        let rows = super::rows_of(qp, &self.local_rows, self.use_local);
         self.rows.set_from_primal(rows, &self.it);
         for k in 0..n {
             let f = &self.fixed[k];

@@ -46,12 +46,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 scale = scale.max(x.abs());
             }
         }
-        let qrows = super::rows_of(
-            qp,
-            &self.local_rows,
-            self.pinned,
-            super::off_rows(self.rows_off, &self.empty_rows),
-        );
+        let qrows = super::rows_of(qp, &self.local_rows, self.use_local);
         for (k, rows) in qrows.iter().enumerate() {
             if !rows.is_empty() {
                 scale = scale.max(self.rows.farkas(k, rows).4);

@@ -46,35 +46,17 @@ use super::{
     QpStatus,
 };
 
-/// The rows the interior point works with: the QP's, or with pinned box components the local
-/// copy that adds them.
+/// The rows the interior point works with: the QP's, or the local copy (the QP's and the pinned
+/// box components; none when every row is off).
 fn rows_of<'a, const NX: usize, const NU: usize>(
     qp: &'a OcpQp<NX, NU>,
     local: &'a [Vec<QpRow<NX, NU>>],
-    pinned: bool,
-    none: &'a [Vec<QpRow<NX, NU>>],
+    use_local: bool,
 ) -> &'a [Vec<QpRow<NX, NU>>] {
-    if pinned {
+    if use_local {
         local
-    } else if none.is_empty() {
+    } else {
         &qp.rows
-    } else {
-        // No row has a finite bound (a model's rows that are off): the interior point skips
-        // them all, and their multipliers are zero.
-        none
-    }
-}
-
-/// `empty` (one empty list per stage) if the QP's rows are all `off`, else no lists
-/// ([`rows_of`]'s last argument).
-fn off_rows<const NX: usize, const NU: usize>(
-    off: bool,
-    empty: &[Vec<QpRow<NX, NU>>],
-) -> &[Vec<QpRow<NX, NU>>] {
-    if off {
-        empty
-    } else {
-        &[]
     }
 }
 
@@ -261,12 +243,12 @@ pub struct RiccatiSolver<const NX: usize, const NU: usize> {
     /// pinned components as unit equality rows (the box itself leaves them out), and which
     /// component each of those is (`(true, i)`: state `i`; inputs are not pinned).
     local_rows: Vec<Vec<QpRow<NX, NU>>>,
-    /// One empty row list per stage, and whether the QP of the solve has no row with a finite
-    /// bound (then the interior point takes these instead of the QP's rows).
-    empty_rows: Vec<Vec<QpRow<NX, NU>>>,
-    rows_off: bool,
+    /// Whether the interior point takes `local_rows` instead of the QP's rows: with pinned
+    /// components, or with no row of a finite bound (a model's rows that are off; then
+    /// `local_rows` are empty and the rows' multipliers zero).
+    use_local: bool,
     pins: Vec<Vec<(bool, usize)>>,
-    /// Whether any component is pinned (then [`RiccatiSolver::local_rows`] are the rows).
+    /// Whether any component is pinned (then `local_rows` holds them after the QP's rows).
     pinned: bool,
     last_reg: f64,
     /// The sizes of the QP's data that scale the tolerances (reset with the bounds, computed
@@ -304,8 +286,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             rows: Rows::new(n),
             rows_declined: false,
             local_rows: vec![Vec::new(); n + 1],
-            empty_rows: vec![Vec::new(); n + 1],
-            rows_off: false,
+            use_local: false,
             pins: vec![Vec::new(); n + 1],
             pinned: false,
             last_reg: 0.0,
@@ -409,7 +390,11 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         let n = self.n;
         let mut m = 0;
         self.pinned = pins_of(qp, &mut self.pins);
-        self.rows_off = !qp.has_rows();
+        let rows_off = !qp.has_rows();
+        if rows_off && !self.pinned {
+            self.local_rows.iter_mut().for_each(Vec::clear);
+        }
+        self.use_local = self.pinned || rows_off;
         for k in 0..=n {
             if k == 0 {
                 self.bx[0] = BoxData::none();
@@ -427,12 +412,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
         if self.pinned {
             m -= self.unpin_boxes(qp);
         }
-        let rows = rows_of(
-            qp,
-            &self.local_rows,
-            self.pinned,
-            off_rows(self.rows_off, &self.empty_rows),
-        );
+        let rows = rows_of(qp, &self.local_rows, self.use_local);
         m += self.rows.setup(rows, self.settings.equality_reg);
         self.scale = None;
         m
@@ -525,12 +505,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             }
         }
         let push = self.settings.warm_push;
-        let rows = rows_of(
-            qp,
-            &self.local_rows,
-            self.pinned,
-            off_rows(self.rows_off, &self.empty_rows),
-        );
+        let rows = rows_of(qp, &self.local_rows, self.use_local);
         self.rows.initialise(rows, &self.it, sol, warm, push, mu0);
     }
 
@@ -554,12 +529,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             h.du = du;
             h.gu = r.stat_u + gu;
             h.c = r.eq;
-            let rows = rows_of(
-                qp,
-                &self.local_rows,
-                self.pinned,
-                off_rows(self.rows_off, &self.empty_rows),
-            );
+            let rows = rows_of(qp, &self.local_rows, self.use_local);
             if !rows[k].is_empty() {
                 self.rows.assemble(k, &rows[k], sigma_mu, corrector, h);
             }
@@ -609,12 +579,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             );
             alpha = v.bx.max_step(&self.bx[k], &d.bx, alpha);
             alpha = v.bu.max_step(&self.bu[k], &d.bu, alpha);
-            let rows = rows_of(
-                qp,
-                &self.local_rows,
-                self.pinned,
-                off_rows(self.rows_off, &self.empty_rows),
-            );
+            let rows = rows_of(qp, &self.local_rows, self.use_local);
             if !rows[k].is_empty() {
                 alpha = self
                     .rows
@@ -674,12 +639,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
             &self.bu,
             &self.it,
             &mut self.res,
-            rows_of(
-                qp,
-                &self.local_rows,
-                self.pinned,
-                off_rows(self.rows_off, &self.empty_rows),
-            ),
+            rows_of(qp, &self.local_rows, self.use_local),
             &mut self.rows,
             m,
         )
@@ -791,12 +751,7 @@ impl<const NX: usize, const NU: usize> RiccatiSolver<NX, NU> {
                 self.settings.max_reg,
                 None,
                 Some((
-                    rows_of(
-                        qp,
-                        &self.local_rows,
-                        self.pinned,
-                        off_rows(self.rows_off, &self.empty_rows),
-                    ),
+                    rows_of(qp, &self.local_rows, self.use_local),
                     self.rows.weights(),
                 ))
                 .filter(|_| self.rows.any),
