@@ -193,6 +193,51 @@ pub struct Problem {
     /// General linear constraints (default: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub constraints: Option<Constraints>,
+    /// Input-rate limits and costs (default: none; docs/constraints.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_rates: Option<InputRates>,
+}
+
+/// Limits and a cost on `u_k − u_{k−1}` per interval, with `u_{−1}` the input applied last
+/// (the model's `RateModel`: docs/constraints.md).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputRates {
+    /// The input applied last, `u_{−1}` (default: zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub previous: Option<Vec<f64>>,
+    /// Lower limits of `u_k − u_{k−1}` (`null`: none; absent: none).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "some_lower_or_none"
+    )]
+    pub lower: Option<Vec<f64>>,
+    /// Upper limits (`null`: none; absent: none).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "some_upper_or_none"
+    )]
+    pub upper: Option<Vec<f64>>,
+    /// Both sides of every limit soft with this penalty (absent: hard).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub soft: Option<Soft>,
+    /// Diagonal of the rate weight `W_Δ` in the stage cost (default: zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight: Option<Vec<f64>>,
+}
+
+fn some_lower_or_none<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<Vec<f64>>, D::Error> {
+    lower_or_none(d).map(Some)
+}
+
+fn some_upper_or_none<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<Vec<f64>>, D::Error> {
+    upper_or_none(d).map(Some)
 }
 
 /// An object `{"X": …, "U": …}` is a starting point (both members, nothing else); a string (a
@@ -211,7 +256,7 @@ fn guess_or_nothing<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Gue
 }
 
 /// The members of a problem object.
-const MEMBERS: [&str; 14] = [
+const MEMBERS: [&str; 15] = [
     "model",
     "N",
     "dt_s",
@@ -225,6 +270,7 @@ const MEMBERS: [&str; 14] = [
     "params",
     "initial_guess",
     "constraints",
+    "input_rates",
     "notes",
 ];
 
@@ -516,6 +562,108 @@ impl Problem {
             }
         }
         Ok(())
+    }
+
+    /// The problem of the model's `RateModel` (states `[x; u_prev]`, outputs `[y; u − u_prev]`)
+    /// that this problem's `input_rates` describe, checked against the model `M`'s sizes: `x0`
+    /// with `previous`, the weights with the rate weight, the references with zero rates, the
+    /// state bounds and rows' state coefficients with none on the held input, a guess with
+    /// each stage's input before, and the limits as the rows `<control>_rate`.
+    pub fn with_input_rates<
+        M,
+        const NX: usize,
+        const NU: usize,
+        const NP: usize,
+        const NY: usize,
+        const NYN: usize,
+    >(
+        &self,
+    ) -> Result<Problem, ProblemError>
+    where
+        M: LeastSquares<NX, NU, NP, NY, NYN>,
+    {
+        let m = M::NAME;
+        let Some(r) = &self.input_rates else {
+            return Ok(self.clone());
+        };
+        let zeros = vec![0.0; NU];
+        let previous = r.previous.clone().unwrap_or_else(|| zeros.clone());
+        vector::<NU>(m, "input_rates.previous", &previous)?;
+        let join = |a: &[f64], b: &[f64]| [a, b].concat();
+        let mut pb = self.clone();
+        pb.input_rates = None;
+        vector::<NX>(m, "x0", &self.x0)?;
+        pb.x0 = join(&self.x0, &previous);
+        vector::<NY>(m, "W_diag", &self.W_diag)?;
+        let weight = r.weight.clone().unwrap_or_else(|| zeros.clone());
+        vector::<NU>(m, "input_rates.weight", &weight)?;
+        pb.W_diag = join(&self.W_diag, &weight);
+        pb.y_ref = match &self.y_ref {
+            Reference::Constant(y) => {
+                vector::<NY>(m, "y_ref", y)?;
+                Reference::Constant(join(y, &zeros))
+            }
+            Reference::PerStage(ys) => Reference::PerStage(
+                ys.iter()
+                    .map(|y| vector::<NY>(m, "y_ref[k]", y).map(|_| join(y, &zeros)))
+                    .collect::<Result<_, _>>()?,
+            ),
+        };
+        if let Some(b) = &self.state_bounds {
+            vector::<NX>(m, "state_bounds.lower", &b.lower)?;
+            vector::<NX>(m, "state_bounds.upper", &b.upper)?;
+            pb.state_bounds = Some(Bounds {
+                lower: join(&b.lower, &[f64::NEG_INFINITY; NU]),
+                upper: join(&b.upper, &[f64::INFINITY; NU]),
+            });
+        }
+        let mut rows = self.constraints.clone().unwrap_or_default();
+        for (set, what) in [
+            (&mut rows.path, "constraints.path"),
+            (&mut rows.terminal, "constraints.terminal"),
+        ] {
+            for c in set.iter_mut() {
+                if let Some(x) = &c.x {
+                    vector::<NX>(m, what, x)?;
+                    c.x = Some(join(x, &zeros));
+                }
+            }
+        }
+        let lower = r
+            .lower
+            .clone()
+            .unwrap_or_else(|| vec![f64::NEG_INFINITY; NU]);
+        let upper = r.upper.clone().unwrap_or_else(|| vec![f64::INFINITY; NU]);
+        vector::<NU>(m, "input_rates.lower", &lower)?;
+        vector::<NU>(m, "input_rates.upper", &upper)?;
+        for (i, name) in M::CONTROL_NAMES.iter().enumerate() {
+            let finite = |b: f64| Some(b).filter(|b| b.is_finite());
+            rows.path.push(Constraint {
+                name: format!("{name}_rate"),
+                x: None,
+                u: None,
+                lower: finite(lower[i]),
+                upper: finite(upper[i]),
+                soft: r.soft,
+                soft_lower: None,
+                soft_upper: None,
+            });
+        }
+        pb.constraints = Some(rows);
+        if let Some(g) = &self.initial_guess {
+            let mut x = Vec::with_capacity(g.x.len());
+            for (k, xk) in g.x.iter().enumerate() {
+                vector::<NX>(m, "initial_guess.X", xk)?;
+                let held = if k == 0 {
+                    &previous
+                } else {
+                    g.u.get(k - 1).unwrap_or(&previous)
+                };
+                x.push(join(xk, held));
+            }
+            pb.initial_guess = Some(Guess { x, u: g.u.clone() });
+        }
+        Ok(pb)
     }
 
     /// The cold start (`x_k = x0`, `u_k` nearest 0 in the bounds) or the problem's

@@ -582,3 +582,71 @@ fn an_endless_or_oversized_input_is_refused() {
     let out = solve(&[reference().to_str().unwrap(), "--max-input-mb", "0"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `input_rates` (the model's `RateModel`): the rate-limited BlueROV2 reaches IPOPT's cost
+/// and controls, every rate from the input applied last keeps its limit, the states reported
+/// are the model's own; a limit of the wrong length is bad input that names it.
+#[test]
+fn input_rates_reach_ipopt() {
+    let file =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bluerov2_input_rates.json");
+    let v = converged(&solve(&[file.to_str().unwrap(), "--tol", "1e-10"]));
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let reference = &json["reference"];
+    let ipopt = reference["optimal_cost"].as_f64().unwrap();
+    let cost = v["cost"].as_f64().unwrap();
+    assert!((cost - ipopt).abs() < 1e-8 * ipopt, "{cost} vs {ipopt}");
+    let rows = |v: &Value| -> Vec<Vec<f64>> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
+            .collect()
+    };
+    let (u, u_ref) = (rows(&v["U"]), rows(&reference["U"]));
+    for (a, b) in u.iter().flatten().zip(u_ref.iter().flatten()) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    assert!(rows(&v["X"]).iter().all(|x| x.len() == 12));
+    let rates = &json["problem"]["input_rates"];
+    let upper: Vec<f64> = rates["upper"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let mut before: Vec<f64> = rates["previous"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let mut active = 0;
+    for uk in &u {
+        for i in 0..4 {
+            let rate = (uk[i] - before[i]).abs();
+            assert!(rate <= upper[i] + 1e-8, "rate {rate} above {}", upper[i]);
+            active += usize::from(rate > upper[i] - 1e-6);
+        }
+        before.clone_from(uk);
+    }
+    assert!(
+        active > 0,
+        "no limit active: the test would not see one broken"
+    );
+
+    let mut j = json.clone();
+    j["problem"]["input_rates"]["lower"] = serde_json::json!([-1.0, -1.0]);
+    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-rates.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
+    let out = solve(&[path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("input_rates.lower"), "{err}");
+}

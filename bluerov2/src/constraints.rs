@@ -196,7 +196,7 @@ mod tests {
         assert!(declared
             .iter()
             .all(|d| d.lower == f64::NEG_INFINITY && d.upper == f64::INFINITY));
-        const { assert!(!<Model as Constraints<NX, NU, NP>>::PATH_USES_CONTROLS) };
+        const { assert!(<Model as Constraints<NX, NU, NP>>::STATE_PATH_ROWS == 2) };
     }
 
     #[test]

@@ -124,7 +124,7 @@ fn the_macro_declares_the_rows_with_their_defaults() {
         (end[1].lower, end[1].upper),
         (f64::NEG_INFINITY, f64::INFINITY)
     );
-    const { assert!(<Model as Constraints<NX, NU, NP>>::PATH_USES_CONTROLS) };
+    const { assert!(<Model as Constraints<NX, NU, NP>>::STATE_PATH_ROWS == 0) };
 }
 
 /// `h` at `z = (x, u)` with the default slots, by the model's own function.

@@ -366,18 +366,24 @@ fn constraints_impl(cx: &Ctx) -> TokenStream {
                 #rt::model::DeclaredConstraint { name: #name, lower: #lower, upper: #upper, soft: #soft }
             }
         });
-        quote!(&[#(#rows),*])
+        rows.collect::<Vec<_>>()
     };
     let mut items = Vec::new();
+    let mut path_rows = Vec::new();
     if let (Some(var), Some(f)) = (
         cx.model.var(Role::PathConstraints),
         &cx.model.path_constraints,
     ) {
         let rows = declared(var);
-        let uses_controls = !ignores_argument(f, 1);
+        let state_rows = if ignores_argument(f, 1) {
+            Literal::usize_unsuffixed(rows.len())
+        } else {
+            Literal::usize_unsuffixed(0)
+        };
+        path_rows.clone_from(&rows);
         items.push(quote! {
-            const PATH_CONSTRAINTS: &'static [#rt::model::DeclaredConstraint] = #rows;
-            const PATH_USES_CONTROLS: bool = #uses_controls;
+            const PATH_CONSTRAINTS: &'static [#rt::model::DeclaredConstraint] = &[#(#rows),*];
+            const STATE_PATH_ROWS: usize = #state_rows;
 
             #[inline(always)]
             fn path_constraints<S: #rt::Scalar>(
@@ -396,7 +402,7 @@ fn constraints_impl(cx: &Ctx) -> TokenStream {
     ) {
         let rows = declared(var);
         items.push(quote! {
-            const TERMINAL_CONSTRAINTS: &'static [#rt::model::DeclaredConstraint] = #rows;
+            const TERMINAL_CONSTRAINTS: &'static [#rt::model::DeclaredConstraint] = &[#(#rows),*];
 
             #[inline(always)]
             fn terminal_constraints<S: #rt::Scalar>(
@@ -409,10 +415,28 @@ fn constraints_impl(cx: &Ctx) -> TokenStream {
             }
         });
     }
+    let controls = cx.controls.fields.iter().map(|f| f.ident.to_string());
+    let previous = controls.clone().map(|c| format!("{c}_prev"));
+    let rates: Vec<String> = controls.map(|c| format!("{c}_rate")).collect();
+    let rate_rows = rates.iter().map(|name| {
+        quote! {
+            #rt::model::DeclaredConstraint {
+                name: #name, lower: f64::NEG_INFINITY, upper: f64::INFINITY, soft: ::core::option::Option::None,
+            }
+        }
+    });
     quote! {
         #[automatically_derived]
         impl #rt::model::Constraints<NX, NU, NP> for Model {
             #(#items)*
+        }
+
+        #[automatically_derived]
+        impl #rt::input_rates::InputRateDeclarations<NU> for Model {
+            const PREVIOUS_CONTROL_NAMES: [&'static str; NU] = [#(#previous),*];
+            const RATE_NAMES: [&'static str; NU] = [#(#rates),*];
+            const PATH_CONSTRAINTS_WITH_RATES: &'static [#rt::model::DeclaredConstraint] =
+                &[#(#path_rows,)* #(#rate_rows),*];
         }
     }
 }
@@ -438,6 +462,18 @@ fn aliases(rt: &TokenStream) -> TokenStream {
 
         /// The RK4 map of this model linearised at a point.
         pub type Linearisation = #rt::integrator::Linearisation<NX, NU>;
+
+        /// Number of states with the input applied last (`[x; u_prev]`).
+        pub const NX_RATES: usize = NX + NU;
+        /// Number of stage outputs with the input rates (`[y; u − u_prev]`).
+        pub const NY_RATES: usize = NY + NU;
+
+        /// This model with input-rate limits and costs (`oc::input_rates`): the input applied
+        /// last as states, the rates as path rows and stage outputs.
+        pub type RateModel = #rt::input_rates::WithInputRates<Model, NX, NY>;
+
+        /// The solver of [`RateModel`]: `RateSolver::new(oc::sqp::SolverConfig::new(horizon, dt))`.
+        pub type RateSolver = #rt::sqp::Solver<RateModel, NX_RATES, NU, NP, NY_RATES, NYN>;
     }
 }
 

@@ -54,6 +54,12 @@ where
             x[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
         }
     }
+    if M::HOLDS_LAST_INPUT {
+        // The input-rate augmentation: the held states take this interval's input.
+        for j in 0..NU {
+            x[NX - NU + j] = u[j];
+        }
+    }
     x
 }
 
@@ -134,7 +140,7 @@ pub fn rk4_linearise<M, const NX: usize, const NU: usize, const NP: usize>(
 ) where
     M: Dynamics<NX, NU, NP>,
 {
-    match width_for(NX + NU) {
+    match width_for(seeded_states::<M, NX, NU, NP>() + NU) {
         4 => rk4_linearise_chunked::<M, NX, NU, NP, 4>(x, u, p, dt, substeps, out),
         8 => rk4_linearise_chunked::<M, NX, NU, NP, 8>(x, u, p, dt, substeps, out),
         _ => rk4_linearise_chunked::<M, NX, NU, NP, 16>(x, u, p, dt, substeps, out),
@@ -349,6 +355,22 @@ pub(crate) fn seed<const W: usize>(v: f64, dir: usize, start: usize) -> num_dual
     }
 }
 
+/// The states whose directions a linearisation seeds: all, but the held inputs of the
+/// input-rate augmentation ([`Dynamics::HOLDS_LAST_INPUT`]), which enter nothing the map
+/// returns but themselves, overwritten (their columns of `A` are zero).
+const fn seeded_states<
+    M: Dynamics<NX, NU, NP>,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+>() -> usize {
+    if M::HOLDS_LAST_INPUT {
+        NX - NU
+    } else {
+        NX
+    }
+}
+
 /// [`rk4_linearise`] with vector duals of width `W`: `⌈(NX + NU)/W⌉` sweeps instead of
 /// `NX + NU`, so the model's real-part work (its trigonometry) is shared by `W` directions.
 pub fn rk4_linearise_chunked<M, const NX: usize, const NU: usize, const NP: usize, const W: usize>(
@@ -364,22 +386,33 @@ pub fn rk4_linearise_chunked<M, const NX: usize, const NU: usize, const NP: usiz
     use num_dual::DualSVec64;
     let (xa, ua, pa) = (to_array(x), to_array(u), to_array(p));
     let pd: [DualSVec64<W>; NP] = core::array::from_fn(|i| DualSVec64::<W>::from(pa[i]));
+    // Directions `0..ns` are the seeded states, `ns..ns + NU` the controls.
+    let ns = seeded_states::<M, NX, NU, NP>();
     let mut start = 0;
-    while start < NX + NU {
-        let xd: [DualSVec64<W>; NX] = core::array::from_fn(|i| seed(xa[i], i, start));
-        let ud: [DualSVec64<W>; NU] = core::array::from_fn(|j| seed(ua[j], NX + j, start));
+    while start < ns + NU {
+        let xd: [DualSVec64<W>; NX] = core::array::from_fn(|i| {
+            if i < ns {
+                seed(xa[i], i, start)
+            } else {
+                DualSVec64::<W>::from(xa[i])
+            }
+        });
+        let ud: [DualSVec64<W>; NU] = core::array::from_fn(|j| seed(ua[j], ns + j, start));
         let r = rk4::<M, DualSVec64<W>, NX, NU, NP>(&xd, &ud, &pd, dt, substeps);
         for i in 0..NX {
             if start == 0 {
                 out.x_next[i] = r[i].re;
+                for j in ns..NX {
+                    out.a[(i, j)] = 0.0;
+                }
             }
             let eps = r[i].eps.0.unwrap_or_else(SVector::zeros);
             for w in 0..W {
                 let dir = start + w;
-                if dir < NX {
+                if dir < ns {
                     out.a[(i, dir)] = eps[w];
-                } else if dir < NX + NU {
-                    out.b[(i, dir - NX)] = eps[w];
+                } else if dir < ns + NU {
+                    out.b[(i, dir - ns)] = eps[w];
                 }
             }
         }

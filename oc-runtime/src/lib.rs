@@ -24,6 +24,7 @@ mod adjoint;
 pub mod constraint_derivatives;
 pub mod estimation;
 mod finite;
+pub mod input_rates;
 pub mod integrator;
 pub mod kkt;
 pub mod model;

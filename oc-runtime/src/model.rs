@@ -73,6 +73,10 @@ pub trait Dynamics<const NX: usize, const NU: usize, const NP: usize>:
     /// Which states are angles (`#[angle]` in the model): the observer wraps their innovation to
     /// `(−π, π]`. None by default.
     const ANGLE_STATES: [bool; NX] = [false; NX];
+    /// Whether the last `NU` states hold the input of the interval before (the input-rate
+    /// augmentation, [`crate::input_rates`]): their right-hand side is zero and the discrete map
+    /// sets them to `u` at the end of each interval. `false` for a model of its own.
+    const HOLDS_LAST_INPUT: bool = false;
 
     /// The right-hand side `f(x, u, p)`, evaluated with any [`Scalar`].
     fn rhs<S: Scalar>(x: &[S; NX], u: &[S; NU], p: &[S; NP]) -> [S; NX];
@@ -127,7 +131,7 @@ pub struct DeclaredConstraint {
 /// runtime evaluates them with `f64`, with dual numbers for the Jacobians and on the
 /// second-order tape for the curvature `∇²(μ'h)`, and the generated code keeps the values in
 /// the model's own struct on the stack. At stage 0, where `x_0` is fixed, the path rows are
-/// imposed only if they depend on the controls ([`Constraints::PATH_USES_CONTROLS`]).
+/// imposed only if they depend on the controls ([`Constraints::STATE_PATH_ROWS`]).
 pub trait Constraints<const NX: usize, const NU: usize, const NP: usize>:
     Dynamics<NX, NU, NP>
 {
@@ -135,9 +139,10 @@ pub trait Constraints<const NX: usize, const NU: usize, const NP: usize>:
     const PATH_CONSTRAINTS: &'static [DeclaredConstraint] = &[];
     /// The terminal rows, in the order `terminal_constraints` hands them out.
     const TERMINAL_CONSTRAINTS: &'static [DeclaredConstraint] = &[];
-    /// Whether `h` depends on the controls (then it is imposed at stage 0 too). The macro sets
-    /// it to `false` when the function's control argument is `_` or starts with `_`.
-    const PATH_USES_CONTROLS: bool = true;
+    /// How many of the path rows, the first ones, depend on the state alone: they are not
+    /// imposed at stage 0, where `x_0` is fixed. The macro sets it to all of them when the
+    /// function's control argument is `_` or starts with `_`, to none otherwise.
+    const STATE_PATH_ROWS: usize = 0;
 
     /// `h(x, u, p)`: calls `out(i, h_i)` once for each path row `i`.
     fn path_constraints<S: Scalar>(

@@ -173,3 +173,22 @@ impl Constraints<NX, NU, NP> for UnicycleObstacle {
         out(1, x[2].sin());
     }
 }
+
+impl crate::input_rates::InputRateDeclarations<NU> for Unicycle {
+    const PREVIOUS_CONTROL_NAMES: [&'static str; NU] = ["a_prev", "omega_prev"];
+    const RATE_NAMES: [&'static str; NU] = ["a_rate", "omega_rate"];
+    const PATH_CONSTRAINTS_WITH_RATES: &'static [DeclaredConstraint] = &[
+        DeclaredConstraint {
+            name: "a_rate",
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            soft: None,
+        },
+        DeclaredConstraint {
+            name: "omega_rate",
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            soft: None,
+        },
+    ];
+}

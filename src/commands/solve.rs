@@ -249,14 +249,27 @@ pub fn run(args: &Args) -> Result<bool, SolveError> {
     })?;
     // One arm per model of `models/` (its module name is the model's name).
     let model = pb.model_name();
-    let out = generated::with_model!(model.as_str(), m => solve_model::<
-        m::Model,
-        { m::NX },
-        { m::NU },
-        { m::NP },
-        { m::NY },
-        { m::NYN },
-    >(&pb, args)?, other => {
+    let with_path = |source| SolveError::Problem {
+        path: args.problem.clone(),
+        source,
+    };
+    let out = generated::with_model!(model.as_str(), m => if pb.input_rates.is_some() {
+        let rates = pb
+            .with_input_rates::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>()
+            .map_err(with_path)?;
+        solve_model::<
+            m::RateModel,
+            { m::NX_RATES },
+            { m::NU },
+            { m::NP },
+            { m::NY_RATES },
+            { m::NYN },
+        >(&rates, args, m::NX)?
+    } else {
+        solve_model::<m::Model, { m::NX }, { m::NU }, { m::NP }, { m::NY }, { m::NYN }>(
+            &pb, args, m::NX,
+        )?
+    }, other => {
         return Err(SolveError::UnknownModel {
             path: args.problem.clone(),
             model: other.to_string(),
@@ -279,6 +292,7 @@ fn solve_model<
 >(
     pb: &Problem,
     args: &Args,
+    model_states: usize,
 ) -> Result<Output, SolveError>
 where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
@@ -342,7 +356,11 @@ where
             amount: Num(i.amount),
         }),
         u: s.controls().iter().map(|u| nums(u.as_slice())).collect(),
-        x: s.states().iter().map(|x| nums(x.as_slice())).collect(),
+        // The model's states (with input rates, the held inputs are `u` one stage before).
+        x: s.states()
+            .iter()
+            .map(|x| nums(&x.as_slice()[..model_states]))
+            .collect(),
     })
 }
 

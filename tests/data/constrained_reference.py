@@ -18,7 +18,10 @@ constraints as docs/constraints.md defines them, and solves by IPOPT (exact Hess
   imposed at stage 0;
 - a hard row as a constraint of the NLP; a soft row with explicit slacks ``s >= 0`` per finite
   side, ``c'x + d'u >= lower - s_lo`` and ``<= upper + s_up``, each costing ``l1 s + l2 s^2 / 2``
-  (not multiplied by dt).
+  (not multiplied by dt);
+- ``input_rates``: with ``u_{-1}`` the ``previous`` input, the rows ``<control>_rate``
+  ``lower <= u_k - u_{k-1} <= upper`` at every stage 0..N-1 (hard or soft as a row), and the
+  cost ``dt/2 (u_k - u_{k-1})' diag(weight) (u_k - u_{k-1})``.
 
 The solution (cost with the penalties, U, X, the slacks) goes into each file's ``reference``;
 for the unreachable pose, IPOPT's verdict on the hard version too. Not run by the tests:
@@ -38,7 +41,7 @@ sys.path.insert(0, str(HERE.parent.parent / "benches"))
 import robustness_casadi as rov  # noqa: E402  (the BlueROV2 of the robustness benchmark)
 
 FILES = ["surface_vessel_docking.json", "surface_vessel_unreachable_pose.json",
-         "bluerov2_thruster_limits.json", "bluerov2_obstacle.json"]
+         "bluerov2_thruster_limits.json", "bluerov2_obstacle.json", "bluerov2_input_rates.json"]
 
 
 def rov_clearance(i):
@@ -117,8 +120,23 @@ def solve(pb, hard=False):
             imposed.append((k, r, xs[k], us[k]))
     for r in rows.get("terminal", []):
         imposed.append((n, r, xs[n], None))
+    rates = pb.get("input_rates")
+    if rates:
+        prev = ca.DM(rates.get("previous", [0.0] * nu))
+        wr = rates.get("weight", [0.0] * nu)
+        lo_r, up_r = rates.get("lower", [None] * nu), rates.get("upper", [None] * nu)
+        for k in range(n):
+            du = us[k] - (prev if k == 0 else us[k - 1])
+            cost += dt * 0.5 * sum(wr[i] * du[i] ** 2 for i in range(nu))
+            for i in range(nu):
+                row = {"name": f"rate_{i}", "lower": lo_r[i], "upper": up_r[i]}
+                if "soft" in rates:
+                    row["soft"] = rates["soft"]
+                imposed.append((k, row, du[i], None))
     for k, r, x, u in imposed:
-        if r["name"] in own:
+        if r["name"].startswith("rate_"):
+            val = x  # the rate u_k - u_{k-1} itself
+        elif r["name"] in own:
             val = own[r["name"]][0](x, u, scene)
         else:
             val = ca.dot(ca.DM(r.get("x", [0.0] * nx)), x)
@@ -176,7 +194,8 @@ def main():
             "slacks": [{"stage": k, "name": n, "side": side, "value": v}
                        for (k, n, side), v in slacks],
         }
-        if any("soft" in r for rows in pb.get("constraints", {}).values() for r in rows):
+        if any("soft" in r for rows in pb.get("constraints", {}).values() for r in rows) \
+                or "soft" in pb.get("input_rates", {}):
             hard_status, *_ = solve(pb, hard=True)
             ref["hard_status"] = hard_status
         data["reference"] = ref

@@ -9,7 +9,7 @@
 //! At stage 0, where `x_0 = x̂_0` is fixed, a path row without input coefficients has nothing to
 //! decide and is not imposed (as the state bounds are not); a row with input coefficients
 //! constrains `u_0` given `x̂_0`. The model's rows are imposed there if their function takes the
-//! controls ([`crate::model::Constraints::PATH_USES_CONTROLS`]).
+//! controls ([`crate::model::Constraints::STATE_PATH_ROWS`]).
 //!
 //! The QP at the iterate `z̄` takes each row linearised there, with its bounds shifted by its
 //! value `g(z̄)` (`lb − g(z̄) ≤ ∇g(z̄)'dz ≤ ub − g(z̄)`; for a linear row `∇g = [c; d]`); its slack is the soft side's new violation itself
@@ -168,6 +168,16 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
     }
 
     /// The set of the rows at stage `k` and how many of them are the model's.
+    /// The first of the model's rows imposed at stage `k`: at stage 0 the state rows are not
+    /// (`x_0` is fixed).
+    fn first_imposed_model_row(&self, k: usize) -> usize {
+        if k == 0 && k < self.horizon() {
+            self.model_state_path_rows
+        } else {
+            0
+        }
+    }
+
     fn model_rows_at(&self, k: usize) -> usize {
         if k == self.horizon() {
             self.model_rows[1]
@@ -211,7 +221,7 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
             }
         }
         self.model_rows = [M::PATH_CONSTRAINTS.len(), M::TERMINAL_CONSTRAINTS.len()];
-        self.model_path_uses_controls = M::PATH_USES_CONTROLS;
+        self.model_state_path_rows = M::STATE_PATH_ROWS.min(M::PATH_CONSTRAINTS.len());
         Ok(())
     }
 
@@ -414,18 +424,22 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
     ) {
         let rows = &self.rows[k];
         let model = self.model_rows_at(k);
+        let first = self.first_imposed_model_row(k);
         let u = us.get(k).copied().unwrap_or_else(SVector::zeros);
         // Rows that are off (unbounded) have no violation: the model is not evaluated for them.
-        if rows[..model.min(rows.len())].iter().any(bounded) {
+        if rows[first.min(model)..model.min(rows.len())]
+            .iter()
+            .any(bounded)
+        {
             let (xa, pa) = (to_array(&xs[k]), to_array(&self.p[k]));
             let mut each = |i: usize, g: f64| {
-                if let Some(row) = rows.get(i).filter(|_| i < model) {
+                if let Some(row) = rows.get(i).filter(|_| i >= first && i < model) {
                     f(i, row, g);
                 }
             };
             if k == self.horizon() {
                 M::terminal_constraints(&xa, &pa, &mut each);
-            } else if k > 0 || self.model_path_uses_controls {
+            } else {
                 M::path_constraints(&xa, &to_array(&u), &pa, &mut each);
             }
         }
@@ -491,9 +505,11 @@ pub(crate) fn fill_qp_rows<
         dst.extend_from_slice(rows);
         let u = us.get(k).copied().unwrap_or_else(SVector::zeros);
         let model = ocp.model_rows_at(k);
+        let first = ocp.first_imposed_model_row(k);
         // A stage whose model rows are all off (unbounded) skips their Jacobians.
-        let model_imposed = (k == n || k > 0 || ocp.model_path_uses_controls)
-            && rows[..model.min(rows.len())].iter().any(bounded);
+        let model_imposed = rows[first.min(model)..model.min(rows.len())]
+            .iter()
+            .any(bounded);
         // The model's rows: Jacobian into `c`, `d`, value into the bounds' shift.
         let mut entry = |i: usize, e: RowEntry| {
             let Some(r) = dst.get_mut(i).filter(|_| i < model) else {
@@ -517,7 +533,7 @@ pub(crate) fn fill_qp_rows<
         }
         for (i, r) in dst.iter_mut().enumerate() {
             if i < model {
-                if !model_imposed {
+                if !model_imposed || i < first {
                     r.lb = f64::NEG_INFINITY;
                     r.ub = f64::INFINITY;
                 }

@@ -37,6 +37,7 @@ mod full;
 mod linearise;
 mod log;
 mod ocp;
+pub(crate) use ocp::effective_bounds;
 pub(crate) mod regularise;
 mod rti;
 mod settings;

@@ -35,8 +35,9 @@ pub struct Ocp<const NX: usize, const NU: usize, const NP: usize, const NY: usiz
     /// How many of each set's rows (the first ones) are the model's own
     /// ([`crate::model::Constraints`]): path, terminal.
     pub(crate) model_rows: [usize; 2],
-    /// Whether the model's path rows depend on the controls (imposed at stage 0).
-    pub(crate) model_path_uses_controls: bool,
+    /// How many of the model's path rows, the first ones, depend on the state alone (not
+    /// imposed at stage 0).
+    pub(crate) model_state_path_rows: usize,
 }
 
 fn finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
@@ -144,7 +145,7 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
             path_names: Vec::new(),
             terminal_names: Vec::new(),
             model_rows: [0, 0],
-            model_path_uses_controls: true,
+            model_state_path_rows: 0,
         }
     }
 

@@ -135,3 +135,45 @@ fn the_hot_path_does_not_allocate_with_constraints() {
     );
     assert!(!s.iteration_log().is_empty());
 }
+
+/// The BlueROV2 with input rates (`RateSolver`): the RTI loop with its rate limits on, and
+/// the rate setters, allocate nothing.
+#[test]
+fn the_rate_limited_rti_loop_does_not_allocate() {
+    use generated::bluerov2::{RateModel, RateSolver, NU, NX, NY_RATES};
+    let mut s = RateSolver::new(SolverConfig::new(20, 0.05)).unwrap();
+    let w = SMatrix::<f64, NY_RATES, NY_RATES>::from_diagonal(&SVector::from_element(10.0));
+    s.set_weight_all(&w).unwrap();
+    let mut y = SVector::<f64, NY_RATES>::zeros();
+    let (mut x, mut u) = (SVector::<f64, NX>::zeros(), SVector::<f64, NU>::zeros());
+    s.set_rate_bounds(None, &SVector::repeat(-2.0), &SVector::repeat(2.0))
+        .unwrap();
+    s.prepare();
+    s.feedback(&RateModel::state(&x, &u)).unwrap(); // first call outside the count
+    let before = allocations();
+    for step in 0..20 {
+        y[0] = if step % 2 == 0 {
+            0.1 * step as f64
+        } else {
+            8.0
+        };
+        s.set_reference_all(&y).unwrap();
+        s.set_rate_bounds(
+            Some(step % 20),
+            &SVector::repeat(-1.0),
+            &SVector::repeat(1.0),
+        )
+        .unwrap();
+        s.set_rate_weight(None, &SVector::repeat(0.1)).unwrap();
+        s.prepare();
+        s.feedback(&RateModel::state(&x, &u)).unwrap();
+        u = *s.first_control();
+        x[0] += 0.01;
+        s.shift();
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "the rate-limited RTI loop allocated"
+    );
+}

@@ -200,3 +200,21 @@ fn every_model_exact_hessian_matches_finite_differences() {
         );
     });
 }
+
+/// The input-rate augmentation of every model (`RateModel`): the held states add no curvature
+/// of their own, and what they do add (none) is checked as the rest is.
+#[test]
+fn every_rate_model_exact_hessian_matches_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    generated::for_each_model!(m => {
+        let us = control_scale::<m::Model, { m::NX }, { m::NU }, { m::NP }>();
+        let mut xs = [1.0; m::NX_RATES];
+        xs[m::NX..].copy_from_slice(&us);
+        check::<m::RateModel, { m::NX_RATES }, { m::NU }, { m::NP }, { m::NY_RATES }, { m::NYN }>(
+            &mut rng,
+            &xs,
+            &us,
+            4,
+        );
+    });
+}

@@ -193,3 +193,41 @@ fn every_model_rk4_jacobians_match_finite_differences() {
         }
     });
 }
+
+/// The input-rate augmentation of every model (`RateModel`, `[x; u_prev]`): its Jacobians
+/// against finite differences of its own RK4 map, which is the model's map with the held states
+/// set to `u` (bit for bit: the augmentation adds no arithmetic to the model's states), and its
+/// linearisation, which seeds no direction for the held states, is the model's own in blocks.
+#[test]
+fn every_rate_model_rk4_jacobians_match_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(33);
+    generated::for_each_model!(m => {
+        use oc_runtime::model::Dynamics;
+        let defaults = SVector::<f64, { m::NP }>::from_column_slice(&m::Model::PARAM_DEFAULTS);
+        let us = control_scale::<m::Model, { m::NX }, { m::NU }, { m::NP }>();
+        for _ in 0..20 {
+            let x = random_vector::<{ m::NX }>(&mut rng, &[1.0; m::NX]);
+            let u = random_vector::<{ m::NU }>(&mut rng, &us);
+            let u_prev = random_vector::<{ m::NU }>(&mut rng, &us);
+            let p = defaults.map(|d| d * rng.random_range(0.8..1.2));
+            let xr: SVector<f64, { m::NX_RATES }> = m::RateModel::state(&x, &u_prev);
+            check_point::<m::RateModel, { m::NX_RATES }, { m::NU }, { m::NP }, { m::NY_RATES }, { m::NYN }>(
+                &xr, &u, &p, 0.05, 1e-6,
+            );
+            let dt = 0.05;
+            let next = rk4_step::<m::RateModel, { m::NX_RATES }, { m::NU }, { m::NP }>(&xr, &u, &p, dt, m::Model::SUBSTEPS);
+            let own = rk4_step::<m::Model, { m::NX }, { m::NU }, { m::NP }>(&x, &u, &p, dt, m::Model::SUBSTEPS);
+            assert_eq!(next.fixed_rows::<{ m::NX }>(0), own);
+            assert_eq!(next.fixed_rows::<{ m::NU }>(m::NX), u);
+            let mut lin = Linearisation::<{ m::NX_RATES }, { m::NU }>::default();
+            rk4_linearise::<m::RateModel, { m::NX_RATES }, { m::NU }, { m::NP }>(&xr, &u, &p, dt, m::Model::SUBSTEPS, &mut lin);
+            let mut base = Linearisation::<{ m::NX }, { m::NU }>::default();
+            rk4_linearise::<m::Model, { m::NX }, { m::NU }, { m::NP }>(&x, &u, &p, dt, m::Model::SUBSTEPS, &mut base);
+            assert_eq!(lin.a.fixed_view::<{ m::NX }, { m::NX }>(0, 0), base.a);
+            assert_eq!(lin.b.fixed_view::<{ m::NX }, { m::NU }>(0, 0), base.b);
+            assert!(lin.a.fixed_columns::<{ m::NU }>(m::NX).iter().all(|v| *v == 0.0));
+            assert!(lin.a.fixed_rows::<{ m::NU }>(m::NX).iter().all(|v| *v == 0.0));
+            assert_eq!(lin.b.fixed_rows::<{ m::NU }>(m::NX), nalgebra::SMatrix::<f64, { m::NU }, { m::NU }>::identity());
+        }
+    });
+}
