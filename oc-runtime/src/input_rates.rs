@@ -228,21 +228,8 @@ where
         upper: &SVector<f64, NU>,
     ) -> Result<(), SqpError> {
         for i in 0..NU {
-            let (l, u) = crate::sqp::effective_bounds(lower[i], upper[i]);
-            if l.is_nan() || u.is_nan() {
-                return Err(SqpError::NonFinite {
-                    what: "rate bounds",
-                    stage: stage.unwrap_or(0),
-                });
-            }
-            if l > u || l == f64::INFINITY || u == f64::NEG_INFINITY {
-                return Err(SqpError::InvalidBounds {
-                    stage: stage.unwrap_or(0),
-                    index: Self::rate_row(i),
-                    lower: l,
-                    upper: u,
-                });
-            }
+            let k = stage.unwrap_or(0);
+            crate::sqp::row_bounds(lower[i], upper[i], k, Self::rate_row(i))?;
         }
         // Checks the stage (the same for every row) before anything is written.
         self.set_constraint_bounds(

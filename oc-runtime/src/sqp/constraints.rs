@@ -89,6 +89,33 @@ fn imposed<const NX: usize, const NU: usize>(row: &QpRow<NX, NU>, k: usize) -> b
     k > 0 || row.d.iter().any(|&v| v != 0.0)
 }
 
+/// The bounds `(lb, ub)` of row `index` at `stage` as the solver keeps them (a magnitude of at
+/// least 1e19 made infinite), or why they are invalid (NaN, out of order, `lb = +inf`,
+/// `ub = −inf`).
+pub(crate) fn row_bounds(
+    lb: f64,
+    ub: f64,
+    stage: usize,
+    index: usize,
+) -> Result<(f64, f64), SqpError> {
+    let (lb, ub) = effective(lb, ub);
+    if lb.is_nan() || ub.is_nan() {
+        return Err(SqpError::NonFinite {
+            what: "constraint bounds",
+            stage,
+        });
+    }
+    if lb > ub || lb == f64::INFINITY || ub == f64::NEG_INFINITY {
+        return Err(SqpError::InvalidBounds {
+            stage,
+            index,
+            lower: lb,
+            upper: ub,
+        });
+    }
+    Ok((lb, ub))
+}
+
 /// Whether a row has a finite side.
 fn bounded<const NX: usize, const NU: usize>(r: &QpRow<NX, NU>) -> bool {
     r.lb.is_finite() || r.ub.is_finite()
@@ -311,21 +338,7 @@ impl<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const N
         ub: f64,
     ) -> Result<(), SqpError> {
         let stages = self.addressed(set, stage, index)?;
-        let (lb, ub) = effective(lb, ub);
-        if lb.is_nan() || ub.is_nan() {
-            return Err(SqpError::NonFinite {
-                what: "constraint bounds",
-                stage: stages.start,
-            });
-        }
-        if lb > ub || lb == f64::INFINITY || ub == f64::NEG_INFINITY {
-            return Err(SqpError::InvalidBounds {
-                stage: stages.start,
-                index,
-                lower: lb,
-                upper: ub,
-            });
-        }
+        let (lb, ub) = row_bounds(lb, ub, stages.start, index)?;
         for k in stages {
             let row = &mut self.rows[k][index];
             row.lb = lb;

@@ -31,13 +31,13 @@
 //! sized at construction; solve, prepare, feedback, shift and the setters do not allocate.
 
 mod constraints;
+pub(crate) use constraints::row_bounds;
 mod core;
 mod diagnosis;
 mod full;
 mod linearise;
 mod log;
 mod ocp;
-pub(crate) use ocp::effective_bounds;
 pub(crate) mod regularise;
 mod rti;
 mod settings;
