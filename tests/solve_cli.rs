@@ -592,6 +592,49 @@ fn input_rates_reach_ipopt() {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bluerov2_input_rates.json");
     let v = converged(&solve(&[file.to_str().unwrap(), "--tol", "1e-10"]));
     let json: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_rate_limited_ipopt_solution(&v, &json);
+
+    let mut j = json.clone();
+    j["problem"]["input_rates"]["lower"] = serde_json::json!([-1.0, -1.0]);
+    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-rates.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
+    let out = solve(&[path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("input_rates.lower"), "{err}");
+}
+
+/// The same rate limits hard: an exact penalty (L1 100 above every multiplier) leaves the
+/// solution where it is, so the hard problem has IPOPT's solution of the soft one. The full SQP
+/// must reach it with the exact Hessian: its convexity test pins the held rate rows, which couple
+/// `x_k` (the last input) and `u_k`.
+#[test]
+fn hard_input_rates_reach_the_soft_problems_solution() {
+    let file =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bluerov2_input_rates.json");
+    let mut json: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    json["problem"]["input_rates"]
+        .as_object_mut()
+        .unwrap()
+        .remove("soft")
+        .expect("the reference's limits are soft");
+    let path = std::env::temp_dir().join(format!(
+        "oc-solve-cli-{}-hard-rates.json",
+        std::process::id()
+    ));
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    let v = converged(&solve(&[path.to_str().unwrap(), "--tol", "1e-10"]));
+    assert!(
+        v["iterations"].as_u64().unwrap() <= 12,
+        "{}",
+        v["iterations"]
+    );
+    assert_rate_limited_ipopt_solution(&v, &json);
+}
+
+/// `v` (an `oc solve` output) has the cost and controls of `json`'s IPOPT reference, and keeps
+/// its rate limits with at least one active.
+fn assert_rate_limited_ipopt_solution(v: &Value, json: &Value) {
     let reference = &json["reference"];
     let ipopt = reference["optimal_cost"].as_f64().unwrap();
     let cost = v["cost"].as_f64().unwrap();
@@ -640,13 +683,4 @@ fn input_rates_reach_ipopt() {
         active > 0,
         "no limit active: the test would not see one broken"
     );
-
-    let mut j = json.clone();
-    j["problem"]["input_rates"]["lower"] = serde_json::json!([-1.0, -1.0]);
-    let path = std::env::temp_dir().join(format!("oc-solve-cli-{}-rates.json", std::process::id()));
-    std::fs::write(&path, serde_json::to_string(&j).unwrap()).unwrap();
-    let out = solve(&[path.to_str().unwrap()]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("input_rates.lower"), "{err}");
 }

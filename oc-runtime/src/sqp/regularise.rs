@@ -126,16 +126,6 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
         pins: Pins,
     ) -> Option<f64> {
         self.check.set_pivot_tol(settings.pivot_tol);
-        // The shifts change only diagonals of `Q_k` and `R_k`: after the first test the check
-        // keeps its transposes of `A_k`, `B_k`, `S_k`.
-        let mut tested = false;
-        let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
-            Convexity::Reduced if std::mem::replace(&mut tested, true) => {
-                self.check.positive_definite_same_coupling(qp)
-            }
-            Convexity::Reduced => self.check.positive_definite(qp),
-            Convexity::Stagewise => stages_positive_definite(qp),
-        };
         // Non-finite data never passes the test: no shift helps.
         let scale = hessian_scale(qp);
         if !scale.is_finite() {
@@ -162,6 +152,17 @@ impl<const NX: usize, const NU: usize> InertiaCorrection<NX, NU> {
             }
             self.saved_qn = qp.terminal.q;
         }
+        // The shifts at inputs and of the whole Hessian change only diagonals of `Q_k` and
+        // `R_k`: after the first test the check keeps its transposes of `A_k`, `B_k`, `S_k`. A
+        // pinned row with state and input coefficients changes `S_k` too.
+        let mut tested = false;
+        let mut convex = |qp: &OcpQp<NX, NU>| match convexity {
+            Convexity::Reduced if !rows_held && std::mem::replace(&mut tested, true) => {
+                self.check.positive_definite_same_coupling(qp)
+            }
+            Convexity::Reduced => self.check.positive_definite(qp),
+            Convexity::Stagewise => stages_positive_definite(qp),
+        };
         let set_pinned =
             |qp: &mut OcpQp<NX, NU>, d: f64, r_diag: &[SVector<f64, NU>], pins: &[[bool; NU]]| {
                 if rows_held {
@@ -419,6 +420,7 @@ fn shift<const NX: usize, const NU: usize>(qp: &mut OcpQp<NX, NU>, d: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::qp::{QpRow, RowSolution};
 
     const S: InertiaSettings = InertiaSettings {
         first_shift: 1e-8,
@@ -521,6 +523,69 @@ mod tests {
             );
             assert_eq!(qp.stages[0].r[(0, 0)], r + delta, "R = {r}");
         }
+    }
+
+    #[test]
+    fn a_pinned_row_with_state_and_input_coefficients_is_tested_with_its_coupling() {
+        // The unicycle's exact Hessian with indefinite multipliers, and at every stage two hard
+        // rows on both `x_k` and `u_k` (a rate row's shape: their pins change `S_k`) at their
+        // upper bounds and held there. The shift found must be the smallest of the grid that
+        // makes the reduced Hessian positive definite by a dense eigenvalue check of
+        // `H + δ Σ [c; d][c; d]'`.
+        use super::super::settings::Hessian;
+        use super::super::test_problem::{
+            core_at, indefinite_multipliers, min_eigenvalue, reduced_hessian, some_controls, N,
+        };
+        let mut core = core_at(&some_controls());
+        indefinite_multipliers(&mut core);
+        core.build(Hessian::Exact);
+        let mut qp = core.qp.clone();
+        assert!(min_eigenvalue(&reduced_hessian(&qp)) < 0.0, "test premise");
+        let rows = [
+            (
+                SVector::<f64, 4>::new(0.0, 0.0, 1.0, -0.5),
+                SVector::<f64, 2>::new(1.0, 0.0),
+            ),
+            (
+                SVector::<f64, 4>::new(0.3, 0.0, 0.0, 1.0),
+                SVector::<f64, 2>::new(0.0, -1.0),
+            ),
+        ];
+        let mut mult = QpSolution::<4, 2>::new(N);
+        for k in 0..N {
+            for (c, d) in rows {
+                qp.rows[k].push(QpRow::new(c, d, -1.0, 0.0));
+                mult.rows[k].push(RowSolution {
+                    lam_ub: 1.0,
+                    ..RowSolution::default()
+                });
+            }
+        }
+        let original = qp.clone();
+        let dense_pd = |t: f64| {
+            let mut q = original.clone();
+            for st in &mut q.stages {
+                for (c, d) in &rows {
+                    st.q.ger(t, c, c, 1.0);
+                    st.s.ger(t, d, c, 1.0);
+                    st.r.ger(t, d, d, 1.0);
+                }
+            }
+            min_eigenvalue(&reduced_hessian(&q)) > 0.0
+        };
+        let first = S.first_shift * hessian_scale(&original);
+        let mut ic = InertiaCorrection::<4, 2>::new(N);
+        let delta = ic
+            .apply(&mut qp, &mult, Convexity::Reduced, &S, false, Pins::AtBound)
+            .expect("a shift along the rows makes this Hessian convex");
+        assert!(delta > 0.0, "the rows are needed");
+        assert!(dense_pd(delta), "δ = {delta} passes the dense check");
+        let below = if delta <= first * (1.0 + 1e-12) {
+            0.0
+        } else {
+            delta / 100.0
+        };
+        assert!(!dense_pd(below), "δ = {delta} is the smallest that passes");
     }
 
     #[test]
