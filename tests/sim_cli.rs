@@ -298,6 +298,31 @@ fn a_run_longer_than_the_reserved_log_completes() {
     assert!(rmse(&s, "pid_tuned").is_finite());
 }
 
+/// A payload heavier than the vehicle (the plant's inertia force is solved, not lagged: the lag
+/// diverged from 12 kg on) is simulated under the PID to the end, and slows it.
+#[test]
+fn a_payload_heavier_than_the_vehicle_is_simulated() {
+    let run = |mass: &str| {
+        let s = run_json(&[
+            "sim",
+            "lemniscate",
+            "--controllers",
+            "pid_tuned",
+            "--duration",
+            "20",
+            "--payload",
+            "5",
+            "--payload-mass",
+            mass,
+            "--no-files",
+            "--json",
+        ]);
+        rmse(&s, "pid_tuned")
+    };
+    let (light, heavy) = (run("0"), run("40"));
+    assert!(heavy.is_finite() && heavy > light, "{heavy} vs {light}");
+}
+
 /// A failure while running is reported as what it is, with the controller and the time, not as
 /// an invalid configuration (the 1e6 N disturbance makes the training observer diverge).
 #[test]

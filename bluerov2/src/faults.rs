@@ -210,10 +210,13 @@ impl ForceStep {
 /// would be a heave force step as well, which [`ForceStep`] covers on its own).
 ///
 /// The plant's mass matrix and damping are constants of its model, so the payload acts through
-/// the external-wrench slots: the drag `D_Δ |ν_r| ν_r` per DOF exactly, the inertia as the force
-/// `−M_Δ ν̇` with the acceleration of the previous internal step (1 ms earlier). That explicit
-/// split converges to `(M + M_Δ) ν̇ = f` as a geometric series of ratio `M_Δ / M` per step
-/// (≤ 0.18 for 2 kg on the BlueROV2), so it is stable and its lag is a millisecond.
+/// the external-wrench slots: the drag `D_Δ |ν_r| ν_r` per DOF exactly, and the inertia as the
+/// force `w = −M_Δ ν̇` that makes the model's `M ν̇ = f + w` the vehicle's `(M + M_Δ) ν̇ = f`.
+/// With `ν̇₀ = M⁻¹ f` the model's acceleration without it, `ν̇ = (I + M⁻¹ M_Δ)⁻¹ ν̇₀`; the plant
+/// measures `M⁻¹` from the model (its response to a unit wrench in each slot) and evaluates
+/// `ν̇₀` at the start of each internal step. Solved so, rather than by the previous step's
+/// acceleration (a fixed-point iteration of ratio `M_Δ / M`, which diverges once the payload
+/// outweighs the vehicle's inertia), any payload mass works.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Payload {
     /// When it is picked up (s).
@@ -246,11 +249,22 @@ impl Payload {
         t + 1e-9 >= self.start
     }
 
-    /// The payload's body wrench at the relative velocity `nu_r` and the acceleration `nu_dot`.
-    pub fn wrench(&self, nu_r: &[f64; 6], nu_dot: &[f64; 6]) -> [f64; 6] {
-        core::array::from_fn(|i| {
-            self.quadratic_damping[i] * nu_r[i].abs() * nu_r[i] - self.inertia[i] * nu_dot[i]
-        })
+    /// The payload's drag, a body wrench, at the relative velocity `nu_r`.
+    pub fn drag(&self, nu_r: &[f64; 6]) -> [f64; 6] {
+        core::array::from_fn(|i| self.quadratic_damping[i] * nu_r[i].abs() * nu_r[i])
+    }
+
+    /// The gain `G` of its inertia force `w = −G ν̇₀` for a vehicle whose acceleration responds
+    /// to a body wrench by `minv` (`M⁻¹`): `G = M_Δ (I + M⁻¹ M_Δ)⁻¹`. `None` if `I + M⁻¹ M_Δ` is
+    /// singular (not for a positive definite `M`).
+    pub fn inertia_gain(&self, minv: &[[f64; 6]; 6]) -> Option<[[f64; 6]; 6]> {
+        let m_delta = nalgebra::SMatrix::<f64, 6, 6>::from_diagonal(&self.inertia.into());
+        let minv = nalgebra::SMatrix::<f64, 6, 6>::from_fn(|i, j| minv[i][j]);
+        let lhs = nalgebra::SMatrix::<f64, 6, 6>::identity() + minv * m_delta;
+        let g = m_delta * lhs.try_inverse()?;
+        g.iter()
+            .all(|v| v.is_finite())
+            .then(|| core::array::from_fn(|i| core::array::from_fn(|j| g[(i, j)])))
     }
 }
 

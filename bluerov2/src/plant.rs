@@ -98,10 +98,8 @@ pub struct Plant<M> {
     disturbance: Disturbance,
     /// The environment slots used in the last internal step.
     last_params: [f64; PLANT_NP],
-    /// Body velocity at the start of the last internal step and the acceleration over it (the
-    /// payload's inertia force uses it).
-    nu_prev: [f64; 6],
-    nu_dot: [f64; 6],
+    /// The payload's inertia gain ([`Payload::inertia_gain`]); zero without a payload.
+    payload_gain: [[f64; 6]; 6],
     _model: PhantomData<M>,
 }
 
@@ -115,6 +113,16 @@ where
         check_finite("initial state", x0)?;
         let disturbance = Disturbance::new(config.disturbance)?;
         let last_params = disturbance.params(0.0, x0);
+        let payload_gain = match &config.payload {
+            Some(p) => p
+                .inertia_gain(&acceleration_per_wrench::<M>(x0, &last_params))
+                .ok_or_else(|| {
+                    SimError::Config(
+                        "the payload's inertia makes the plant's mass matrix singular".into(),
+                    )
+                })?,
+            None => [[0.0; 6]; 6],
+        };
         Ok(Self {
             config,
             x: *x0,
@@ -122,8 +130,7 @@ where
             thrusters: Thrusters::new(config.thrusters)?,
             disturbance,
             last_params,
-            nu_prev: core::array::from_fn(|i| x0[6 + i]),
-            nu_dot: [0.0; 6],
+            payload_gain,
             _model: PhantomData,
         })
     }
@@ -196,16 +203,18 @@ where
                 let c = &self.last_params;
                 let x = &self.x;
                 let nu_r = [x[6] - c[6], x[7] - c[7], x[8] - c[8], x[9], x[10], x[11]];
-                let w = p.wrench(&nu_r, &self.nu_dot);
-                for (slot, wi) in self.last_params.iter_mut().zip(w) {
+                for (slot, wi) in self.last_params.iter_mut().zip(p.drag(&nu_r)) {
                     *slot += wi;
                 }
+                // The inertia force from the acceleration without it (`Payload` docs).
+                let xdot = M::rhs(&self.x, &tau, &self.last_params);
+                for (slot, g) in self.last_params.iter_mut().zip(&self.payload_gain) {
+                    *slot -= (0..6).map(|j| g[j] * xdot[6 + j]).sum::<f64>();
+                }
             }
-            self.nu_prev = core::array::from_fn(|i| self.x[6 + i]);
             self.x =
                 rk4::<M, f64, PLANT_NX, PLANT_NU, PLANT_NP>(&self.x, &tau, &self.last_params, h, 1);
             self.disturbance.step(h);
-            self.nu_dot = core::array::from_fn(|i| (self.x[6 + i] - self.nu_prev[i]) / h);
         }
         self.t = t0 + self.config.control_dt;
         if self.x.iter().any(|v| !v.is_finite()) {
@@ -213,4 +222,25 @@ where
         }
         Ok(())
     }
+}
+
+/// `M⁻¹` of a plant model: the response of its acceleration `ν̇` to a unit body wrench in each
+/// external-wrench slot, at `x` with zero thrust. Exact for the contract's models, whose
+/// acceleration is affine in that wrench with a constant mass matrix.
+fn acceleration_per_wrench<M>(x: &[f64; PLANT_NX], params: &[f64; PLANT_NP]) -> [[f64; 6]; 6]
+where
+    M: Dynamics<PLANT_NX, PLANT_NU, PLANT_NP>,
+{
+    let tau = [0.0; PLANT_NU];
+    let base = M::rhs(x, &tau, params);
+    let mut minv = [[0.0; 6]; 6];
+    for j in 0..6 {
+        let mut p = *params;
+        p[j] += 1.0;
+        let xdot = M::rhs(x, &tau, &p);
+        for (i, row) in minv.iter_mut().enumerate() {
+            row[j] = xdot[6 + i] - base[6 + i];
+        }
+    }
+    minv
 }

@@ -275,8 +275,9 @@ fn constant_surge_forces_through_the_thrusters_pitch_the_plant_as_the_restoring_
 }
 
 /// A payload (`oc_bluerov2::Payload`): +50 % quadratic damping moves the steady
-/// surge speed to the root of `−X_u u − 1.5 X_u|u| u² = F`, and +2 kg of inertia slows the first
-/// acceleration from rest by `(m − X_u̇) / (m − X_u̇ + 2)`.
+/// surge speed to the root of `−X_u u − 1.5 X_u|u| u² = F`, and a mass `m_p` slows the first
+/// acceleration from rest by `(m − X_u̇) / (m − X_u̇ + m_p)`, for any mass: 2 kg, and masses
+/// from the vehicle's own inertia to fifty times it.
 #[test]
 fn a_payload_adds_its_drag_and_its_inertia() {
     use oc_bluerov2::Payload;
@@ -303,12 +304,21 @@ fn a_payload_adds_its_drag_and_its_inertia() {
     println!("steady surge speed with +50 % drag: {u:.6} m/s (analytic {expected:.6})");
     assert!((u - expected).abs() < 1e-4, "{u} vs {expected}");
     // One period from rest: u ≈ (F/m) t (1 − |X_u| t / 2m), so the speeds' ratio is the
-    // inertias' with that damping correction; what is left is the payload's first 1 ms step,
-    // which starts from the acceleration 0 (measured 0.3 %).
-    let ratio = run(Some(payload(2.0, 0.0)), 1) / run(None, 1);
+    // inertias' with that damping correction (measured within 1e-3 of it for every mass; the
+    // previous step's acceleration in place of the solve was 0.3 % off at 2 kg and diverged at
+    // 12 kg).
     let (m, t, c) = (plant_model::M_DIAG[0], 0.05, -plant_model::D_LIN[0]);
-    let mp = m + 2.0;
-    let expected = m / mp * (1.0 - c * t / (2.0 * mp)) / (1.0 - c * t / (2.0 * m));
-    println!("first-period speed ratio {ratio:.5} (expected {expected:.5})");
-    assert!((ratio - expected).abs() < 4e-3, "{ratio} vs {expected}");
+    for mass in [2.0, 12.0, 50.0, 1000.0] {
+        let ratio = run(Some(payload(mass, 0.0)), 1) / run(None, 1);
+        let mp = m + mass;
+        let expected = m / mp * (1.0 - c * t / (2.0 * mp)) / (1.0 - c * t / (2.0 * m));
+        println!("{mass} kg: first-period speed ratio {ratio:.6} (expected {expected:.6})");
+        assert!(
+            (ratio - expected).abs() < 1e-3 * expected,
+            "{mass} kg: {ratio} vs {expected}"
+        );
+    }
+    // And the steady speed is the drag's alone, whatever the mass.
+    let u = run(Some(payload(1000.0, 0.5)), 4000);
+    assert!(u.is_finite() && u < expected, "{u}");
 }
