@@ -18,6 +18,15 @@ pub struct KktResiduals {
 }
 
 impl KktResiduals {
+    /// Every residual NaN: not evaluated (a solve whose budget ran out before its first
+    /// linearisation ended).
+    pub const NAN: Self = Self {
+        stat: f64::NAN,
+        eq: f64::NAN,
+        ineq: f64::NAN,
+        comp: f64::NAN,
+    };
+
     /// Whether every residual is finite and at most its tolerance (NaN never is).
     pub fn within(&self, tol: &KktTolerances) -> bool {
         self.stat <= tol.stat && self.eq <= tol.eq && self.ineq <= tol.ineq && self.comp <= tol.comp

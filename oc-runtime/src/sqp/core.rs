@@ -9,7 +9,7 @@ use nalgebra::SVector;
 
 use super::constraints::{fill_qp_rows, qp_constraint_terms};
 use super::diagnosis::{Elastic, Infeasibility};
-use super::linearise::{build_qp, cost_and_defects, LinearisationMemory};
+use super::linearise::{build_qp_until, cost_and_defects, LinearisationMemory};
 use super::ocp::Ocp;
 use super::settings::{Hessian, SolverConfig};
 use super::statistics::{SolveStats, SqpStatus};
@@ -182,7 +182,13 @@ where
     /// Builds the QP at the iterate with `hessian` (and the initial-state embedding); returns
     /// the cost there.
     pub fn build(&mut self, hessian: Hessian) -> f64 {
-        let cost = build_qp::<M, NX, NU, NP, NY, NYN>(
+        self.build_until(hessian, None).unwrap_or(f64::NAN)
+    }
+
+    /// [`Core::build`] that gives up (`None`, the QP only partly built) once the clock passes
+    /// `deadline`.
+    pub fn build_until(&mut self, hessian: Hessian, deadline: Option<Instant>) -> Option<f64> {
+        let cost = build_qp_until::<M, NX, NU, NP, NY, NYN>(
             &self.ocp,
             &self.xs,
             &self.us,
@@ -192,7 +198,8 @@ where
             self.substeps,
             &mut self.lin,
             &mut self.qp,
-        );
+            deadline,
+        )?;
         self.qp.x0 = self.x0 - self.xs[0];
         // Rows that are all off, already in the QP as such (its shape kept), need no refill.
         if self.ocp.has_constraints() && (self.ocp.rows_bounded() || self.qp.has_rows()) {
@@ -200,9 +207,9 @@ where
             if hessian == Hessian::Exact && self.ocp.model_rows_bounded() {
                 self.add_constraint_curvature();
             }
-            cost + qp_constraint_terms(&self.qp, None).penalty
+            Some(cost + qp_constraint_terms(&self.qp, None).penalty)
         } else {
-            cost
+            Some(cost)
         }
     }
 
@@ -251,8 +258,19 @@ where
 
     /// [`Core::build`], timed into `stats.time_linearise`.
     pub fn build_timed(&mut self, hessian: Hessian, stats: &mut SolveStats) -> f64 {
+        self.build_timed_until(hessian, None, stats)
+            .unwrap_or(f64::NAN)
+    }
+
+    /// [`Core::build_until`], timed into `stats.time_linearise`.
+    pub fn build_timed_until(
+        &mut self,
+        hessian: Hessian,
+        deadline: Option<Instant>,
+        stats: &mut SolveStats,
+    ) -> Option<f64> {
         let t = Instant::now();
-        let cost = self.build(hessian);
+        let cost = self.build_until(hessian, deadline);
         stats.time_linearise += t.elapsed().as_secs_f64();
         cost
     }

@@ -10,6 +10,8 @@
 //! Lagrangian `L = f + Σ_k π_k'(F(x_k, u_k) − x_{k+1})`: `∇²(π_k'F_k)` at the current dynamics
 //! multipliers, and for a non-identity output `∇²((dt·W r_k)'y_k)`.
 
+use std::time::Instant;
+
 use nalgebra::{SMatrix, SVector};
 
 use super::ocp::Ocp;
@@ -218,6 +220,7 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
 /// Fills `qp` with the linearisation at `(xs, us)` and returns the cost there. With
 /// [`Hessian::Exact`], the stage blocks include the curvature of the Lagrangian at the dynamics
 /// multipliers `pi` (and of non-identity outputs).
+#[cfg(test)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn build_qp<
     M,
@@ -240,12 +243,51 @@ pub(crate) fn build_qp<
 where
     M: LeastSquares<NX, NU, NP, NY, NYN>,
 {
+    build_qp_until::<M, NX, NU, NP, NY, NYN>(ocp, xs, us, pi, hessian, dt, substeps, mem, qp, None)
+        .unwrap_or(f64::NAN)
+}
+
+/// How many stages [`build_qp_until`] linearises between two looks at the clock (a look costs
+/// about as much as 1 % of a small model's stage).
+const STAGES_PER_CLOCK_LOOK: usize = 8;
+
+/// [`build_qp`] that stops once the clock passes `deadline`, returning `None` with `qp` only
+/// partly built (a solve's budget, [`super::SqpSettings::max_time`], can run out in its first
+/// linearisation when `N` is large).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn build_qp_until<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NYN: usize,
+>(
+    ocp: &Ocp<NX, NU, NP, NY, NYN>,
+    xs: &[SVector<f64, NX>],
+    us: &[SVector<f64, NU>],
+    pi: &[SVector<f64, NX>],
+    hessian: Hessian,
+    dt: f64,
+    substeps: usize,
+    mem: &mut LinearisationMemory<NX, NU, NP>,
+    qp: &mut OcpQp<NX, NU>,
+    deadline: Option<Instant>,
+) -> Option<f64>
+where
+    M: LeastSquares<NX, NU, NP, NY, NYN>,
+{
     let exact = hessian == Hessian::Exact;
     let n = us.len();
     let mut out = OutputLinearisation::<NX, NU, NY>::default();
     let mut out_curv = Curvature::<NX, NU>::default();
     let mut cost = 0.0;
     for k in 0..n {
+        if let Some(d) = deadline {
+            if k % STAGES_PER_CLOCK_LOOK == 0 && Instant::now() >= d {
+                return None;
+            }
+        }
         let (x, u, p) = (&xs[k], &us[k], &ocp.p[k]);
         let (lin, curv) = mem.cache.linearise::<M>(
             k,
@@ -329,7 +371,7 @@ where
     }
     t.x_lb = ocp.x_lb[n] - x;
     t.x_ub = ocp.x_ub[n] - x;
-    cost
+    Some(cost)
 }
 
 fn add_curvature<const NX: usize, const NU: usize>(

@@ -345,7 +345,7 @@ pub struct SqpSettings {
     /// ([`super::SqpStatus::Acceptable`]). At least `tol`.
     pub acceptable_tol: KktTolerances,
     /// Wall-clock budget of one solve (s), checked before every iteration and every trial
-    /// point; `f64::INFINITY` for none.
+    /// point, and every few stages of the first linearisation; `f64::INFINITY` for none.
     pub max_time: f64,
     /// Smallest step length: of the line search, below which it fails, and of a step back.
     /// In `(0, 1]`.

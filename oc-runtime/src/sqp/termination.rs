@@ -273,6 +273,13 @@ impl Clock {
         !(self.max_time.is_finite() && self.elapsed() + self.longest >= self.max_time)
     }
 
+    /// The instant the budget runs out; `None` for none (or one past what the clock can
+    /// hold).
+    pub fn deadline(&self) -> Option<Instant> {
+        let budget = std::time::Duration::try_from_secs_f64(self.max_time).ok()?;
+        self.start.checked_add(budget)
+    }
+
     /// Whether the budget has run out.
     pub fn expired(&self) -> bool {
         self.max_time.is_finite() && self.elapsed() >= self.max_time

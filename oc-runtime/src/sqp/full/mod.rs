@@ -25,6 +25,7 @@ use super::log::{Counters, IterationLog, IterationRecord, Policy};
 use super::settings::{Globalisation, Hessian, SqpSettings};
 use super::statistics::{SolveStats, SqpStatus};
 use super::termination::{Clock, Residuals};
+use crate::kkt::KktResiduals;
 use crate::model::LeastSquares;
 
 /// What follows a step of the loop.
@@ -113,7 +114,16 @@ impl<const NX: usize, const NU: usize> FullSqp<NX, NU> {
         self.log.clear();
         let status = loop {
             let build = hessian.next_build();
-            let cost = core.build_timed(build.first(), &mut stats);
+            // Before the first iteration no iteration's length is known: the linearisation
+            // itself watches the budget (with a large `N` it alone can exceed it).
+            let deadline = (stats.iterations == 0).then(|| clock.deadline()).flatten();
+            let Some(cost) = core.build_timed_until(build.first(), deadline, &mut stats) else {
+                // Nothing was evaluated at the iterate: no cost, no residuals.
+                stats.cost = f64::NAN;
+                stats.kkt = KktResiduals::NAN;
+                stats.kkt_scaled = KktResiduals::NAN;
+                break SqpStatus::TimeLimit;
+            };
             let res = core.residuals();
             (stats.cost, stats.kkt, stats.kkt_scaled) = (cost, res.raw, res.scaled);
             if stats.iterations == 0 {
@@ -364,6 +374,28 @@ mod tests {
     }
 
     use crate::kkt::KktTolerances;
+
+    #[test]
+    fn a_budget_that_runs_out_in_the_first_linearisation_stops_it_there() {
+        use super::super::settings::SolverConfig;
+        use super::super::test_problem::{UnicycleCore, DT};
+        let n = 4000;
+        let mut c = UnicycleCore::new(&SolverConfig::new(n, DT)).expect("no constraints");
+        let mut settings = config().sqp;
+        settings.max_time = 1e-9;
+        let mut sqp = FullSqp::new(n, settings);
+        let stats = sqp.solve(&mut c);
+        assert_eq!((stats.status, stats.iterations), (SqpStatus::TimeLimit, 0));
+        assert!(stats.cost.is_nan() && !stats.kkt.is_finite() && !stats.kkt_scaled.is_finite());
+        // Stopped at its first look at the clock: the last interval was never linearised.
+        assert!(c.qp.stages[n - 1].b.iter().all(|&v| v == 0.0));
+        // With time, the same solve builds every stage.
+        settings.max_time = f64::INFINITY;
+        settings.max_iter = 1;
+        let stats = FullSqp::new(n, settings).solve(&mut c);
+        assert!(stats.cost.is_finite(), "{stats:?}");
+        assert!(c.qp.stages[n - 1].b.iter().any(|&v| v != 0.0));
+    }
 
     #[test]
     fn converges_to_a_point_where_the_shooting_gradient_vanishes() {
