@@ -217,43 +217,15 @@ impl<const NX: usize, const NU: usize, const NP: usize> LinearisationCache<NX, N
     }
 }
 
-/// Fills `qp` with the linearisation at `(xs, us)` and returns the cost there. With
-/// [`Hessian::Exact`], the stage blocks include the curvature of the Lagrangian at the dynamics
-/// multipliers `pi` (and of non-identity outputs).
-#[cfg(test)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn build_qp<
-    M,
-    const NX: usize,
-    const NU: usize,
-    const NP: usize,
-    const NY: usize,
-    const NYN: usize,
->(
-    ocp: &Ocp<NX, NU, NP, NY, NYN>,
-    xs: &[SVector<f64, NX>],
-    us: &[SVector<f64, NU>],
-    pi: &[SVector<f64, NX>],
-    hessian: Hessian,
-    dt: f64,
-    substeps: usize,
-    mem: &mut LinearisationMemory<NX, NU, NP>,
-    qp: &mut OcpQp<NX, NU>,
-) -> f64
-where
-    M: LeastSquares<NX, NU, NP, NY, NYN>,
-{
-    build_qp_until::<M, NX, NU, NP, NY, NYN>(ocp, xs, us, pi, hessian, dt, substeps, mem, qp, None)
-        .unwrap_or(f64::NAN)
-}
-
 /// How many stages [`build_qp_until`] linearises between two looks at the clock (a look costs
 /// about as much as 1 % of a small model's stage).
 const STAGES_PER_CLOCK_LOOK: usize = 8;
 
-/// [`build_qp`] that stops once the clock passes `deadline`, returning `None` with `qp` only
-/// partly built (a solve's budget, [`super::SqpSettings::max_time`], can run out in its first
-/// linearisation when `N` is large).
+/// Fills `qp` with the linearisation at `(xs, us)` and returns the cost there. With
+/// [`Hessian::Exact`], the stage blocks include the curvature of the Lagrangian at the dynamics
+/// multipliers `pi` (and of non-identity outputs). It stops once the clock passes `deadline`,
+/// returning `None` with `qp` only partly built (a solve's budget,
+/// [`super::SqpSettings::max_time`], can run out in its first linearisation when `N` is large).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn build_qp_until<
     M,
@@ -559,10 +531,11 @@ mod tests {
             let mut general = OcpQp::<NX, NU>::new(n);
             let mut m1 = LinearisationMemory::new::<Unicycle>(n, DT, 1);
             let mut m2 = LinearisationMemory::new::<UnicycleGeneralOutput>(n, DT, 1);
-            let c1 = build_qp::<Unicycle, NX, NU, NP, 6, 4>(
-                &ocp, &xs, &us, &pi, hessian, DT, 1, &mut m1, &mut fast,
-            );
-            let c2 = build_qp::<UnicycleGeneralOutput, NX, NU, NP, 6, 4>(
+            let c1 = build_qp_until::<Unicycle, NX, NU, NP, 6, 4>(
+                &ocp, &xs, &us, &pi, hessian, DT, 1, &mut m1, &mut fast, None,
+            )
+            .expect("no deadline");
+            let c2 = build_qp_until::<UnicycleGeneralOutput, NX, NU, NP, 6, 4>(
                 &ocp,
                 &xs,
                 &us,
@@ -572,7 +545,9 @@ mod tests {
                 1,
                 &mut m2,
                 &mut general,
-            );
+                None,
+            )
+            .expect("no deadline");
             assert!((c1 - c2).abs() <= 1e-12 * c2.abs(), "cost {c1} vs {c2}");
             for k in 0..n {
                 let (a, b) = (&fast.stages[k], &general.stages[k]);
@@ -610,9 +585,10 @@ mod tests {
         let n = us.len();
         let mut qp = OcpQp::<NX, NU>::new(n);
         let mut mem = LinearisationMemory::new::<UnicycleHeading>(n, DT, 2);
-        build_qp::<UnicycleHeading, NX, NU, NP, 7, 4>(
-            ocp, xs, us, pi, hessian, DT, 2, &mut mem, &mut qp,
-        );
+        build_qp_until::<UnicycleHeading, NX, NU, NP, 7, 4>(
+            ocp, xs, us, pi, hessian, DT, 2, &mut mem, &mut qp, None,
+        )
+        .expect("no deadline");
         qp
     }
 
@@ -710,7 +686,7 @@ mod tests {
                          mem: &mut LinearisationMemory<NX, NU, NP>| {
                 let mut fresh_mem = LinearisationMemory::new::<Unicycle>(n, DT, 1);
                 let (mut fresh, mut cached) = (OcpQp::<NX, NU>::new(n), OcpQp::<NX, NU>::new(n));
-                let c1 = build_qp::<Unicycle, NX, NU, NP, 6, 4>(
+                let c1 = build_qp_until::<Unicycle, NX, NU, NP, 6, 4>(
                     ocp,
                     xs,
                     us,
@@ -720,8 +696,10 @@ mod tests {
                     1,
                     &mut fresh_mem,
                     &mut fresh,
-                );
-                let c2 = build_qp::<Unicycle, NX, NU, NP, 6, 4>(
+                    None,
+                )
+                .expect("no deadline");
+                let c2 = build_qp_until::<Unicycle, NX, NU, NP, 6, 4>(
                     ocp,
                     xs,
                     us,
@@ -731,7 +709,9 @@ mod tests {
                     1,
                     mem,
                     &mut cached,
-                );
+                    None,
+                )
+                .expect("no deadline");
                 assert_eq!(c1.to_bits(), c2.to_bits());
                 assert_eq!(fresh, cached);
             };
