@@ -323,26 +323,72 @@ fn a_payload_heavier_than_the_vehicle_is_simulated() {
     assert!(heavy.is_finite() && heavy > light, "{heavy} vs {light}");
 }
 
-/// A failure while running is reported as what it is, with the controller and the time, not as
-/// an invalid configuration (the 1e6 N disturbance makes the training observer diverge).
+/// Headers print huge and tiny numbers in exponent form, not with hundreds of digits.
 #[test]
-fn runtime_failures_name_the_controller_and_the_time() {
+fn headers_print_large_numbers_in_exponent_form() {
     let out = oc()
         .args([
             "sim",
             "lemniscate",
             "--controllers",
-            "ampc",
+            "pid",
             "--disturbance",
-            "1e6",
+            "1e300",
+            "--duration",
+            "0.1",
             "--no-files",
         ])
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() {
-        assert!(!err.contains("invalid configuration"), "{err}");
-        assert!(err.contains("failed at t ="), "{err}");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("1e300 N along NED"), "{text}");
+    assert!(!text.contains("000000000000"), "{text}");
+}
+
+/// A failed training run (the 1e6 N disturbance makes its observer diverge) degrades the
+/// adaptive MPC, which starts untrained as with `--ampc-start cold`; the experiment goes on and
+/// keeps the other controllers' runs, in the lemniscate and in the fault scenarios alike. The
+/// degradation names the training run's failure, the controller and the time.
+#[test]
+fn a_failed_training_run_degrades_the_adaptive_mpc_and_the_runs_go_on() {
+    for experiment in ["lemniscate", "faults"] {
+        let mut args = vec![
+            "sim",
+            experiment,
+            "--controllers",
+            "pid,ampc",
+            "--disturbance",
+            "1e6",
+            "--duration",
+            "2",
+            "--no-files",
+            "--json",
+        ];
+        if experiment == "faults" {
+            args.extend(["--scenarios", "none", "--fault-time", "1"]);
+        }
+        let s = run_json(&args);
+        let controllers = if experiment == "faults" {
+            &s["scenarios"][0]["controllers"]
+        } else {
+            &s["controllers"]
+        };
+        assert!(
+            controllers.get("pid").is_some(),
+            "{experiment}: the PID's run is kept: {controllers}"
+        );
+        let first = &controllers["ampc"]["degradations"][0];
+        assert_eq!(first["lost"], "training", "{experiment}: {controllers}");
+        assert_eq!(first["t"], 0.0);
+        let error = first["error"].as_str().unwrap();
+        assert!(
+            error.contains("training run: controller training failed at t = 0.850 s"),
+            "{error}"
+        );
     }
 }
 

@@ -395,6 +395,27 @@ fn a_benchmark_of_no_steps_or_of_a_horizon_too_long_is_an_error() {
     }
 }
 
+/// `oc model --json` writes a non-finite linearisation as `oc solve` writes non-finite numbers
+/// (`"nan"`), not as `null` (which it keeps for "no bound").
+#[test]
+fn oc_model_writes_nan_as_oc_solve_does() {
+    let out = Command::new(env!("CARGO_BIN_EXE_oc"))
+        .args(["model", "bluerov2", "--json", "--x"])
+        .arg("0,0,0,0,0,0,1e200,0,0,0,0,0")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let lin = &v["linearisation"];
+    assert_eq!(lin["x_next"][0], "nan", "{lin}");
+    assert_eq!(lin["a"][6][6], "nan", "{lin}");
+    assert!(!serde_json::to_string(lin).unwrap().contains("null"));
+}
+
 #[test]
 fn a_problem_names_its_model_as_oc_model_does() {
     let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/cart_pole_swing_up.json");

@@ -106,7 +106,8 @@ impl DeliveredWrench {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DegradationEvent {
     /// What the controller runs without from then on (`identification`: MPC + EAOB;
-    /// `observer`: standard MPC).
+    /// `observer`: standard MPC; `training`: the trained identifiers, at `t = 0`, after a failed
+    /// training run).
     pub lost: &'static str,
     /// When (s).
     pub t: f64,
@@ -253,6 +254,17 @@ impl MpcController {
     /// The degradations so far.
     pub fn degradations(&self) -> &[DegradationEvent] {
         &self.degradations
+    }
+
+    /// Records that the controller starts without what a run before the task would have given
+    /// it (`lost`: `training`, the identifiers a failed training run did not deliver, so they
+    /// start untrained), and why, as a degradation at `t = 0`.
+    pub fn note_start_without(&mut self, lost: &'static str, error: String) {
+        self.degradations.push(DegradationEvent {
+            lost,
+            t: 0.0,
+            error,
+        });
     }
 
     /// The degradations so far, handed over (none are left).

@@ -5,6 +5,8 @@ use oc_runtime::integrator::{rk4_linearise, Linearisation};
 use oc_runtime::model::LeastSquares;
 use serde::Serialize;
 
+use super::solve::Num;
+
 /// Options of `oc model`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -115,11 +117,26 @@ struct Lin {
     dt: f64,
     x: Vec<f64>,
     u: Vec<f64>,
+    /// Non-finite values as `oc solve` writes them (`"nan"`, `"inf"`, `"-inf"`).
+    #[serde(serialize_with = "numbers")]
     x_next: Vec<f64>,
     /// Row-major `∂F/∂x`.
+    #[serde(serialize_with = "number_rows")]
     a: Vec<Vec<f64>>,
     /// Row-major `∂F/∂u`.
+    #[serde(serialize_with = "number_rows")]
     b: Vec<Vec<f64>>,
+}
+
+fn numbers<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(v.iter().map(|&x| Num(x)))
+}
+
+fn number_rows<S: serde::Serializer>(m: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(
+        m.iter()
+            .map(|r| r.iter().map(|&x| Num(x)).collect::<Vec<_>>()),
+    )
 }
 
 /// Runs `oc model`.

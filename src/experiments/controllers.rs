@@ -573,6 +573,17 @@ impl MpcController {
         self
     }
 
+    /// The adaptive MPC's training run failed with `error` (`None`: it did not): the controller
+    /// starts untrained, as `--ampc-start cold` does, and reports that as a degradation
+    /// (`training`) rather than ending the experiment.
+    pub fn with_training_failure(mut self, error: Option<String>) -> Self {
+        if let (Kind::Ampc, Some(e)) = (self.kind, error) {
+            self.mpc
+                .note_start_without("training", format!("training run: {e}"));
+        }
+        self
+    }
+
     /// The oracle is also told about `payload` (the plant's truth includes it from its time).
     pub fn with_payload(mut self, payload: Option<oc_bluerov2::Payload>) -> Self {
         self.oracle_payload = payload;

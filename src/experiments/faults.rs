@@ -18,7 +18,7 @@ use oc_bluerov2::{
 use serde::Serialize;
 
 use super::controllers::{Kind, MpcController, SolverOutage};
-use super::{lemniscate, run_controller, training, ControllerRun, Scenario};
+use super::{lemniscate, run_controller, short, training, ControllerRun, Scenario};
 
 /// The faults of a run; every one optional (times in s, as the runtime's types have them).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -84,17 +84,23 @@ impl Faults {
         if let Some(o) = &self.outliers {
             parts.push(format!(
                 "outliers ±{} from {} s for {} s",
-                o.magnitude, o.start, o.duration
+                short(o.magnitude),
+                short(o.start),
+                short(o.duration)
             ));
         }
         if let Some(d) = &self.dropout {
-            parts.push(format!("dropout from {} s for {} s", d.start, d.duration));
+            parts.push(format!(
+                "dropout from {} s for {} s",
+                short(d.start),
+                short(d.duration)
+            ));
         }
         if let Some(f) = &self.thruster {
             parts.push(format!(
                 "T{} dead from {} s ({})",
                 f.thruster,
-                f.start,
+                short(f.start),
                 if f.known {
                     "allocator told"
                 } else {
@@ -104,22 +110,24 @@ impl Faults {
         }
         if let Some(s) = &self.step {
             parts.push(format!(
-                "force step {:?} N NED from {} s",
-                s.force_ned, s.start
+                "force step [{}] N NED from {} s",
+                s.force_ned.map(short).join(", "),
+                short(s.start)
             ));
         }
         if let Some(p) = &self.payload {
             parts.push(format!(
                 "payload +{} kg, {:+.0} % quadratic damping from {} s",
-                p.inertia[0],
+                short(p.inertia[0]),
                 100.0 * p.quadratic_damping[0] / plant::D_QUAD[0],
-                p.start
+                short(p.start)
             ));
         }
         if let Some(o) = &self.solver_outage {
             parts.push(format!(
                 "solver outage from {} s for {} s",
-                o.start, o.duration
+                short(o.start),
+                short(o.duration)
             ));
         }
         parts.join(", ")
@@ -399,9 +407,10 @@ pub fn run_scenario(
     kinds: &[Kind],
     base: &Scenario,
     faults: Faults,
-    trained: Option<&[oc_runtime::estimation::Identifier<4>; 4]>,
+    trained: Option<&training::Training>,
     mut progress: impl FnMut(Kind, &Result<ControllerRun, SimError>),
 ) -> Result<Vec<ScenarioRun>, SimError> {
+    let (trained, failed) = training::split(trained.cloned());
     let reference = lemniscate::reference();
     let scenario = Scenario { faults, ..*base };
     let mut out = Vec::with_capacity(kinds.len());
@@ -415,8 +424,9 @@ pub fn run_scenario(
                 scenario.mpc,
                 &scenario.plant_config().disturbance,
                 scenario.duration_for(&reference),
-                trained.cloned(),
+                trained.clone(),
             )?
+            .with_training_failure(failed.clone())
             .with_solver_outage(faults.solver_outage)
             .with_payload(faults.payload);
             run_controller(kind, &mut c, &scenario, &reference)
@@ -441,7 +451,9 @@ pub fn run(
     let trained = if kinds.contains(&Kind::Ampc)
         && base.mpc.ampc_start == super::controllers::AmpcStart::Trained
     {
-        Some(training::train(base, base.mpc.estimator).map_err(|e| e.to_string())?)
+        // A failed training run degrades the adaptive MPC (it starts untrained); the other
+        // controllers' runs go on.
+        Some(training::train(base, base.mpc.estimator).map_err(|e| e.to_string()))
     } else {
         None
     };

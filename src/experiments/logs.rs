@@ -268,7 +268,7 @@ pub fn write_training(
     } else if d == 5.0 {
         "Training with 5 N along NED x, y, z (Fig. 4)".to_string()
     } else {
-        format!("Training with {d} N along NED x, y, z")
+        format!("Training with {} N along NED x, y, z", super::short(d))
     };
     for (name, fig) in super::figures::training(run, &title) {
         write(dir, name, &fig.render())?;

@@ -153,12 +153,22 @@ fn faults_none(f: &faults::Faults) -> bool {
     !f.any()
 }
 
+/// A number for a header or title: as written for ordinary magnitudes (`10`, `0.25`), in
+/// exponent form outside `[1e-3, 1e6)` (`1e300`, not 301 digits).
+pub fn short(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 impl Setup {
     /// One line for tables and progress: "10 N along NED x, y, z + 5 N periodic".
     pub fn describe(&self) -> String {
-        let mut s = format!("{} N along NED x, y, z", self.disturbance_n);
+        let mut s = format!("{} N along NED x, y, z", short(self.disturbance_n));
         if self.periodic_n != 0.0 {
-            s += &format!(" + {} N periodic", self.periodic_n);
+            s += &format!(" + {} N periodic", short(self.periodic_n));
         }
         if self.current {
             s += " + current";
@@ -171,7 +181,7 @@ impl Setup {
         }
         if let Some(o) = &self.obstacles {
             let kind = if o.hard { "hard" } else { "soft" };
-            s += &format!("; 2 obstacles ({kind} clearance {} m)", o.margin);
+            s += &format!("; 2 obstacles ({kind} clearance {} m)", short(o.margin));
         }
         s
     }
@@ -236,10 +246,12 @@ pub fn build(
         })?),
         Kind::PidTuned => Box::new(Pid::new(tuned_pid_config(scenario.mpc.dt))?),
         _ => {
-            let trained = (kind == Kind::Ampc
+            let training = (kind == Kind::Ampc
                 && scenario.mpc.ampc_start == controllers::AmpcStart::Trained)
-                .then(|| training::train(scenario, scenario.mpc.estimator))
-                .transpose()?;
+                .then(|| {
+                    training::train(scenario, scenario.mpc.estimator).map_err(|e| e.to_string())
+                });
+            let (trained, failed) = training::split(training);
             Box::new(
                 MpcController::with_identifiers(
                     kind,
@@ -248,6 +260,7 @@ pub fn build(
                     scenario.duration_for(reference),
                     trained,
                 )?
+                .with_training_failure(failed)
                 .with_solver_outage(scenario.faults.solver_outage)
                 .with_payload(scenario.faults.payload),
             )

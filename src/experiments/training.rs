@@ -295,6 +295,18 @@ pub fn train(scenario: &Scenario, estimator: Estimator) -> Result<[Identifier<4>
     Ok(c.into_identifiers(estimator))
 }
 
+/// A training run's outcome: the identifiers, or why it failed.
+pub type Training = Result<[Identifier<4>; 4], String>;
+
+/// The identifiers of `training` (if it ran and succeeded) and its error (if it failed).
+pub fn split(training: Option<Training>) -> (Option<[Identifier<4>; 4]>, Option<String>) {
+    match training {
+        Some(Ok(ids)) => (Some(ids), None),
+        Some(Err(e)) => (None, Some(e)),
+        None => (None, None),
+    }
+}
+
 /// The DOF window (0 surge … 3 yaw) of slot `s` (four slots per group, in group order).
 pub fn dof_of_slot(s: usize) -> usize {
     s / 4

@@ -22,13 +22,13 @@ pub enum SimError {
         index: usize,
     },
     /// The plant state became non-finite (the integration diverged).
-    #[error("the plant state became non-finite at t = {t} s")]
+    #[error("the plant state became non-finite at t = {t:.3} s")]
     Diverged {
         /// Simulation time (s).
         t: f64,
     },
     /// A controller failed.
-    #[error("controller {name} failed at t = {t} s: {message}")]
+    #[error("controller {name} failed at t = {t:.3} s: {message}")]
     Controller {
         /// The controller's name.
         name: String,
