@@ -347,6 +347,22 @@ where
         }
     }
 
+    /// Moves every control into its box `[u_lb, u_ub]`. A QP back end meets the box only to its
+    /// tolerance, which scales with the QP's data: a step from a measurement 1e6 m off left
+    /// clarabel's controls 5e-4 outside. The RTI applies its controls after one QP, so it does
+    /// this; the move is at most that tolerance.
+    pub fn clamp_controls(&mut self) {
+        for (u, (lb, ub)) in self
+            .us
+            .iter_mut()
+            .zip(self.ocp.u_lb.iter().zip(&self.ocp.u_ub))
+        {
+            for i in 0..NU {
+                u[i] = u[i].max(lb[i]).min(ub[i]);
+            }
+        }
+    }
+
     /// The objective at the iterate.
     pub fn cost(&self) -> f64 {
         cost_and_defects::<M, NX, NU, NP, NY, NYN>(

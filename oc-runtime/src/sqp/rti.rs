@@ -137,6 +137,7 @@ impl<const NX: usize, const NU: usize> Rti<NX, NU> {
         match step {
             Ok(()) => {
                 core.take_step(1.0);
+                core.clamp_controls();
                 stats.iterations = 1;
                 stats.step = 1.0;
             }
@@ -183,6 +184,36 @@ mod tests {
         let stats = rti.feedback(&mut c, &x0).expect("a finite x0");
         assert_eq!((stats.status, stats.iterations), (SqpStatus::RtiStep, 1));
         assert_ne!(c.us, us);
+    }
+
+    #[test]
+    fn the_applied_controls_keep_their_box_from_absurd_measurements() {
+        // The unicycle measured up to 3e6 m from its target: the QP's scale lets a back end's
+        // tolerance leave the step outside the input box; the controls the RTI returns must
+        // not be.
+        use super::super::settings::SolverConfig;
+        use super::super::test_problem::{UnicycleCore, DT, N};
+        use crate::qp::QpBackend;
+        for qp in [QpBackend::Riccati, QpBackend::Clarabel] {
+            let mut config = SolverConfig::new(N, DT);
+            config.qp = qp;
+            let mut c = UnicycleCore::new(&config).expect("no constraints");
+            let mut rti = Rti::new(c.horizon(), RtiSettings::default());
+            let mut worst = 0.0_f64;
+            for (i, d) in [1e5, 3e5, 1e6, 3e6, -2e6].into_iter().enumerate() {
+                let x0 = SVector::<f64, 4>::new(d, -0.5 * d, 0.3 * i as f64, 1.0);
+                let stats = rti.feedback(&mut c, &x0).expect("a finite x0");
+                if !stats.status.is_usable() {
+                    continue;
+                }
+                for (u, (lb, ub)) in c.us.iter().zip(c.ocp.u_lb.iter().zip(&c.ocp.u_ub)) {
+                    for j in 0..2 {
+                        worst = worst.max(lb[j] - u[j]).max(u[j] - ub[j]);
+                    }
+                }
+            }
+            assert!(worst <= 0.0, "{qp:?}: a control outside its box by {worst}");
+        }
     }
 
     #[test]
