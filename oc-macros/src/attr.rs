@@ -217,14 +217,14 @@ pub(crate) fn parse_field_attrs(cx: &Ctxt, role: Role, attrs: &[Attribute]) -> F
             } else {
                 Role::Controls
             };
-            if placed(
-                cx,
-                attr,
-                role,
-                belongs,
-                "has no bounds here",
-                out.bounds.is_some(),
-            ) {
+            let otherwise = if role == Role::States {
+                "has no declared bounds: set them at run time with \
+                 `Solver::set_state_bounds(stage, &lower, &upper)` (or `set_state_bounds_all`), \
+                 or declare a `#[path_constraints]` row"
+            } else {
+                "has no bounds here"
+            };
+            if placed(cx, attr, role, belongs, otherwise, out.bounds.is_some()) {
                 out.bounds = parse_bounds(cx, attr);
             }
         } else if path.is_ident("lower") || path.is_ident("upper") || path.is_ident("soft") {
