@@ -705,3 +705,156 @@ fn assert_rate_limited_ipopt_solution(v: &Value, json: &Value) {
         "no limit active: the test would not see one broken"
     );
 }
+
+/// Random abuse of the problem reader: seeded mutations of the reference problems (the file
+/// truncated at a random byte; a number replaced by NaN, ±inf as text, 1e308, 1e-308, −0, a
+/// huge integer, a string, null, a list or an object; a list shortened, emptied or lengthened;
+/// a member removed or an unknown one added; N absurd) each end as a solve (0 or 3) or a clear
+/// error (2, with a message): never a panic (101), a signal or a hang.
+#[test]
+fn random_abuse_of_the_problem_reader_never_panics_aborts_or_hangs() {
+    use rand::{Rng, SeedableRng};
+    use std::time::{Duration, Instant};
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let bases: Vec<Value> = [
+        "bluerov2_open_loop_N20.json",
+        "bluerov2_thruster_limits.json",
+        "bluerov2_input_rates.json",
+        "surface_vessel_docking.json",
+    ]
+    .iter()
+    .map(|f| serde_json::from_str(&std::fs::read_to_string(data.join(f)).unwrap()).unwrap())
+    .collect();
+    /// JSON pointers of every value under `v`.
+    fn pointers(v: &Value, at: String, out: &mut Vec<String>) {
+        match v {
+            Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .for_each(|(i, x)| pointers(x, format!("{at}/{i}"), out)),
+            Value::Object(o) => o.iter().for_each(|(k, x)| {
+                pointers(
+                    x,
+                    format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")),
+                    out,
+                )
+            }),
+            _ => {}
+        }
+        out.push(at);
+    }
+    let odd = [
+        serde_json::json!("nan"),
+        serde_json::json!("inf"),
+        serde_json::json!("-inf"),
+        serde_json::json!(1e308),
+        serde_json::json!(-1e308),
+        serde_json::json!(1e-308),
+        serde_json::json!(-0.0),
+        serde_json::json!(18446744073709551615u64),
+        serde_json::json!(-9223372036854775808i64),
+        serde_json::json!("x"),
+        Value::Null,
+        serde_json::json!(true),
+        serde_json::json!([]),
+        serde_json::json!({}),
+        serde_json::json!([1.0, "a", null]),
+    ];
+    let absurd_n = [0u64, 1, 2, 4_294_967_296, 1_000_000_000, u64::MAX];
+    // More cases or another seed: OC_ABUSE_CASES=3000 OC_ABUSE_SEED=5 cargo test … random_abuse.
+    let var = |name: &str, default: u64| {
+        std::env::var(name)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(var("OC_ABUSE_SEED", 31));
+    let dir = std::env::temp_dir().join(format!("oc-solve-cli-{}-abuse", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mut exits, cases) = ([0usize; 4], var("OC_ABUSE_CASES", 300));
+    for case in 0..cases {
+        let mut v = bases[rng.random_range(0..bases.len())].clone();
+        let text = match rng.random_range(0..6) {
+            0 => {
+                let t = serde_json::to_string(&v).unwrap();
+                let cut = rng.random_range(0..t.len());
+                t[..t.floor_char_boundary(cut)].to_string()
+            }
+            kind => {
+                let mut ps = Vec::new();
+                pointers(&v, String::new(), &mut ps);
+                let p = ps[rng.random_range(0..ps.len())].clone();
+                match kind {
+                    1 | 2 => {
+                        if let Some(x) = v.pointer_mut(&p) {
+                            *x = odd[rng.random_range(0..odd.len())].clone();
+                        }
+                    }
+                    3 => {
+                        if let Some(Value::Array(a)) = v.pointer_mut(&p) {
+                            match rng.random_range(0..3) {
+                                0 => a.truncate(a.len() / 2),
+                                1 => a.clear(),
+                                _ => {
+                                    let extra = a.clone();
+                                    a.extend(extra);
+                                }
+                            }
+                        }
+                    }
+                    4 => {
+                        if let Some(Value::Object(o)) = v.get_mut("problem") {
+                            let keys: Vec<String> = o.keys().cloned().collect();
+                            if rng.random_bool(0.5) && !keys.is_empty() {
+                                o.remove(&keys[rng.random_range(0..keys.len())]);
+                            } else {
+                                o.insert("parms".into(), serde_json::json!([1.0]));
+                            }
+                        }
+                    }
+                    _ => {
+                        v["problem"]["N"] = serde_json::json!(absurd_n[rng.random_range(0..6)]);
+                    }
+                }
+                serde_json::to_string(&v).unwrap()
+            }
+        };
+        let path = dir.join(format!("case-{case}.json"));
+        std::fs::write(&path, &text).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_oc"))
+            .args(["solve", path.to_str().unwrap(), "--max-iter", "5"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if start.elapsed() > Duration::from_secs(60) {
+                child.kill().unwrap();
+                panic!("case {case} hangs: {}", path.display());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        let code = status.code();
+        assert!(
+            matches!(code, Some(0 | 2 | 3)),
+            "case {case} ({}) ended with {status}: {err}",
+            path.display()
+        );
+        if code == Some(2) {
+            assert!(err.starts_with("error:"), "case {case}: {err}");
+        }
+        exits[code.unwrap_or(1) as usize] += 1;
+    }
+    println!(
+        "exit codes over {cases} cases: 0: {}, 2: {}, 3: {}",
+        exits[0], exits[2], exits[3]
+    );
+    assert!(exits[2] > 0 && exits[0] + exits[3] > 0, "{exits:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
