@@ -191,3 +191,144 @@ fn invalid_settings_are_rejected_and_change_nothing() {
     config = config.with_qp_max_iter(0);
     assert!(Solver::new(config).is_err());
 }
+
+/// Random abuse of every setter (seeded): stages in and out of range; entries drawn from
+/// ordinary numbers, 0, ±1e300, 1e-300, ±inf and NaN; swapped bounds; negative or asymmetric
+/// weights; slack penalties of any sign. A rejected call must leave the problem, the iterate and
+/// the preparation exactly as they were (compared in full through `Debug`), and the solver must
+/// still solve, prepare and feed back without a panic, with a status that is honest
+/// (`Converged` only with finite residuals within tolerance).
+#[test]
+fn random_abuse_of_every_setter_is_rejected_cleanly_or_accepted() {
+    use generated::bluerov2::{Solver, NP, NU, NX, NY, NYN};
+    use oc_runtime::qp::SlackPenalty;
+    use oc_runtime::sqp::ConstraintSet;
+    use rand::{Rng, SeedableRng};
+    let n = 8;
+    let mut s = Solver::new(SolverConfig::new(n, 0.05)).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(44);
+    type Rng8 = rand_chacha::ChaCha8Rng;
+    fn number(rng: &mut Rng8) -> f64 {
+        const ODD: [f64; 8] = [
+            0.0,
+            -0.0,
+            1e300,
+            -1e300,
+            1e-300,
+            f64::INFINITY,
+            -f64::INFINITY,
+            f64::NAN,
+        ];
+        if rng.random_bool(0.9) {
+            rng.random_range(-5.0..5.0)
+        } else {
+            ODD[rng.random_range(0..ODD.len())]
+        }
+    }
+    fn vector<const D: usize>(rng: &mut Rng8) -> SVector<f64, D> {
+        SVector::from_fn(|_, _| number(rng))
+    }
+    let snapshot = |s: &Solver| {
+        format!(
+            "{:?} {:?} {:?} {:?} {}",
+            s.ocp(),
+            s.states(),
+            s.controls(),
+            s.x0(),
+            s.is_prepared()
+        )
+    };
+    let (mut accepted, mut rejected) = (0, 0);
+    for call in 0..3000 {
+        if call % 100 == 0 {
+            s.prepare();
+        }
+        let before = snapshot(&s);
+        let k = rng.random_range(0..n + 3);
+        let result = match rng.random_range(0..14) {
+            0 => s.set_x0(&vector::<NX>(&mut rng)),
+            1 => s.set_reference(k, &vector::<NY>(&mut rng)),
+            2 => s.set_terminal_reference(&vector::<NYN>(&mut rng)),
+            3 | 4 => {
+                let d = vector::<NY>(&mut rng);
+                let mut w = SMatrix::<f64, NY, NY>::from_diagonal(&d);
+                if rng.random_bool(0.3) {
+                    w[(0, 1)] = number(&mut rng);
+                }
+                if rng.random_bool(0.5) {
+                    s.set_weight(k, &w)
+                } else {
+                    s.set_weight_all(&w)
+                }
+            }
+            5 => {
+                let d = vector::<NYN>(&mut rng);
+                s.set_terminal_weight(&SMatrix::from_diagonal(&d))
+            }
+            6 | 7 => {
+                let a = vector::<NU>(&mut rng);
+                let b = vector::<NU>(&mut rng);
+                if rng.random_bool(0.5) {
+                    s.set_control_bounds(k, &a, &b)
+                } else {
+                    s.set_control_bounds_all(&a.inf(&b), &a.sup(&b))
+                }
+            }
+            8 => {
+                let a = vector::<NX>(&mut rng);
+                let b = a.add_scalar(rng.random_range(-1.0..100.0));
+                s.set_state_bounds(k, &a, &b)
+            }
+            9 => s.set_params(k, &vector::<NP>(&mut rng)),
+            10 => s.set_state_guess(k, &vector::<NX>(&mut rng)),
+            11 => s.set_control_guess(k, &vector::<NU>(&mut rng)),
+            12 => {
+                let set = if rng.random_bool(0.8) {
+                    ConstraintSet::Path
+                } else {
+                    ConstraintSet::Terminal
+                };
+                let stage = rng.random_bool(0.5).then_some(k);
+                let (lb, ub) = (number(&mut rng), number(&mut rng));
+                s.set_constraint_bounds(set, stage, rng.random_range(0..4), lb, ub)
+            }
+            _ => {
+                let stage = rng.random_bool(0.5).then_some(k);
+                let p = SlackPenalty::new(number(&mut rng), number(&mut rng));
+                s.set_constraint_softness(
+                    ConstraintSet::Path,
+                    stage,
+                    rng.random_range(0..4),
+                    Some(p),
+                    rng.random_bool(0.5).then_some(p),
+                )
+            }
+        };
+        match result {
+            Ok(()) => accepted += 1,
+            Err(e) => {
+                rejected += 1;
+                assert!(!e.to_string().is_empty());
+                assert_eq!(
+                    before,
+                    snapshot(&s),
+                    "call {call}: the rejected call ({e}) changed the solver"
+                );
+            }
+        }
+        if call % 300 == 299 {
+            let mut config = *s.settings();
+            config.max_iter = 5;
+            s.set_settings(config).unwrap();
+            let stats = s.solve();
+            if stats.status == SqpStatus::Converged {
+                assert!(stats.kkt.is_finite() && stats.kkt_scaled.within(&config.tol));
+            }
+            let x0 = *s.x0();
+            let _ = s.feedback(&x0);
+            s.shift();
+        }
+    }
+    println!("{accepted} calls accepted, {rejected} rejected");
+    assert!(accepted > 300 && rejected > 300, "{accepted} / {rejected}");
+}
