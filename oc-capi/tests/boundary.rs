@@ -753,3 +753,140 @@ fn the_models_own_rows_are_set_through_the_c_abi() {
     // SAFETY: freed once.
     unsafe { c::free(h) };
 }
+
+/// Random abuse of the setters through the C ABI (seeded): a null or a real array of a random
+/// length (the right one, shorter, longer, empty), entries from ordinary numbers, 0, ±1e300,
+/// 1e-300, ±inf and NaN, stages in range, beyond it and near `SIZE_MAX`. Every call returns
+/// `OC_OK` or an error code with a message, never `OC_ERROR_PANIC`; a rejected call leaves the
+/// states, controls and statistics as they were; solves in between return a status.
+#[test]
+fn random_abuse_of_the_setters_returns_codes_and_changes_nothing_when_rejected() {
+    struct Xorshift(u64);
+    impl Xorshift {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn below(&mut self, n: usize) -> usize {
+            (self.next() % n as u64) as usize
+        }
+        fn number(&mut self) -> f64 {
+            const ODD: [f64; 8] = [
+                0.0,
+                -0.0,
+                1e300,
+                -1e300,
+                1e-300,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NAN,
+            ];
+            if self.below(10) < 9 {
+                (self.next() % 10_000) as f64 / 1000.0 - 5.0
+            } else {
+                ODD[self.below(ODD.len())]
+            }
+        }
+        /// A length near `right`: right (most often), shorter, longer or empty.
+        fn length(&mut self, right: usize) -> usize {
+            match self.below(8) {
+                0 => 0,
+                1 => right.saturating_sub(1),
+                2 => right + 1,
+                _ => right,
+            }
+        }
+        fn stage(&mut self) -> usize {
+            match self.below(10) {
+                0 => usize::MAX - self.below(3),
+                1 => N as usize + self.below(3),
+                _ => self.below(N as usize),
+            }
+        }
+    }
+    let h = create();
+    load(h);
+    let mut rng = Xorshift(0x9E37_79B9_7F4A_7C15);
+    let observe = |h: *mut c::Solver| {
+        let mut x = vec![0.0; (N as usize + 1) * NX];
+        let mut u = vec![0.0; N as usize * NU];
+        let mut stats = std::mem::MaybeUninit::<OcStats>::zeroed();
+        // SAFETY: a live handle and buffers of the lengths given.
+        unsafe {
+            assert_eq!(c::get_states(h, x.as_mut_ptr(), x.len()), OC_OK);
+            assert_eq!(c::get_controls(h, u.as_mut_ptr(), u.len()), OC_OK);
+            assert_eq!(c::get_stats(h, stats.as_mut_ptr()), OC_OK);
+        }
+        // SAFETY: written by get_stats.
+        let stats = unsafe { stats.assume_init() };
+        format!("{x:?} {u:?} {} {}", stats.status, stats.iterations)
+    };
+    let (mut ok, mut errors) = (0, 0);
+    for call in 0..4000 {
+        let before = observe(h);
+        let which = rng.below(11);
+        let right = match which {
+            0 | 10 => NX,
+            1 | 2 => NY,
+            3 | 4 => NY * NY,
+            5 | 6 => NU,
+            7 => NX,
+            8 => NP,
+            _ => NU,
+        };
+        let len = rng.length(right);
+        let a: Vec<f64> = (0..len).map(|_| rng.number()).collect();
+        let b: Vec<f64> = (0..len).map(|_| rng.number()).collect();
+        let null_a = rng.below(20) == 0;
+        let pa = if null_a { null() } else { a.as_ptr() };
+        let pb = b.as_ptr();
+        let k = rng.stage();
+        // SAFETY: a live handle; every pointer is null or an array of `len` entries.
+        let code = unsafe {
+            match which {
+                0 => c::set_x0(h, pa, len),
+                1 => c::set_reference(h, k, pa, len),
+                2 => c::set_reference_all(h, pa, len),
+                3 => c::set_weight(h, k, pa, len),
+                4 => c::set_weight_all(h, pa, len),
+                5 => c::set_control_bounds(h, k, pa, pb, len),
+                6 => c::set_control_bounds_all(h, pa, pb, len),
+                7 => c::set_state_bounds(h, k, pa, pb, len),
+                8 => c::set_params(h, k, pa, len),
+                9 => c::set_control_guess(h, k, pa, len),
+                _ => c::set_state_guess(h, k, pa, len),
+            }
+        };
+        assert_ne!(
+            code,
+            oc_capi::types::OC_ERROR_PANIC,
+            "call {call}: {}",
+            message(h)
+        );
+        if code == OC_OK {
+            ok += 1;
+        } else {
+            errors += 1;
+            assert!(code < 0, "call {call}: code {code}");
+            assert!(!message(h).is_empty(), "call {call}: no message");
+            assert_eq!(
+                before,
+                observe(h),
+                "call {call} ({which}) was rejected but changed the solver"
+            );
+        }
+        if call % 500 == 499 {
+            // SAFETY: a live handle.
+            let status = unsafe { c::solve(h) };
+            assert!(status >= 0, "solve returned {status}: {}", message(h));
+            // SAFETY: a live handle.
+            unsafe { c::cold_start(h) };
+        }
+    }
+    println!("{ok} calls accepted, {errors} rejected");
+    assert!(ok > 500 && errors > 500, "{ok} / {errors}");
+    // SAFETY: created above, freed once.
+    unsafe { c::free(h) };
+}
