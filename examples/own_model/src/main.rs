@@ -15,6 +15,10 @@
 //!   (`#[bounds(-inf, inf)]`) and switched on at run time: the full SQP's rollout, by
 //!   `Model::rk4` alone, keeps the limit at every stage and reaches it, and the constrained cost
 //!   is above the unconstrained one.
+//! - The same RTI loop with the force's rate limited (`point_mass::RateSolver`, the model with
+//!   the last applied input as states; `set_rate_bounds`): every applied force differs from the
+//!   one before by at most the limit, the limit is reached, and the loop still reaches the
+//!   setpoint.
 
 use oc::nalgebra::{SMatrix, SVector};
 use oc::sqp::{SolverConfig, SqpStatus};
@@ -396,11 +400,74 @@ fn speed_limit() -> Result<(), Failure> {
     )
 }
 
+/// The RTI loop of [`rti_loop`] with `|u_k − u_{k−1}| ≤ 0.5 N` per 0.1 s interval, hard, from
+/// rest: the solver's initial state carries the force applied last (`RateModel::state`).
+fn rate_limited_rti_loop() -> Result<(), Failure> {
+    use point_mass::{RateModel, RateSolver, NX_RATES, NY_RATES};
+    let (target, delta) = ([2.0, -1.0], 0.5);
+    let mut solver = RateSolver::new(SolverConfig::new(HORIZON, DT))?;
+    let mut w = SVector::<f64, NY_RATES>::zeros();
+    w.fixed_rows_mut::<NY>(0).copy_from(&SVector::from(W));
+    solver.set_weight_all(&SMatrix::from_diagonal(&w))?;
+    solver.set_terminal_weight(&SMatrix::from_diagonal(&SVector::from(W_N)))?;
+    let rest = State {
+        px: target[0],
+        py: target[1],
+        vx: 0.0,
+        vy: 0.0,
+    };
+    let mut y_ref = SVector::<f64, NY_RATES>::zeros();
+    y_ref.fixed_rows_mut::<NX>(0).copy_from(&rest.to_vector());
+    solver.set_reference_all(&y_ref)?;
+    solver.set_terminal_reference(&rest.to_vector())?;
+    let limit = SVector::<f64, NU>::from_element(delta);
+    solver.set_rate_bounds(None, &-limit, &limit)?;
+    let mut x = State {
+        px: 0.0,
+        py: 0.0,
+        vx: 0.0,
+        vy: 0.0,
+    };
+    let (mut u_last, mut largest_change, mut failures) = (SVector::<f64, NU>::zeros(), 0.0_f64, 0);
+    solver.prepare();
+    for _ in 0..150 {
+        let x0: SVector<f64, NX_RATES> = RateModel::state(&x.to_vector(), &u_last);
+        if !solver.feedback(&x0)?.status.is_usable() {
+            failures += 1;
+        }
+        let u = *solver.first_control();
+        largest_change = largest_change.max((u - u_last).amax());
+        u_last = u;
+        for _ in 0..10 {
+            x = Model::rk4(&x, &Control::from_vector(&u), &Params::DEFAULTS, DT / 10.0);
+        }
+        solver.shift();
+        solver.prepare();
+    }
+    let miss = (x.px - target[0]).hypot(x.py - target[1]);
+    println!(
+        "rate-limited RTI loop, 15 s: miss {miss:.1e} m, largest force change {largest_change:.6} N per interval"
+    );
+    check(
+        failures == 0,
+        format!("every rate-limited RTI step is usable ({failures} failed)"),
+    )?;
+    check(
+        largest_change <= delta + 1e-7 && largest_change > delta - 1e-3,
+        format!("the rate limit is reached and kept ({largest_change:.6} N)"),
+    )?;
+    check(
+        miss < 1e-2,
+        format!("the rate-limited loop reaches the setpoint (miss {miss:.1e} m)"),
+    )
+}
+
 fn main() -> Result<(), Failure> {
     full_sqp()?;
     rti_loop()?;
     c_abi()?;
     speed_limit()?;
+    rate_limited_rti_loop()?;
     println!("own_model: all checks passed");
     Ok(())
 }
