@@ -890,3 +890,103 @@ fn random_abuse_of_the_setters_returns_codes_and_changes_nothing_when_rejected()
     // SAFETY: created above, freed once.
     unsafe { c::free(h) };
 }
+
+// The BlueROV2 with its input rates, as `oc-capi-lib` expands it.
+oc_capi::c_api!(rates, generated::bluerov2::rates);
+
+/// The rate-limited BlueROV2 through the C ABI (`oc_bluerov2_rates_*`): the wrench's rates
+/// bounded by the rows `fx_rate` … (the generic row setter, by index), the rate cost in the
+/// rates' block of the weight, the thrust applied last in `x0`. The full SQP converges to the
+/// Rust `RateSolver`'s controls bit for bit, and every rate, `u_0 − u_{−1}` included, keeps its
+/// limit.
+#[test]
+fn the_rate_limited_bluerov2_through_the_c_abi_is_the_rust_rate_solver() {
+    use generated::bluerov2::{RateModel, RateSolver, NX_RATES, NYN, NY_RATES};
+    use oc_runtime::sqp::{ConstraintSet, SolverConfig};
+    let n = 20;
+    let u_prev = nalgebra::SVector::<f64, NU>::from([3.0, -3.0, 2.0, 0.5]);
+    let x0: nalgebra::SVector<f64, NX_RATES> =
+        RateModel::state(&nalgebra::SVector::<f64, NX>::zeros(), &u_prev);
+    let mut y = [0.0; NY_RATES];
+    y[0] = 1.0;
+    y[2] = 0.5;
+    let mut w = [0.0; NY_RATES * NY_RATES];
+    for i in 0..NY_RATES {
+        w[i * NY_RATES + i] = match i {
+            i if i < NX => 10.0,
+            i if i < NX + NU => 0.01,
+            _ => 0.1,
+        };
+    }
+    let mut wn = [0.0; NYN * NYN];
+    for i in 0..NYN {
+        wn[i * NYN + i] = 10.0;
+    }
+    let (limit, first_rate_row) = (1.0, 2);
+    // Rust.
+    let mut rs = RateSolver::new(SolverConfig::new(n, 0.05)).unwrap();
+    rs.set_x0(&x0).unwrap();
+    rs.set_reference_all(&nalgebra::SVector::from(y)).unwrap();
+    rs.set_terminal_reference(&nalgebra::SVector::from_column_slice(&y[..NYN]))
+        .unwrap();
+    rs.set_weight_all(&nalgebra::SMatrix::from_row_slice(&w))
+        .unwrap();
+    rs.set_terminal_weight(&nalgebra::SMatrix::from_row_slice(&wn))
+        .unwrap();
+    for i in 0..NU {
+        rs.set_constraint_bounds(ConstraintSet::Path, None, first_rate_row + i, -limit, limit)
+            .unwrap();
+    }
+    let rust = rs.solve();
+    assert_eq!(rust.status, oc_runtime::sqp::SqpStatus::Converged);
+    // C.
+    let mut cfg = std::mem::MaybeUninit::<OcConfig>::uninit();
+    let mut h = null_mut();
+    let mut u = vec![0.0; n * NU];
+    // SAFETY: writable config and handle, live handle, arrays of the stated lengths.
+    let status = unsafe {
+        assert_eq!(
+            rates::config_default(cfg.as_mut_ptr(), n as u32, 0.05),
+            OC_OK
+        );
+        assert_eq!(rates::create(cfg.as_ptr(), &mut h), OC_OK);
+        assert_eq!(rates::set_x0(h, x0.as_ptr(), NX_RATES), OC_OK);
+        assert_eq!(rates::set_reference_all(h, y.as_ptr(), NY_RATES), OC_OK);
+        assert_eq!(rates::set_terminal_reference(h, y.as_ptr(), NYN), OC_OK);
+        assert_eq!(rates::set_weight_all(h, w.as_ptr(), w.len()), OC_OK);
+        assert_eq!(rates::set_terminal_weight(h, wn.as_ptr(), wn.len()), OC_OK);
+        for i in 0..NU {
+            let row = first_rate_row + i;
+            assert_eq!(
+                rates::set_constraint_bounds(h, 0, -1, row, -limit, limit),
+                OC_OK
+            );
+        }
+        let status = rates::solve(h);
+        assert_eq!(rates::get_controls(h, u.as_mut_ptr(), u.len()), OC_OK);
+        rates::free(h);
+        status
+    };
+    assert_eq!(status, 0, "converged");
+    let same = rs
+        .controls()
+        .iter()
+        .flat_map(|uk| uk.iter())
+        .zip(&u)
+        .all(|(a, b)| a.to_bits() == b.to_bits());
+    assert!(same, "the C controls are the Rust solver's, bit for bit");
+    let mut before = u_prev;
+    let mut active = 0;
+    for uk in u.chunks(NU) {
+        for i in 0..NU {
+            let rate = (uk[i] - before[i]).abs();
+            assert!(rate <= limit + 1e-8, "rate {rate}");
+            active += usize::from(rate > limit - 1e-6);
+        }
+        before = nalgebra::SVector::from_column_slice(uk);
+    }
+    assert!(
+        active > 0,
+        "no limit active: the test would not see one broken"
+    );
+}

@@ -20,6 +20,8 @@ fn model_headers() -> Vec<(&'static str, String)> {
         }};
     }
     generated::call_for_each_model!(push);
+    // As `oc-capi-lib` adds it: the BlueROV2 with its input rates.
+    push!(bluerov2_rates, generated::bluerov2::rates);
     out
 }
 

@@ -474,6 +474,23 @@ fn aliases(rt: &TokenStream) -> TokenStream {
 
         /// The solver of [`RateModel`]: `RateSolver::new(oc::sqp::SolverConfig::new(horizon, dt))`.
         pub type RateSolver = #rt::sqp::Solver<RateModel, NX_RATES, NU, NP, NY_RATES, NYN>;
+
+        /// [`RateModel`] with its sizes under the names a model module has (`Model`, `NX`, …),
+        /// for what takes a model module by path: `oc::c_api!(name_rates, path::to::model::rates)`.
+        pub mod rates {
+            /// The model with input rates.
+            pub type Model = super::RateModel;
+            /// Number of states (`[x; u_prev]`).
+            pub const NX: usize = super::NX_RATES;
+            /// Number of controls.
+            pub const NU: usize = super::NU;
+            /// Number of parameter slots.
+            pub const NP: usize = super::NP;
+            /// Number of stage outputs (`[y; u − u_prev]`).
+            pub const NY: usize = super::NY_RATES;
+            /// Number of terminal outputs.
+            pub const NYN: usize = super::NYN;
+        }
     }
 }
 

@@ -10,6 +10,11 @@
 //! The functions are `oc_capi::c_api!` applied to each model; their contract (return codes,
 //! validation, no panics across the boundary, no allocation after creation) is documented in
 //! the crate `oc-capi` and `docs/embedding.md`.
+//!
+//! The BlueROV2 also comes with its input rates (`generated::bluerov2::rates`, the model with the
+//! thrust applied last as states and the rates as rows `X_rate` …, docs/constraints.md):
+//! `oc_bluerov2_rates_*`, declared in `oc-capi/include/oc_bluerov2_rates.h`.
 #![deny(missing_docs)]
 
 generated::call_for_each_model!(oc_capi::c_api);
+oc_capi::c_api!(bluerov2_rates, generated::bluerov2::rates);
