@@ -8,3 +8,4 @@ mod mpc;
 mod sim_pid;
 mod sim_plant;
 mod sim_thrusters;
+mod thruster_rates;
