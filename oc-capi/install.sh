@@ -17,7 +17,7 @@
 #   --library LIB    the library's file stem, lib<LIB>.a / lib<LIB>.so (default: oc_capi)
 #   --lib-dir DIR    where cargo wrote the library (default: target/release)
 #   --headers DIR    the headers to install (default: oc-capi/include)
-#   --version V      the package version (default: the workspace's, 0.1.0)
+#   --version V      the package version (default: the workspace's, from Cargo.toml)
 set -eu
 
 prefix=""
@@ -26,7 +26,7 @@ library="oc_capi"
 here=$(cd "$(dirname "$0")/.." && pwd)
 lib_dir="$here/target/release"
 headers="$here/oc-capi/include"
-version="0.1.0"
+version=$(sed -n 's/^version = "\(.*\)"$/\1/p' "$here/Cargo.toml" | head -n 1)
 
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -36,7 +36,7 @@ while [ $# -gt 0 ]; do
     --lib-dir) lib_dir="$2"; shift 2 ;;
     --headers) headers="$2"; shift 2 ;;
     --version) version="$2"; shift 2 ;;
-    -h|--help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,/^set -eu/p' "$0" | grep '^#' | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "install.sh: unknown option $1 (--help lists them)" >&2; exit 2 ;;
   esac
 done

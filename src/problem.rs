@@ -359,8 +359,6 @@ pub fn parse(v: serde_json::Value) -> Result<Problem, String> {
 }
 
 impl Constraint {
-    /// The row for the solver; coefficient vectors are checked for length (`what` names the
-    /// set).
     /// The bounds and softness of the model's row `index` of `set`, as written (no `soft`:
     /// hard), at every stage.
     fn model_row<
@@ -407,6 +405,8 @@ impl Constraint {
         )
     }
 
+    /// The row for the solver; coefficient vectors are checked for length (`what` names the
+    /// set).
     fn linear<const NX: usize, const NU: usize>(
         &self,
         model: &'static str,
